@@ -1,0 +1,30 @@
+//! Turning command-line values into checked inputs, with errors that say which flag is wrong.
+
+use anyhow::{anyhow, Context};
+use dina::geometry::{transform::parse_matrix4, Matrix4};
+use dina::mesh::{load::load_mesh, Mesh};
+use std::path::Path;
+
+/// A 4x4 row-major transform: 16 numbers on the command line, or the path of a file holding them.
+pub fn transform(flag: &str, value: Option<&str>) -> anyhow::Result<Matrix4<f64>> {
+    let Some(value) = value else { return Ok(Matrix4::identity()) };
+    let path = Path::new(value);
+    let (text, origin) = if path.is_file() {
+        (
+            std::fs::read_to_string(path).with_context(|| format!("{flag}: cannot read {}", path.display()))?,
+            format!("{flag} {}", path.display()),
+        )
+    } else {
+        (value.to_string(), flag.to_string())
+    };
+    parse_matrix4(&text).map_err(|e| anyhow!("{origin}: {e}; give 16 numbers, row-major, or a file holding them"))
+}
+
+/// Loads a mesh, prints its warnings, applies its world transform.
+pub fn mesh(role: &str, path: &Path, world: &Matrix4<f64>, weld_tolerance: f64) -> anyhow::Result<Mesh> {
+    let loaded = load_mesh(path, weld_tolerance)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {} ({role}): {w}", path.display());
+    }
+    Ok(loaded.mesh.transformed(world))
+}

@@ -1,0 +1,179 @@
+//! `dina itf` and `dina demo`.
+
+use super::inputs;
+use anyhow::{bail, Context};
+use clap::Args;
+use dina::builtin;
+use dina::distance::SurfaceDistance;
+use dina::export::interface_json;
+use dina::interface::{ibs_clearance, Interaction, InterfaceSettings};
+use dina::mesh::{load::DEFAULT_WELD_TOLERANCE, Mesh};
+use dina::recorder::{scene, Recorder, Sink};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct ItfArgs {
+    /// Anchor mesh (.obj, .ply, .stl), e.g. a hand or a rack. Omit both meshes for the built-in demo.
+    #[arg(long)]
+    anchor: Option<PathBuf>,
+    /// Source mesh, the object the anchor interacts with in the demo.
+    #[arg(long)]
+    source: Option<PathBuf>,
+    /// Anchor's world transform: 16 numbers, row-major, or a file holding them.
+    #[arg(long, allow_hyphen_values = true)]
+    anchor_transform: Option<String>,
+    /// Source's world transform: 16 numbers, row-major, or a file holding them.
+    #[arg(long, allow_hyphen_values = true)]
+    source_transform: Option<String>,
+    /// Surface samples per object (the paper authors' IBS code uses 5000).
+    #[arg(long, default_value_t = dina::sampling::DEFAULT_SAMPLES)]
+    samples: usize,
+    /// Anchor samples, overriding --samples.
+    #[arg(long)]
+    anchor_samples: Option<usize>,
+    /// Source samples, overriding --samples.
+    #[arg(long)]
+    source_samples: Option<usize>,
+    /// Random seed: the same seed gives the same samples, IBS and ITF on any thread count.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Vertices closer than this (mesh units) are merged on loading.
+    #[arg(long, default_value_t = DEFAULT_WELD_TOLERANCE)]
+    weld_tolerance: f64,
+    /// Write samples, shell, ITF and IBS as JSON.
+    #[arg(long)]
+    export: Option<PathBuf>,
+    /// Write a Rerun recording (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Where to write the recording.
+    #[arg(long, default_value = "dina-demo.rrd")]
+    record: PathBuf,
+    /// Write samples, shell, ITF and IBS as JSON.
+    #[arg(long)]
+    export: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl DemoArgs {
+    pub fn into_itf(self) -> ItfArgs {
+        ItfArgs {
+            anchor: None,
+            source: None,
+            anchor_transform: None,
+            source_transform: None,
+            samples: dina::sampling::DEFAULT_SAMPLES,
+            anchor_samples: None,
+            source_samples: None,
+            seed: self.seed,
+            weld_tolerance: DEFAULT_WELD_TOLERANCE,
+            export: self.export,
+            record: Some(self.record),
+        }
+    }
+}
+
+pub fn run(args: ItfArgs) -> anyhow::Result<()> {
+    let settings = InterfaceSettings {
+        anchor_samples: args.anchor_samples.unwrap_or(args.samples),
+        source_samples: args.source_samples.unwrap_or(args.samples),
+        seed: args.seed,
+    };
+    if settings.anchor_samples == 0 || settings.source_samples == 0 {
+        bail!("--samples (and --anchor-samples, --source-samples) must be at least 1");
+    }
+    if !(args.weld_tolerance >= 0.0 && args.weld_tolerance.is_finite()) {
+        bail!("--weld-tolerance must be a finite number >= 0");
+    }
+    let t_load = Instant::now();
+    let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;
+    let source_transform = inputs::transform("--source-transform", args.source_transform.as_deref())?;
+    let (anchor, source, names) = match (&args.anchor, &args.source) {
+        (Some(a), Some(s)) => (
+            inputs::mesh("anchor", a, &anchor_transform, args.weld_tolerance)?,
+            inputs::mesh("source", s, &source_transform, args.weld_tolerance)?,
+            (a.display().to_string(), s.display().to_string()),
+        ),
+        (None, None) => {
+            let (a, s) = builtin::default_scene();
+            (
+                a.transformed(&anchor_transform),
+                s.transformed(&source_transform),
+                ("built-in peg rack".into(), "built-in ring".into()),
+            )
+        }
+        _ => bail!("give both --anchor and --source, or neither for the built-in demo"),
+    };
+    let load_time = t_load.elapsed();
+    // Open the recording before computing, so an unwritable path fails fast.
+    let recorder = args.record.as_ref().map(|p| Recorder::start(&Sink::File(p.clone()), "dina")).transpose()?;
+
+    let interaction = Interaction::compute(&anchor, &source, &settings)?;
+    let summary = summary_text(&names, &anchor, &source, &interaction, load_time);
+    print!("{summary}");
+
+    if let Some(path) = &args.export {
+        let json = serde_json::to_vec(&interface_json(&interaction, &settings))?;
+        std::fs::write(path, json).with_context(|| format!("{}: cannot write the export", path.display()))?;
+        println!("export: {}", path.display());
+    }
+    if let (Some(recorder), Some(path)) = (recorder, &args.record) {
+        let clearance = ibs_clearance(&interaction.ibs, &SurfaceDistance::new(&anchor), &SurfaceDistance::new(&source));
+        for m in scene::itf_scene(&anchor, &source, &interaction, &clearance, summary.clone()) {
+            recorder.send(m);
+        }
+        recorder.finish()?;
+        println!("recording: {}", path.display());
+    }
+    Ok(())
+}
+
+fn summary_text(
+    names: &(String, String),
+    anchor: &Mesh,
+    source: &Mesh,
+    it: &Interaction,
+    load: std::time::Duration,
+) -> String {
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1000.0;
+    let mut d: Vec<f64> = it.itf.distance.iter().map(|x| x * 1000.0).collect();
+    d.sort_by(f64::total_cmp);
+    let q = |f: f64| d.get(((d.len() as f64 - 1.0) * f).round() as usize).copied().unwrap_or(f64::NAN);
+    let t = &it.timings;
+    format!(
+        "# dina itf\n\
+         - anchor (O_a): {} ({} vertices, {} triangles)\n\
+         - source (O_s): {} ({} vertices, {} triangles)\n\
+         - samples: {} anchor + {} source + {} shell\n\
+         - IBS: {} Voronoi faces, {} triangles, {} vertices\n\
+         - ITF: {} points; distance to source min {:.2} / median {:.2} / max {:.2} mm\n\
+         - timings: load {:.1} ms, sampling {:.1} ms, IBS {:.1} ms, ITF {:.1} ms (IBS + ITF + sampling {:.1} ms)\n",
+        names.0,
+        anchor.vertices.len(),
+        anchor.triangles.len(),
+        names.1,
+        source.vertices.len(),
+        source.triangles.len(),
+        it.anchor_samples.points.len(),
+        it.source_samples.points.len(),
+        it.ibs.shell.len(),
+        it.ibs.faces,
+        it.ibs.triangles.len(),
+        it.ibs.vertices.len(),
+        it.itf.len(),
+        q(0.0),
+        q(0.5),
+        q(1.0),
+        ms(load),
+        ms(t.sampling),
+        ms(t.ibs),
+        ms(t.itf),
+        ms(t.sampling + t.ibs + t.itf),
+    )
+}

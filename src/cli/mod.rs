@@ -1,0 +1,36 @@
+//! Subcommands.
+
+mod inputs;
+mod itf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(name = "dina", version, about = "Deformable INteraction Analogy (DINA) with a Rerun visual debugger")]
+pub struct Cli {
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Compute the IBS and ITF of a demo interaction (anchor + source); with no meshes, of the
+    /// built-in demo (a ring hanging on a rack's peg).
+    Itf(itf::ItfArgs),
+    /// The built-in demo: `dina itf` on built-in objects, recorded to dina-demo.rrd by default.
+    Demo(itf::DemoArgs),
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    if let Some(n) = cli.threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+    }
+    match cli.command {
+        Command::Itf(args) => itf::run(args),
+        Command::Demo(args) => itf::run(args.into_itf()),
+    }
+}

@@ -1,0 +1,79 @@
+//! 4x4 world transforms given by users: parsing and validation.
+//!
+//! Users write matrices row-major (the way they are printed), as 16 numbers or 4 rows of 4.
+//! Any invertible affine map is accepted (scaling a target is a legitimate experiment); the last
+//! row must be `0 0 0 1`.
+
+use nalgebra::{Matrix4, Point3};
+
+/// Parses 16 numbers, row-major, separated by commas, whitespace or brackets (so a JSON
+/// `[[..],[..],[..],[..]]` or a flat list both work).
+pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, String> {
+    let numbers: Vec<&str> = text
+        .split(|c: char| c.is_whitespace() || matches!(c, ',' | '[' | ']' | ';'))
+        .filter(|s| !s.is_empty())
+        .collect();
+    if numbers.len() != 16 {
+        return Err(format!("a 4x4 transform needs 16 numbers (row-major), found {}", numbers.len()));
+    }
+    let mut values = [0.0; 16];
+    for (k, s) in numbers.iter().enumerate() {
+        values[k] =
+            s.parse::<f64>().map_err(|_| format!("entry {} ('{s}') of the 4x4 transform is not a number", k + 1))?;
+    }
+    let m = Matrix4::from_row_slice(&values);
+    validate_affine(&m)?;
+    Ok(m)
+}
+
+/// Checks that `m` is a finite, invertible affine transform with last row `0 0 0 1`.
+pub fn validate_affine(m: &Matrix4<f64>) -> Result<(), String> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err("the 4x4 transform has a non-finite entry".into());
+    }
+    let last = m.row(3);
+    if last[0] != 0.0 || last[1] != 0.0 || last[2] != 0.0 || (last[3] - 1.0).abs() > 1e-12 {
+        return Err(format!(
+            "the last row of the 4x4 transform must be 0 0 0 1 (an affine map), found {} {} {} {}",
+            last[0], last[1], last[2], last[3]
+        ));
+    }
+    let det = m.fixed_view::<3, 3>(0, 0).determinant();
+    if det.abs() < 1e-12 {
+        return Err(format!("the 4x4 transform is not invertible (determinant of its 3x3 part is {det:e})"));
+    }
+    Ok(())
+}
+
+/// Applies the affine map `m` to a point.
+pub fn apply(m: &Matrix4<f64>, p: &Point3<f64>) -> Point3<f64> {
+    m.transform_point(p)
+}
+
+/// Whether `m` mirrors space (negative determinant): triangles must then be flipped to keep
+/// outward normals.
+pub fn is_mirroring(m: &Matrix4<f64>) -> bool {
+    m.fixed_view::<3, 3>(0, 0).determinant() < 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_flat_and_nested() {
+        let flat = parse_matrix4("1,0,0,0.1, 0,1,0,0, 0,0,1,0, 0,0,0,1").unwrap();
+        let nested = parse_matrix4("[[1,0,0,0.1],[0,1,0,0],[0,0,1,0],[0,0,0,1]]").unwrap();
+        assert_eq!(flat, nested);
+        assert_eq!(flat[(0, 3)], 0.1, "row-major: translation in the last column");
+    }
+
+    #[test]
+    fn rejects_bad_matrices() {
+        assert!(parse_matrix4("1 0 0").unwrap_err().contains("16 numbers"));
+        assert!(parse_matrix4("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1").unwrap_err().contains("last row"));
+        assert!(parse_matrix4("0 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("not invertible"));
+        assert!(parse_matrix4("x 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("not a number"));
+        assert!(parse_matrix4("nan 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("non-finite"));
+    }
+}

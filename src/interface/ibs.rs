@@ -1,0 +1,209 @@
+//! The Interaction Bisector Surface (IBS, Zhao et al. 2014; paper section 3.1): the faces of the
+//! 3D Voronoi diagram of all surface samples that separate an anchor sample's cell from a source
+//! sample's cell. Every point of such a face is equidistant from its two generators and no closer
+//! to any other sample.
+//!
+//! Voronoi backend: the dual of our own Delaunay tetrahedralisation
+//! ([`crate::geometry::delaunay`], exact predicates from the `robust` crate). An IBS face is the
+//! Voronoi face dual to a Delaunay edge (a, s) between an anchor and a source sample: the convex
+//! polygon of the circumcentres of the tetrahedra around that edge, in order. We first used
+//! `meshless_voronoi` (pure Rust, exact fallback) but measured 0.7 s to 2 s for 5000 + 5000
+//! surface samples: samples of a surface have long needle-shaped cells that it clips with
+//! hundreds of neighbours each. The `qhull` bindings (C) would need Qhull's joggle or
+//! triangulation options to survive co-planar input, which perturb or pad the diagram. The
+//! Delaunay route costs O(n log n) whatever the cell shapes (tens of milliseconds here).
+//! Faces whose ring touches the enclosing tetrahedron are unbounded in the true diagram and are
+//! dropped, as Voronoi ridges with an infinite vertex are in the authors' library. Coincident
+//! samples cannot be Delaunay vertices, so samples closer than 1e-9 of the scene size are merged
+//! first (the anchor's copy is kept).
+
+use super::shell::bounding_shell;
+use crate::geometry::delaunay::{Delaunay, NONE};
+use crate::geometry::{bounding_box, triangle_area, weld::weld_map, Point3};
+use rayon::prelude::*;
+
+/// The IBS as a triangle mesh. Triangle `t` lies on the Voronoi face between anchor sample
+/// `pairs[t][0]` and source sample `pairs[t][1]` (indices into the inputs of [`compute_ibs`]),
+/// oriented with its normal pointing from the anchor towards the source.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Ibs {
+    pub vertices: Vec<Point3<f64>>,
+    pub triangles: Vec<[u32; 3]>,
+    pub pairs: Vec<[u32; 2]>,
+    /// Number of Voronoi faces (convex polygons) the triangles came from.
+    pub faces: usize,
+    /// The bounding shell used to close the diagram.
+    pub shell: Vec<Point3<f64>>,
+}
+
+impl Ibs {
+    /// The anchor samples that generate at least one IBS face (the ITF), sorted.
+    pub fn anchor_generators(&self) -> Vec<u32> {
+        let mut a: Vec<u32> = self.pairs.iter().map(|p| p[0]).collect();
+        a.sort_unstable();
+        a.dedup();
+        a
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum IbsError {
+    #[error("the {0} has no surface samples; it needs a surface with non-zero area")]
+    NoSamples(&'static str),
+    #[error("a sample coordinate is NaN or infinite")]
+    NonFinite,
+    #[error("the Voronoi construction failed on this input ({0}); try another seed or sample count")]
+    Voronoi(String),
+}
+
+/// Relative size (of the scene's diagonal) below which two samples count as one point.
+const MERGE_EPS: f64 = 1e-9;
+
+/// Builds the IBS between anchor and source samples, closed by the bounding shell of
+/// [`bounding_shell`].
+pub fn compute_ibs(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<Ibs, IbsError> {
+    if anchor.is_empty() {
+        return Err(IbsError::NoSamples("anchor"));
+    }
+    if source.is_empty() {
+        return Err(IbsError::NoSamples("source"));
+    }
+    if anchor.iter().chain(source).any(|p| !p.coords.iter().all(|c| c.is_finite())) {
+        return Err(IbsError::NonFinite);
+    }
+    let shell = bounding_shell(anchor, source);
+    let (na, ns) = (anchor.len(), source.len());
+    let all: Vec<Point3<f64>> = anchor.iter().chain(source).chain(&shell).copied().collect();
+    let (lo, hi) = bounding_box(&all).expect("non-empty");
+    let diag = (hi - lo).norm().max(f64::MIN_POSITIVE);
+
+    // Coincident samples: the first one (anchor before source before shell) stands for all.
+    let rep = weld_map(&all, MERGE_EPS * diag);
+    let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
+    let generators: Vec<Point3<f64>> = kept.iter().map(|&i| all[i]).collect();
+    let dt = Delaunay::new(&generators).map_err(|e| IbsError::Voronoi(e.to_string()))?;
+    let class = |v: u32| -> Option<bool> {
+        // Some(true): anchor, Some(false): source, None: shell or enclosing vertex.
+        let i = *kept.get(v as usize)?;
+        if i < na {
+            Some(true)
+        } else if i < na + ns {
+            Some(false)
+        } else {
+            None
+        }
+    };
+
+    let area_eps = 1e-14 * diag * diag;
+    let tol = MERGE_EPS * diag;
+    // Every anchor-source Delaunay edge once, in (anchor, source) order, with one tet around it.
+    let mut edges: Vec<(u64, u32)> = Vec::new();
+    for (t, tet) in dt.tets() {
+        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+            let (a, s) = match (class(tet.v[i]), class(tet.v[j])) {
+                (Some(true), Some(false)) => (tet.v[i], tet.v[j]),
+                (Some(false), Some(true)) => (tet.v[j], tet.v[i]),
+                _ => continue,
+            };
+            edges.push(((a as u64) << 32 | s as u64, t));
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup_by_key(|e| e.0);
+    let centers: Vec<Point3<f64>> = (0..dt.slots() as u32)
+        .into_par_iter()
+        .map(|t| if dt.is_alive(t) { dt.circumcenter(t) } else { Point3::origin() })
+        .collect();
+
+    // Each face independently (in parallel, order kept): its ring of tets, cleaned of repeats.
+    let faces: Vec<Option<(u32, u32, Vec<u32>)>> = edges
+        .par_iter()
+        .map(|&(key, t)| {
+            let (a, s) = ((key >> 32) as u32, key as u32);
+            let mut ring = ring_around_edge(&dt, t, a, s)?; // None: unbounded
+                                                            // Co-spherical neighbours share a circumcentre: drop the repeats.
+            ring.dedup_by(|x, y| (centers[*x as usize] - centers[*y as usize]).norm() <= tol);
+            while ring.len() > 1 && (centers[ring[0] as usize] - centers[ring[ring.len() - 1] as usize]).norm() <= tol {
+                ring.pop();
+            }
+            if ring.len() < 3 {
+                return None;
+            }
+            let c = |k: usize| &centers[ring[k] as usize];
+            let area: f64 = (1..ring.len() - 1).map(|k| triangle_area(c(0), c(k), c(k + 1))).sum();
+            // Below this, a degenerate contact (co-spherical generators), not a real face.
+            (area > area_eps).then_some((a, s, ring))
+        })
+        .collect();
+
+    // Assembly: one IBS vertex per circumcentre used, so neighbouring faces share corners.
+    let mut ibs = Ibs { shell, ..Default::default() };
+    let mut vertex_of = vec![u32::MAX; dt.slots()];
+    for (a, s, ring) in faces.into_iter().flatten() {
+        let (ai, si) = (kept[a as usize], kept[s as usize]);
+        let ids: Vec<u32> = ring
+            .iter()
+            .map(|&t| {
+                if vertex_of[t as usize] == u32::MAX {
+                    vertex_of[t as usize] = ibs.vertices.len() as u32;
+                    ibs.vertices.push(centers[t as usize]);
+                }
+                vertex_of[t as usize]
+            })
+            .collect();
+        push_face(&mut ibs, &ids, &all[ai], &all[si], [ai as u32, (si - na) as u32]);
+    }
+    Ok(ibs)
+}
+
+/// The Voronoi face dual to Delaunay edge (a, b): the tetrahedra around the edge, in order,
+/// starting from `start` (their circumcentres are the face's corners). `None` when the ring
+/// touches the enclosing tetrahedron (the face is unbounded).
+fn ring_around_edge(dt: &Delaunay, start: u32, a: u32, b: u32) -> Option<Vec<u32>> {
+    let others = |t: u32| -> [u32; 2] {
+        let mut o = [NONE; 2];
+        let mut k = 0;
+        for x in dt.tet(t).v {
+            if x != a && x != b {
+                o[k] = x;
+                k += 1;
+            }
+        }
+        o
+    };
+    let [mut c, mut d] = others(start);
+    let mut t = start;
+    let mut ring = Vec::with_capacity(8);
+    loop {
+        let tet = dt.tet(t);
+        if tet.v.iter().any(|&v| dt.is_enclosing(v)) || ring.len() > 4096 {
+            return None;
+        }
+        ring.push(t);
+        // Cross the face (a, b, d), opposite c; in the next tetrahedron d plays c's part.
+        let next = tet.n[tet.v.iter().position(|&v| v == c)?];
+        if next == NONE {
+            return None;
+        }
+        let [x, y] = others(next);
+        (c, d) = (d, if x == d { y } else { x });
+        t = next;
+        if t == start {
+            return Some(ring);
+        }
+    }
+}
+
+/// Fans a convex polygon (IBS vertex ids) into triangles, oriented from the anchor sample to
+/// the source sample.
+fn push_face(ibs: &mut Ibs, ids: &[u32], a: &Point3<f64>, s: &Point3<f64>, pair: [u32; 2]) {
+    let p = |k: usize| ibs.vertices[ids[k] as usize];
+    let normal = (p(1) - p(0)).cross(&(p(2) - p(0)));
+    let flip = normal.dot(&(s - a)) < 0.0;
+    for k in 1..ids.len() - 1 {
+        let t = if flip { [ids[0], ids[k + 1], ids[k]] } else { [ids[0], ids[k], ids[k + 1]] };
+        ibs.triangles.push(t);
+        ibs.pairs.push(pair);
+    }
+    ibs.faces += 1;
+}

@@ -1,0 +1,77 @@
+//! The interaction interface of the paper (section 3.1): the Interaction Bisector Surface (IBS)
+//! between two sampled objects, and the ITF, the anchor samples that generate it, each with its
+//! distance to the source. Plain data in, plain data out.
+
+pub mod ibs;
+pub mod itf;
+pub mod shell;
+
+pub use ibs::{compute_ibs, Ibs, IbsError};
+pub use itf::{extract_itf, Itf};
+pub use shell::bounding_shell;
+
+use crate::distance::SurfaceDistance;
+use crate::mesh::Mesh;
+use crate::sampling::{self, sample_surface, SurfaceSamples};
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// How a demo interaction is described.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InterfaceSettings {
+    pub anchor_samples: usize,
+    pub source_samples: usize,
+    pub seed: u64,
+}
+
+impl Default for InterfaceSettings {
+    fn default() -> Self {
+        Self { anchor_samples: sampling::DEFAULT_SAMPLES, source_samples: sampling::DEFAULT_SAMPLES, seed: 0 }
+    }
+}
+
+/// Wall-clock time of each stage of [`Interaction::compute`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimings {
+    pub sampling: Duration,
+    pub ibs: Duration,
+    pub itf: Duration,
+}
+
+/// A demo interaction (O_a, O_s) described as in section 3.1: samples, IBS and ITF.
+#[derive(Clone, Debug)]
+pub struct Interaction {
+    pub anchor_samples: SurfaceSamples,
+    pub source_samples: SurfaceSamples,
+    pub ibs: Ibs,
+    pub itf: Itf,
+    pub timings: StageTimings,
+}
+
+/// Random streams of the two objects' samples (so adding a stream never shifts another).
+const ANCHOR_STREAM: u64 = 1;
+const SOURCE_STREAM: u64 = 2;
+
+impl Interaction {
+    /// Samples both surfaces, builds the IBS and extracts the ITF with distances to `source`.
+    pub fn compute(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> Result<Self, IbsError> {
+        let t0 = Instant::now();
+        let anchor_samples =
+            sample_surface(anchor, settings.anchor_samples, &mut sampling::rng(settings.seed, ANCHOR_STREAM));
+        let source_samples =
+            sample_surface(source, settings.source_samples, &mut sampling::rng(settings.seed, SOURCE_STREAM));
+        let t1 = Instant::now();
+        let ibs = compute_ibs(&anchor_samples.points, &source_samples.points)?;
+        let t2 = Instant::now();
+        let itf = extract_itf(&anchor_samples.points, &ibs, &SurfaceDistance::new(source));
+        let t3 = Instant::now();
+        let timings = StageTimings { sampling: t1 - t0, ibs: t2 - t1, itf: t3 - t2 };
+        Ok(Self { anchor_samples, source_samples, ibs, itf, timings })
+    }
+}
+
+/// Each IBS vertex's distance to the nearer of the two object surfaces (for colouring the IBS:
+/// small where the objects are close, i.e. where the interaction happens).
+pub fn ibs_clearance(ibs: &Ibs, anchor: &SurfaceDistance, source: &SurfaceDistance) -> Vec<f64> {
+    ibs.vertices.par_iter().map(|v| anchor.distance(v).min(source.distance(v))).collect()
+}

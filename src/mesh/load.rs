@@ -1,0 +1,162 @@
+//! Reading OBJ (tobj), PLY (ply-rs-bw) and STL (stl_io) files into a checked [`Mesh`].
+
+use super::validate::{self, MeshProblem, MeshWarning};
+use super::Mesh;
+use crate::geometry::Point3;
+use std::path::{Path, PathBuf};
+
+/// Why a mesh file could not be used. Every message names the file and says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("{}: no such file; check the path (relative paths start from the current directory)", .path.display())]
+    NotFound { path: PathBuf },
+    #[error("{}: cannot read the file ({source}); check that it is a readable file", .path.display())]
+    Unreadable { path: PathBuf, source: std::io::Error },
+    #[error("{}: unknown mesh format '{ext}'; dina reads .obj, .ply and .stl files", .path.display())]
+    UnknownFormat { path: PathBuf, ext: String },
+    #[error("{}: not a valid {format} file: {detail}", .path.display())]
+    Parse { path: PathBuf, format: &'static str, detail: String },
+    #[error("{}: {problem}", .path.display())]
+    Invalid { path: PathBuf, problem: MeshProblem },
+}
+
+/// A mesh as loaded, with what was odd about it.
+#[derive(Clone, Debug)]
+pub struct LoadedMesh {
+    pub path: PathBuf,
+    pub mesh: Mesh,
+    pub warnings: Vec<MeshWarning>,
+}
+
+/// Default vertex-merge tolerance, metres: far below any scan resolution, far above f32 noise
+/// in coordinates that were written twice.
+pub const DEFAULT_WELD_TOLERANCE: f64 = 1e-6;
+
+/// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
+/// and zero-area faces dropped (with a warning).
+pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => MeshError::NotFound { path: path.into() },
+        _ => MeshError::Unreadable { path: path.into(), source: e },
+    })?;
+    if !meta.is_file() {
+        return Err(MeshError::Unreadable {
+            path: path.into(),
+            source: std::io::Error::other("it is a directory, not a file"),
+        });
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let (vertices, faces) = match ext.as_str() {
+        "obj" => read_obj(path)?,
+        "ply" => read_ply(path)?,
+        "stl" => read_stl(path)?,
+        _ => return Err(MeshError::UnknownFormat { path: path.into(), ext }),
+    };
+    let invalid = |problem| MeshError::Invalid { path: path.into(), problem };
+    validate::check_indices(&faces, vertices.len()).map_err(invalid)?;
+    let raw = Mesh::new(vertices, faces.iter().map(|f| f.map(|i| i as u32)).collect());
+    validate::check(&raw).map_err(invalid)?;
+    let (welded, collapsed) = raw.welded(weld_tolerance);
+    if welded.triangles.is_empty() {
+        return Err(invalid(MeshProblem::NoFaces { vertices: welded.vertices.len() }));
+    }
+    let (mesh, mut warnings) = validate::clean_and_warn(welded);
+    if collapsed > 0 {
+        match warnings.iter_mut().find(|w| matches!(w, MeshWarning::DegenerateFaces(_))) {
+            Some(MeshWarning::DegenerateFaces(n)) => *n += collapsed,
+            _ => warnings.insert(0, MeshWarning::DegenerateFaces(collapsed)),
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err(invalid(MeshProblem::NoFaces { vertices: mesh.vertices.len() }));
+    }
+    Ok(LoadedMesh { path: path.into(), mesh, warnings })
+}
+
+type RawMesh = (Vec<Point3<f64>>, Vec<[u64; 3]>);
+
+fn parse_error(path: &Path, format: &'static str, detail: impl std::fmt::Display) -> MeshError {
+    MeshError::Parse { path: path.into(), format, detail: detail.to_string() }
+}
+
+fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
+    let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
+    let (models, _materials) = tobj::load_obj(path, &options).map_err(|e| parse_error(path, "OBJ", e))?;
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for model in models {
+        let offset = vertices.len() as u64;
+        vertices.extend(model.mesh.positions.chunks_exact(3).map(|c| Point3::new(c[0], c[1], c[2])));
+        faces.extend(
+            model
+                .mesh
+                .indices
+                .chunks_exact(3)
+                .map(|c| [c[0] as u64 + offset, c[1] as u64 + offset, c[2] as u64 + offset]),
+        );
+    }
+    Ok((vertices, faces))
+}
+
+fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
+    use ply_rs_bw::{parser::Parser, ply::DefaultElement, ply::Property};
+    let mut file = std::fs::File::open(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    let ply = Parser::<DefaultElement>::new().read_ply(&mut file).map_err(|e| parse_error(path, "PLY", e))?;
+    let scalar = |p: &Property| -> Option<f64> {
+        Some(match *p {
+            Property::Float(v) => v as f64,
+            Property::Double(v) => v,
+            Property::Char(v) => v as f64,
+            Property::UChar(v) => v as f64,
+            Property::Short(v) => v as f64,
+            Property::UShort(v) => v as f64,
+            Property::Int(v) => v as f64,
+            Property::UInt(v) => v as f64,
+            _ => return None,
+        })
+    };
+    let list = |p: &Property| -> Option<Vec<i64>> {
+        Some(match p {
+            Property::ListChar(v) => v.iter().map(|&x| x as i64).collect(),
+            Property::ListUChar(v) => v.iter().map(|&x| x as i64).collect(),
+            Property::ListShort(v) => v.iter().map(|&x| x as i64).collect(),
+            Property::ListUShort(v) => v.iter().map(|&x| x as i64).collect(),
+            Property::ListInt(v) => v.iter().map(|&x| x as i64).collect(),
+            Property::ListUInt(v) => v.iter().map(|&x| x as i64).collect(),
+            _ => return None,
+        })
+    };
+    let mut vertices = Vec::new();
+    for (k, v) in ply.payload.get("vertex").map(|v| v.as_slice()).unwrap_or(&[]).iter().enumerate() {
+        let coord = |name: &str| {
+            v.get(name)
+                .and_then(scalar)
+                .ok_or_else(|| parse_error(path, "PLY", format!("vertex {} has no numeric '{name}' property", k + 1)))
+        };
+        vertices.push(Point3::new(coord("x")?, coord("y")?, coord("z")?));
+    }
+    let mut faces = Vec::new();
+    for (k, f) in ply.payload.get("face").map(|v| v.as_slice()).unwrap_or(&[]).iter().enumerate() {
+        let idx = f
+            .get("vertex_indices")
+            .or_else(|| f.get("vertex_index"))
+            .and_then(list)
+            .ok_or_else(|| parse_error(path, "PLY", format!("face {} has no 'vertex_indices' list", k + 1)))?;
+        if let Some(&neg) = idx.iter().find(|&&i| i < 0) {
+            return Err(parse_error(path, "PLY", format!("face {} has a negative vertex index {neg}", k + 1)));
+        }
+        // Polygons are fanned into triangles (PLY allows any vertex count per face).
+        for j in 1..idx.len().saturating_sub(1) {
+            faces.push([idx[0] as u64, idx[j] as u64, idx[j + 1] as u64]);
+        }
+    }
+    Ok((vertices, faces))
+}
+
+fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
+    let mut file = std::fs::File::open(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    let stl = stl_io::read_stl(&mut file).map_err(|e| parse_error(path, "STL", e))?;
+    let vertices = stl.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
+    let faces = stl.faces.iter().map(|f| f.vertices.map(|i| i as u64)).collect();
+    Ok((vertices, faces))
+}

@@ -1,0 +1,173 @@
+//! Checks of a mesh's content: errors (the mesh cannot be used) and warnings (it can, but the
+//! user should know). Pure functions over [`Mesh`]; the loader attaches the file name.
+
+use super::Mesh;
+use std::collections::HashMap;
+
+/// Why a mesh cannot be used.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshProblem {
+    NoFaces { vertices: usize },
+    NonFinite { vertex: usize },
+    IndexOutOfRange { face: usize, index: u64, vertices: usize },
+}
+
+impl std::fmt::Display for MeshProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshProblem::NoFaces { vertices } => write!(
+                f,
+                "the mesh has no faces ({vertices} vertices): dina needs a triangulated surface; export the faces too, not only the points"
+            ),
+            MeshProblem::NonFinite { vertex } => write!(
+                f,
+                "vertex {} (1-based) has a NaN or infinite coordinate; fix or remove it in the file",
+                vertex + 1
+            ),
+            MeshProblem::IndexOutOfRange { face, index, vertices } => write!(
+                f,
+                "face {} (1-based) refers to vertex {} (1-based) but the file has only {vertices} vertices; the file is truncated or corrupt",
+                face + 1,
+                index + 1
+            ),
+        }
+    }
+}
+
+/// Something odd that does not stop the computation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshWarning {
+    BoundaryEdges(usize),
+    NonManifoldEdges(usize),
+    DegenerateFaces(usize),
+    LooksLikeMillimetres { extent: f64 },
+}
+
+impl std::fmt::Display for MeshWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshWarning::BoundaryEdges(n) => write!(f, "{n} boundary edges (the surface has holes); inside tests near them are less reliable"),
+            MeshWarning::NonManifoldEdges(n) => write!(f, "{n} non-manifold edges (shared by more than two faces)"),
+            MeshWarning::DegenerateFaces(n) => write!(f, "{n} degenerate faces (repeated or collinear corners) were dropped"),
+            MeshWarning::LooksLikeMillimetres { extent } => write!(
+                f,
+                "the mesh is {extent:.1} units across: dina works in metres and this looks like millimetres; scale it by 0.001 with a transform"
+            ),
+        }
+    }
+}
+
+/// Raw indices are checked before they become `u32` triangles.
+pub fn check_indices(faces: &[[u64; 3]], vertices: usize) -> Result<(), MeshProblem> {
+    for (face, tri) in faces.iter().enumerate() {
+        if let Some(&index) = tri.iter().find(|&&i| i >= vertices as u64) {
+            return Err(MeshProblem::IndexOutOfRange { face, index, vertices });
+        }
+    }
+    Ok(())
+}
+
+/// Errors that make the mesh unusable.
+pub fn check(mesh: &Mesh) -> Result<(), MeshProblem> {
+    if let Some(vertex) = mesh.vertices.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
+        return Err(MeshProblem::NonFinite { vertex });
+    }
+    if mesh.triangles.is_empty() {
+        return Err(MeshProblem::NoFaces { vertices: mesh.vertices.len() });
+    }
+    Ok(())
+}
+
+/// Drops zero-area faces (they carry no surface) and reports what the mesh looks like.
+pub fn clean_and_warn(mesh: Mesh) -> (Mesh, Vec<MeshWarning>) {
+    let mut warnings = Vec::new();
+    let (lo, hi) = mesh.bounds().unwrap_or_default();
+    let extent = (hi - lo).max();
+    // Relative to the size of the mesh, so that the test means the same in any unit.
+    let area_eps = 1e-14 * extent * extent;
+    let before = mesh.triangles.len();
+    let triangles: Vec<[u32; 3]> =
+        (0..mesh.triangles.len()).filter(|&t| mesh.triangle_area(t) > area_eps).map(|t| mesh.triangles[t]).collect();
+    let degenerate = before - triangles.len();
+    let mesh = Mesh { vertices: mesh.vertices, triangles };
+    if degenerate > 0 {
+        warnings.push(MeshWarning::DegenerateFaces(degenerate));
+    }
+    let (boundary, non_manifold) = edge_counts(&mesh);
+    if boundary > 0 {
+        warnings.push(MeshWarning::BoundaryEdges(boundary));
+    }
+    if non_manifold > 0 {
+        warnings.push(MeshWarning::NonManifoldEdges(non_manifold));
+    }
+    // A hand or a household object is under 3 m across; in millimetres it is tens to hundreds.
+    if extent > 5.0 {
+        warnings.push(MeshWarning::LooksLikeMillimetres { extent });
+    }
+    (mesh, warnings)
+}
+
+/// (boundary edges, non-manifold edges): undirected edges used by one face, and by more than two.
+pub fn edge_counts(mesh: &Mesh) -> (usize, usize) {
+    let mut count: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
+    for &[a, b, c] in &mesh.triangles {
+        for (u, v) in [(a, b), (b, c), (c, a)] {
+            *count.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+        }
+    }
+    let boundary = count.values().filter(|&&n| n == 1).count();
+    let non_manifold = count.values().filter(|&&n| n > 2).count();
+    (boundary, non_manifold)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    fn tetra() -> Mesh {
+        Mesh::new(
+            vec![Point3::new(0., 0., 0.), Point3::new(1., 0., 0.), Point3::new(0., 1., 0.), Point3::new(0., 0., 1.)],
+            vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]],
+        )
+    }
+
+    #[test]
+    fn closed_mesh_has_no_warnings() {
+        let (_, w) = clean_and_warn(tetra());
+        assert!(w.is_empty(), "{w:?}");
+    }
+
+    #[test]
+    fn open_and_degenerate_and_big_meshes_warn() {
+        let mut m = tetra();
+        m.triangles.pop();
+        m.triangles.push([0, 1, 1]);
+        let (m2, w) = clean_and_warn(m);
+        assert_eq!(m2.triangles.len(), 3);
+        assert!(w.contains(&MeshWarning::DegenerateFaces(1)));
+        assert!(w.contains(&MeshWarning::BoundaryEdges(3)));
+        let big = tetra().transformed(&nalgebra::Matrix4::new_scaling(100.0));
+        assert!(clean_and_warn(big).1.iter().any(|w| matches!(w, MeshWarning::LooksLikeMillimetres { .. })));
+    }
+
+    #[test]
+    fn non_manifold_edge_is_counted() {
+        let mut m = tetra();
+        m.vertices.push(Point3::new(1., 1., -1.));
+        m.triangles.push([0, 1, 4]);
+        assert_eq!(edge_counts(&m).1, 1);
+    }
+
+    #[test]
+    fn errors() {
+        let mut m = tetra();
+        m.vertices[2].y = f64::NAN;
+        assert_eq!(check(&m), Err(MeshProblem::NonFinite { vertex: 2 }));
+        assert_eq!(check(&Mesh::new(tetra().vertices, vec![])), Err(MeshProblem::NoFaces { vertices: 4 }));
+        assert_eq!(
+            check_indices(&[[0, 1, 7]], 4),
+            Err(MeshProblem::IndexOutOfRange { face: 0, index: 7, vertices: 4 })
+        );
+    }
+}

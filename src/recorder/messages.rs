@@ -1,0 +1,44 @@
+//! What the computation can ask the recorder to show: plain data, no Rerun types.
+
+use crate::colormap::ColorScale;
+
+/// When the following messages happen.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Clock {
+    /// Timeless: shown at every time (inputs, the demo).
+    Static,
+    /// A point on one or more sequence timelines, e.g. `[("step", 12), ("iteration", 3)]`.
+    At(Vec<(&'static str, i64)>),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    Info,
+    Warn,
+    Error,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Message {
+    /// Sets the clock for the messages that follow.
+    Clock(Clock),
+    /// A triangle mesh with one colour or per-vertex colours.
+    Mesh {
+        entity: String,
+        vertices: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+        color: [u8; 4],
+        vertex_colors: Option<Vec<[u8; 3]>>,
+    },
+    /// Points with one colour each (or one for all when `colors` has a single entry).
+    Points { entity: String, positions: Vec<[f32; 3]>, colors: Vec<[u8; 3]>, radius: f32 },
+    /// A colour legend: a bar of swatches with labelled ends, placed at `origin` and running
+    /// `length` along +z.
+    Legend { entity: String, scale: ColorScale, origin: [f32; 3], length: f32 },
+    /// A markdown document (summaries, legends in words).
+    Document { entity: String, markdown: String },
+    /// A line in the text log.
+    Event { entity: String, level: Level, text: String },
+    /// One sample of a time series.
+    Scalar { entity: String, value: f64 },
+}

@@ -1,0 +1,14 @@
+//! The recorder: the only code that talks to Rerun.
+//!
+//! Computation sends plain [`Message`]s over a bounded crossbeam channel; a recorder thread owns
+//! the `RecordingStream` and turns them into Rerun archetypes. When the channel is full the sender
+//! waits (lossless back-pressure), so a recording never silently drops a step. The recording is
+//! flushed and closed when the [`Recorder`] is finished or dropped, on success, error or unwind,
+//! so the `.rrd` file is always complete and valid.
+
+pub mod messages;
+pub mod scene;
+mod thread;
+
+pub use messages::{Clock, Level, Message};
+pub use thread::{Recorder, RecorderError, RecordingSummary, Sink};

@@ -1,0 +1,162 @@
+//! The `dina` binary: bad input gives a clear message and a non-zero exit, never a panic; the
+//! embedded default runs; the export holds what it says; results do not depend on thread count.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dina(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dina-test-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+fn write_bytes(dir: &Path, name: &str, bytes: &[u8]) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p.display().to_string()
+}
+
+/// A binary STL (80-byte header, count, then normal + 3 corners + attribute per triangle).
+fn binary_stl(triangles: &[[[f32; 3]; 3]]) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend((triangles.len() as u32).to_le_bytes());
+    for t in triangles {
+        for _ in 0..3 {
+            b.extend(0f32.to_le_bytes());
+        }
+        for v in t {
+            for c in v {
+                b.extend(c.to_le_bytes());
+            }
+        }
+        b.extend([0u8, 0u8]);
+    }
+    b
+}
+
+const GOOD_OBJ: &str = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+
+/// Runs dina on a bad anchor file and checks the failure: exit code, file named, reason given.
+fn assert_fails(args: &[&str], expect: &[&str]) {
+    let out = dina(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {args:?}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    for e in expect {
+        assert!(err.contains(e), "stderr should mention {e:?}: {err}");
+    }
+}
+
+#[test]
+fn bad_meshes_give_clear_errors() {
+    let d = scratch("bad");
+    let good = write(&d, "good.obj", GOOD_OBJ);
+    let cases: Vec<(String, Vec<&str>)> = vec![
+        (d.join("missing.obj").display().to_string(), vec!["missing.obj", "no such file"]),
+        (write(&d, "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"), vec!["points.obj", "no faces"]),
+        (write(&d, "nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"), vec!["nan.obj", "vertex 2", "NaN or infinite"]),
+        (write(&d, "inf.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n"), vec!["inf.ply", "PLY", "Line 11"]),
+        (write_bytes(&d, "inf.stl", &binary_stl(&[[[0.0, 0.0, 0.0], [f32::INFINITY, 0.0, 0.0], [0.0, 1.0, 0.0]]])), vec!["inf.stl", "NaN or infinite"]),
+        (write(&d, "range.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"), vec!["range.ply", "vertex 8", "only 3 vertices"]),
+        (write(&d, "range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), vec!["range.obj"]),
+        (write(&d, "garbage.stl", "this is not an stl file at all"), vec!["garbage.stl", "STL"]),
+        (write(&d, "mesh.xyz", "1 2 3"), vec!["mesh.xyz", "unknown mesh format"]),
+        (d.display().to_string(), vec!["directory"]),
+    ];
+    for (bad, expect) in &cases {
+        assert_fails(&["itf", "--anchor", bad, "--source", &good], expect);
+    }
+    // Only one of the two meshes.
+    assert_fails(&["itf", "--anchor", &good], &["both --anchor and --source"]);
+    // Bad transforms and settings.
+    assert_fails(&["itf", "--anchor-transform", "1 2 3"], &["--anchor-transform", "16 numbers"]);
+    assert_fails(
+        &["itf", "--source-transform", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 2 1"],
+        &["--source-transform", "last row"],
+    );
+    assert_fails(&["itf", "--samples", "0"], &["--samples"]);
+    // An unwritable recording path is reported before any work.
+    assert_fails(&["itf", "--record", "/nonexistent-dir/x.rrd"], &["/nonexistent-dir/x.rrd", "cannot write"]);
+}
+
+#[test]
+fn warnings_for_open_and_millimetre_meshes() {
+    let d = scratch("warn");
+    let open = write(&d, "open.obj", "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 2 3 4\n");
+    let good = write(&d, "good.obj", GOOD_OBJ);
+    let out = dina(&["itf", "--anchor", &open, "--source", &good, "--samples", "300"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("open.obj") && err.contains("boundary edges"), "{err}");
+    assert!(err.contains("millimetres"), "{err}");
+}
+
+#[test]
+fn default_run_exports_consistent_json_on_any_thread_count() {
+    let d = scratch("export");
+    let run = |threads: &str, name: &str| -> serde_json::Value {
+        let path = d.join(name);
+        let out = dina(&[
+            "--threads",
+            threads,
+            "itf",
+            "--samples",
+            "1500",
+            "--seed",
+            "4",
+            "--export",
+            path.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("ITF:") && text.contains("IBS:"), "{text}");
+        serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+    };
+    let one = run("1", "one.json");
+    let two = run("2", "two.json");
+    assert_eq!(one, two, "the same seed gives the same result on 1 and 2 threads");
+    for key in ["anchor_samples", "source_samples", "shell", "itf", "itf_distance"] {
+        assert!(one[key].as_array().is_some_and(|a| !a.is_empty()), "{key}");
+    }
+    assert_eq!(one["anchor_samples"].as_array().unwrap().len(), 1500);
+    assert_eq!(one["shell"].as_array().unwrap().len(), 300);
+    let ibs = &one["ibs"];
+    let (tris, pairs) = (ibs["triangles"].as_array().unwrap(), ibs["pairs"].as_array().unwrap());
+    assert_eq!(tris.len(), pairs.len());
+    // The ITF is exactly the set of anchor samples named by the IBS pairs.
+    let mut from_pairs: Vec<u64> = pairs.iter().map(|p| p[0].as_u64().unwrap()).collect();
+    from_pairs.sort();
+    from_pairs.dedup();
+    let itf: Vec<u64> = one["itf"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(itf, from_pairs);
+    assert_eq!(one["itf_distance"].as_array().unwrap().len(), itf.len());
+    let other_seed = {
+        let path = d.join("seed5.json");
+        assert!(dina(&["itf", "--samples", "1500", "--seed", "5", "--export", path.to_str().unwrap()])
+            .status
+            .success());
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(path).unwrap()).unwrap()
+    };
+    assert_ne!(one["anchor_samples"], other_seed["anchor_samples"]);
+}
+
+#[test]
+fn recording_is_written() {
+    let d = scratch("rec");
+    let path = d.join("itf.rrd");
+    let out = dina(&["itf", "--samples", "800", "--record", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.len() > 10_000, "recording has content ({} bytes)", bytes.len());
+    assert_eq!(&bytes[..4], b"RRF2", "an rrd file");
+}
