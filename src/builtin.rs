@@ -68,8 +68,13 @@ pub fn sphere(radius: f64, rings: usize, segments: usize) -> Mesh {
 
 /// Closed cylinder along +z from z = 0 to `length`, with flat caps.
 pub fn cylinder(radius: f64, length: f64, segments: usize) -> Mesh {
+    frustum(radius, radius, length, segments)
+}
+
+/// Closed truncated cone along +z: radius `r0` at z = 0, `r1` at z = `length`, flat caps.
+pub fn frustum(r0: f64, r1: f64, length: f64, segments: usize) -> Mesh {
     let mut mesh = Mesh::default();
-    for z in [0.0, length] {
+    for (z, radius) in [(0.0, r0), (length, r1)] {
         for j in 0..segments {
             let phi = TAU * j as f64 / segments as f64;
             mesh.vertices.push(Point3::new(radius * phi.cos(), radius * phi.sin(), z));
@@ -159,10 +164,76 @@ pub fn ring_on_peg_pose() -> Matrix4<f64> {
     frame_z_to(&dir, &center)
 }
 
-/// The default demo scene: (anchor, source) in world coordinates.
+/// The ITF demo scene: (anchor, source) in world coordinates.
 pub fn default_scene() -> (Mesh, Mesh) {
     (peg_rack(), ring().transformed(&ring_on_peg_pose()))
 }
+
+/// A mug in its own frame: a closed body widening towards the top (axis +z, base at z = 0) and a
+/// handle, a torus in the xz-plane above mid-height whose inner half is buried in the body (two
+/// closed, overlapping parts). The taper and the raised handle leave it no rotational symmetry
+/// (only a mirror one, which no rigid motion realises), so a rigid pose against it is unique.
+pub fn mug(shape: &MugShape) -> Mesh {
+    let body = frustum(0.8 * shape.radius, shape.radius, shape.height, 48);
+    let handle = torus(shape.handle_major, shape.handle_minor, 40, 14).transformed(&mug_handle_frame(shape));
+    merge(&[body, handle])
+}
+
+/// Dimensions of a built-in mug (metres).
+#[derive(Clone, Copy, Debug)]
+pub struct MugShape {
+    pub radius: f64,
+    pub height: f64,
+    pub handle_major: f64,
+    pub handle_minor: f64,
+}
+
+/// The demo mug: 8 cm across, 9 cm tall, a 2 cm handle.
+pub const MUG: MugShape = MugShape { radius: 0.04, height: 0.09, handle_major: 0.02, handle_minor: 0.005 };
+/// A different mug for analogies: slimmer, taller, with a bigger handle.
+pub const TALL_MUG: MugShape = MugShape { radius: 0.032, height: 0.12, handle_major: 0.025, handle_minor: 0.006 };
+
+/// The handle torus sits on the body's +x side, 60 % of the way up, its axis along y.
+fn mug_handle_frame(shape: &MugShape) -> Matrix4<f64> {
+    frame_z_to(&Vector3::y(), &mug_handle_center(shape))
+}
+
+fn mug_handle_center(shape: &MugShape) -> Point3<f64> {
+    Point3::new(shape.radius + 0.5 * shape.handle_major, 0.0, 0.6 * shape.height)
+}
+
+/// Where the mug hangs by its handle on the rack's peg: the peg through the handle along the
+/// handle's axis, the body below, the handle's inner edge resting on the peg with a 1 mm gap.
+pub fn mug_on_peg_pose(shape: &MugShape) -> Matrix4<f64> {
+    let dir = Vector3::new(PEG_TILT.cos(), 0.0, PEG_TILT.sin());
+    let up = Vector3::new(-PEG_TILT.sin(), 0.0, PEG_TILT.cos());
+    // Mug frame -> world: +x (body to handle) goes up, the handle's axis +y along the peg.
+    let (x, y) = (up, dir);
+    let z = x.cross(&y);
+    let rot = nalgebra::Matrix3::from_columns(&[x, y, z]);
+    let handle_center = mug_handle_center(shape);
+    // In the mug frame the peg's axis runs along +y through this point.
+    let on_axis_local = handle_center + Vector3::x() * (shape.handle_major - shape.handle_minor - PEG_RADIUS - 0.001);
+    let on_axis_world = Point3::new(-0.005, 0.0, 0.0) + dir * 0.08;
+    let t = on_axis_world.coords - rot * on_axis_local.coords;
+    let mut m = rot.to_homogeneous();
+    m.fixed_view_mut::<3, 1>(0, 3).copy_from(&t);
+    m
+}
+
+/// A built-in mesh by name (`builtin:NAME` in demo files).
+pub fn by_name(name: &str) -> Option<Mesh> {
+    Some(match name {
+        "rack" => peg_rack(),
+        "ring" => ring(),
+        "mug" => mug(&MUG),
+        "tall_mug" => mug(&TALL_MUG),
+        _ => return None,
+    })
+}
+
+/// The names [`by_name`] knows.
+pub const NAMES: [&str; 4] = ["rack", "ring", "mug", "tall_mug"];
 
 #[cfg(test)]
 mod tests {
@@ -192,6 +263,19 @@ mod tests {
                 .sum();
             assert!(vol > 0.0, "solid {k} faces outwards");
         }
+    }
+
+    #[test]
+    fn mug_hangs_on_the_peg_without_touching() {
+        let rack = peg_rack();
+        let q = crate::distance::SurfaceDistance::new(&rack);
+        let hung = mug(&MUG).transformed(&mug_on_peg_pose(&MUG));
+        let gap = hung.vertices.iter().map(|p| q.distance(p)).fold(f64::INFINITY, f64::min);
+        assert!(gap > 0.0005 && gap < 0.003, "gap {gap}");
+        // Nothing of the rack is inside the mug and the other way round.
+        let m = crate::distance::SurfaceDistance::new(&hung);
+        assert!(!rack.vertices.iter().any(|p| m.contains(p)));
+        assert!(!hung.vertices.iter().any(|p| q.contains(p)));
     }
 
     #[test]

@@ -1,4 +1,11 @@
-//! Point-to-surface distance, d(p, O) = min over q in O of |p - q| (paper section 3.1).
+//! Point-to-surface distance, d(p, O) = min over q in O of |p - q| (paper section 3.1), and
+//! the inside test that L_PEN needs.
+//!
+//! Inside test: the sign of (p - c) . n, where c is the closest surface point and n the
+//! angle-weighted pseudo-normal of the feature (face, edge or vertex) c lies on (Baerentzen and
+//! Aanaes 2005). It is exact for closed manifold meshes and, unlike ray parity, degrades only
+//! near the defects of a real scan (a few non-manifold edges, small holes) instead of flipping
+//! whole regions; it costs one closest-point query, which L_PEN needs anyway for the depth.
 //!
 //! parry3d's BVH (f32, glam) finds the nearest triangle; the distance and closest point are then
 //! recomputed on that triangle in f64, so results carry no f32 rounding. Coordinates are shifted
@@ -26,6 +33,65 @@ pub struct SurfaceDistance {
     mesh: Mesh,
     origin: Vector3<f64>,
     bvh: TriMesh,
+    normals: PseudoNormals,
+}
+
+/// The closest point, whether the query point is inside, and the outward (pseudo-)normal there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignedClosest {
+    pub closest: Closest,
+    pub inside: bool,
+    pub normal: Vector3<f64>,
+}
+
+/// Unit face normals, and angle-weighted pseudo-normals of vertices and edges.
+struct PseudoNormals {
+    face: Vec<Vector3<f64>>,
+    vertex: Vec<Vector3<f64>>,
+    edge: std::collections::HashMap<(u32, u32), Vector3<f64>>,
+}
+
+impl PseudoNormals {
+    fn new(mesh: &Mesh) -> Self {
+        let mut face = Vec::with_capacity(mesh.triangles.len());
+        let mut vertex = vec![Vector3::zeros(); mesh.vertices.len()];
+        let mut edge: std::collections::HashMap<(u32, u32), Vector3<f64>> = Default::default();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let [a, b, c] = mesh.corners(t);
+            let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::zeros);
+            face.push(n);
+            let p = [a, b, c];
+            for k in 0..3 {
+                // Angle of the triangle at corner k weights its normal at that vertex.
+                let (u, w) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
+                let angle = u.angle(&w);
+                if angle.is_finite() {
+                    vertex[tri[k] as usize] += angle * n;
+                }
+                let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                *edge.entry((i.min(j), i.max(j))).or_insert_with(Vector3::zeros) += n;
+            }
+        }
+        let unit = |v: &mut Vector3<f64>| *v = v.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
+        vertex.iter_mut().for_each(unit);
+        edge.values_mut().for_each(unit);
+        Self { face, vertex, edge }
+    }
+
+    /// The pseudo-normal of the feature that barycentric coordinates `bary` on triangle `tri` lie
+    /// on: a vertex (two zero coordinates), an edge (one zero) or the face.
+    fn at(&self, tri: [u32; 3], t: u32, bary: [f64; 3]) -> Vector3<f64> {
+        let zeros = bary.iter().filter(|&&w| w == 0.0).count();
+        match zeros {
+            2 => self.vertex[tri[bary.iter().position(|&w| w != 0.0).unwrap_or(0)] as usize],
+            1 => {
+                let z = bary.iter().position(|&w| w == 0.0).unwrap_or(0);
+                let (i, j) = (tri[(z + 1) % 3], tri[(z + 2) % 3]);
+                self.edge.get(&(i.min(j), i.max(j))).copied().unwrap_or(self.face[t as usize])
+            }
+            _ => self.face[t as usize],
+        }
+    }
 }
 
 impl SurfaceDistance {
@@ -35,7 +101,7 @@ impl SurfaceDistance {
         let origin = (lo.coords + hi.coords) * 0.5;
         let vertices = mesh.vertices.iter().map(|p| to_parry(&(p.coords - origin))).collect();
         let bvh = TriMesh::new(vertices, mesh.triangles.clone()).expect("a mesh with at least one triangle");
-        Self { mesh: mesh.clone(), origin, bvh }
+        Self { mesh: mesh.clone(), origin, bvh, normals: PseudoNormals::new(mesh) }
     }
 
     pub fn mesh(&self) -> &Mesh {
@@ -54,6 +120,44 @@ impl SurfaceDistance {
     pub fn distance(&self, p: &Point3<f64>) -> f64 {
         self.closest(p).distance
     }
+
+    /// Nearest surface point to `p`, searching only as far as triangle `hint` (the answer of a
+    /// previous, nearby query): inside an optimisation the points move little between
+    /// iterations, so the BVH prunes almost everything.
+    pub fn closest_near(&self, p: &Point3<f64>, hint: u32) -> Closest {
+        let Some(tri) = self.mesh.triangles.get(hint as usize) else { return self.closest(p) };
+        let [a, b, c] = tri.map(|i| self.mesh.vertices[i as usize]);
+        let (point, barycentric) = closest_point_on_triangle(p, &a, &b, &c);
+        let bound = (p - point).norm();
+        let local = to_parry(&(p.coords - self.origin));
+        // Slack for the f32 BVH, so that the hint itself is always within reach.
+        let reach = (bound * (1.0 + 1e-5) + 1e-6) as f32;
+        match self.bvh.project_local_point_and_get_location_with_max_dist(local, false, reach) {
+            Some((_, (t, _))) if t != hint => {
+                let [a, b, c] = self.mesh.corners(t as usize);
+                let (q, bary) = closest_point_on_triangle(p, &a, &b, &c);
+                let d = (p - q).norm();
+                if d < bound {
+                    return Closest { point: q, distance: d, triangle: t, barycentric: bary };
+                }
+                Closest { point, distance: bound, triangle: hint, barycentric }
+            }
+            _ => Closest { point, distance: bound, triangle: hint, barycentric },
+        }
+    }
+
+    /// Adds the inside test and outward normal to a closest point.
+    pub fn signed(&self, p: &Point3<f64>, closest: Closest) -> SignedClosest {
+        let tri = self.mesh.triangles[closest.triangle as usize];
+        let normal = self.normals.at(tri, closest.triangle, closest.barycentric);
+        let inside = (p - closest.point).dot(&normal) < 0.0;
+        SignedClosest { closest, inside, normal }
+    }
+
+    /// Whether `p` is inside the surface (pseudo-normal test).
+    pub fn contains(&self, p: &Point3<f64>) -> bool {
+        self.signed(p, self.closest(p)).inside
+    }
 }
 
 fn to_parry(v: &Vector3<f64>) -> PVec {
@@ -64,6 +168,25 @@ fn to_parry(v: &Vector3<f64>) -> PVec {
 mod tests {
     use super::*;
     use crate::geometry::point_triangle::point_triangle_distance;
+
+    #[test]
+    fn inside_test_on_a_sphere_and_warm_start() {
+        let m = crate::builtin::sphere(1.0, 24, 48);
+        let q = SurfaceDistance::new(&m);
+        let mut hint = 0;
+        for k in 0..400 {
+            let t = k as f64 * 0.618;
+            let r = 0.2 + 1.6 * ((k * 37 % 100) as f64 / 100.0);
+            let p = Point3::new(r * t.cos() * (0.7 * t).sin(), r * t.sin() * (0.7 * t).sin(), r * (0.7 * t).cos());
+            let exact = q.closest(&p);
+            let warm = q.closest_near(&p, hint);
+            assert!((exact.distance - warm.distance).abs() < 1e-12, "warm start finds the same distance");
+            hint = warm.triangle;
+            if (r - 1.0).abs() > 0.02 {
+                assert_eq!(q.contains(&p), r < 1.0, "r = {r}");
+            }
+        }
+    }
 
     #[test]
     fn matches_brute_force_on_an_offset_mesh() {

@@ -7,12 +7,16 @@
 //! [`colormap`] are small pure helpers; [`builtin`] makes the objects of the embedded demo.
 //! Names follow the paper: IBS, ITF, O_a (anchor), O_s (source), O_t (target).
 
+pub mod analogy;
 pub mod builtin;
 pub mod colormap;
+pub mod demo;
 pub mod distance;
 pub mod export;
 pub mod geometry;
 pub mod interface;
 pub mod mesh;
+pub mod objective;
+pub mod optimise;
 pub mod recorder;
 pub mod sampling;

@@ -8,7 +8,7 @@ use dina::distance::SurfaceDistance;
 use dina::export::interface_json;
 use dina::interface::{ibs_clearance, Interaction, InterfaceSettings};
 use dina::mesh::{load::DEFAULT_WELD_TOLERANCE, Mesh};
-use dina::recorder::{scene, Recorder, Sink};
+use dina::recorder::{scene, Layout, Recorder, Sink};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -112,7 +112,11 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     };
     let load_time = t_load.elapsed();
     // Open the recording before computing, so an unwritable path fails fast.
-    let recorder = args.record.as_ref().map(|p| Recorder::start(&Sink::File(p.clone()), "dina")).transpose()?;
+    let recorder = args
+        .record
+        .as_ref()
+        .map(|p| Recorder::start(&[Sink::File(p.clone())], "dina", Layout::Interface))
+        .transpose()?;
 
     let interaction = Interaction::compute(&anchor, &source, &settings)?;
     let summary = summary_text(&names, &anchor, &source, &interaction, load_time);

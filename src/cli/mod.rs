@@ -2,6 +2,7 @@
 
 mod inputs;
 mod itf;
+mod run;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +23,8 @@ enum Command {
     Itf(itf::ItfArgs),
     /// The built-in demo: `dina itf` on built-in objects, recorded to dina-demo.rrd by default.
     Demo(itf::DemoArgs),
+    /// RINA: the anchor's rigid pose on a target that reproduces the demo's ITF distances.
+    Run(run::RunArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -32,5 +35,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Itf(args) => itf::run(args),
         Command::Demo(args) => itf::run(args.into_itf()),
+        Command::Run(args) => run::run(args),
     }
 }

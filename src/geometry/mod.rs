@@ -2,6 +2,7 @@
 
 pub mod delaunay;
 pub mod point_triangle;
+pub mod pose;
 pub mod transform;
 pub mod weld;
 

@@ -11,6 +11,15 @@ pub enum Clock {
     At(Vec<(&'static str, i64)>),
 }
 
+/// Which viewer layout a recording opens with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// `dina itf`: the interface in 3D beside the summary.
+    Interface,
+    /// `dina run`: the demo beside the analogy, the losses and the event log.
+    Analogy,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
     Info,
@@ -41,4 +50,10 @@ pub enum Message {
     Event { entity: String, level: Level, text: String },
     /// One sample of a time series.
     Scalar { entity: String, value: f64 },
+    /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
+    /// `rotation` given row by row.
+    Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },
+    /// Messages logged together, in order, with nothing from other senders in between (so a
+    /// batch that starts with a [`Message::Clock`] keeps its own time).
+    Batch(Vec<Message>),
 }

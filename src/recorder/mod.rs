@@ -10,5 +10,5 @@ pub mod messages;
 pub mod scene;
 mod thread;
 
-pub use messages::{Clock, Level, Message};
+pub use messages::{Clock, Layout, Level, Message};
 pub use thread::{Recorder, RecorderError, RecordingSummary, Sink};

@@ -11,6 +11,7 @@ use crate::colormap::ColorScale;
 use crate::geometry::{bounding_box, Point3};
 use crate::interface::Interaction;
 use crate::mesh::Mesh;
+use crate::optimise::rina::Snapshot;
 
 pub const ANCHOR_COLOR: [u8; 4] = [150, 165, 190, 255];
 pub const SOURCE_COLOR: [u8; 4] = [225, 160, 90, 255];
@@ -101,4 +102,133 @@ fn legend_text(scales: &[&ColorScale]) -> String {
         s += &format!("- **{}**: {:.2} to {:.2} {}\n", scale.title, scale.min, scale.max, scale.unit);
     }
     s
+}
+
+/// Fixed colour scale of the ITF errors |d(p, O_s) - d(T p, O_t)| during the optimisation, so
+/// colours mean the same at every step.
+pub const ITF_ERROR_SCALE_MM: f64 = 10.0;
+
+fn rows(m: &nalgebra::Matrix3<f64>) -> [[f32; 3]; 3] {
+    [0, 1, 2].map(|r| [0, 1, 2].map(|c| m[(r, c)] as f32))
+}
+
+/// How the rigid phase is shown. Entities: `demo/*` (the demo, timeless: anchor, source, ITF
+/// coloured by its distance to the source, IBS), `world/target`, `world/anchor` (its mesh once,
+/// then its pose every step), `world/itf` (ITF points coloured by error), `world/ibs` (the IBS
+/// of the current interaction), `loss/restart_K/{L_ITF,L_PEN,total}`, `log` (events).
+/// Timelines: `step` runs through all restarts (restart K owns steps K * iterations ..), and
+/// `iteration` restarts at 0 with each restart.
+#[derive(Clone)]
+pub struct RinaView {
+    pub itf_points: Vec<Point3<f64>>,
+    pub itf_demo: Vec<f64>,
+    pub steps_per_restart: usize,
+    pub radius: f32,
+}
+
+impl RinaView {
+    pub fn step(&self, restart: usize, iteration: usize) -> i64 {
+        (restart * self.steps_per_restart + iteration) as i64
+    }
+
+    fn clock(&self, restart: usize, iteration: usize) -> Message {
+        Message::Clock(Clock::At(vec![("step", self.step(restart, iteration)), ("iteration", iteration as i64)]))
+    }
+
+    /// Timeless context: the demo and the target, the anchor's mesh, legends.
+    pub fn setup_messages(&self, anchor: &Mesh, source: &Mesh, target: &Mesh, demo: &Interaction) -> Vec<Message> {
+        let mm: Vec<f64> = demo.itf.distance.iter().map(|d| d * 1000.0).collect();
+        let demo_scale = ColorScale::for_values("demo ITF distance", "mm", &mm, 1.0);
+        let error_scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
+        let (lo, hi) = bounding_box(anchor.vertices.iter().chain(&source.vertices)).unwrap_or_default();
+        let size = (hi - lo).norm() as f32;
+        let (tlo, thi) = bounding_box(&target.vertices).unwrap_or_default();
+        let tsize = (thi - tlo).norm() as f32;
+        vec![
+            Message::Clock(Clock::Static),
+            mesh_message("demo/anchor", anchor, ANCHOR_COLOR),
+            mesh_message("demo/source", source, SOURCE_COLOR),
+            Message::Points {
+                entity: "demo/itf".into(),
+                positions: f32s(&demo.itf.points),
+                colors: mm.iter().map(|&d| demo_scale.color(d)).collect(),
+                radius: self.radius,
+            },
+            Message::Legend {
+                entity: "demo/legend".into(),
+                scale: demo_scale,
+                origin: [hi.x as f32 + 0.1 * size, lo.y as f32, lo.z as f32],
+                length: 0.5 * size,
+            },
+            mesh_message("world/target", target, SOURCE_COLOR),
+            mesh_message("world/anchor", anchor, ANCHOR_COLOR),
+            Message::Legend {
+                entity: "world/legend".into(),
+                scale: error_scale,
+                origin: [thi.x as f32 + 0.3 * tsize, tlo.y as f32, tlo.z as f32],
+                length: 0.5 * tsize,
+            },
+        ]
+    }
+
+    /// One optimiser iteration: the anchor's pose, the ITF errors, the loss terms.
+    pub fn iteration(&self, s: &Snapshot) -> Message {
+        let scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
+        let positions: Vec<Point3<f64>> = self.itf_points.iter().map(|p| s.pose.apply(p)).collect();
+        let colors =
+            s.itf_distance.iter().zip(&self.itf_demo).map(|(d, d0)| scale.color((d - d0).abs() * 1000.0)).collect();
+        let m = s.pose.matrix();
+        let rotation = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let prefix = format!("loss/restart_{}", s.restart);
+        Message::Batch(vec![
+            self.clock(s.restart, s.iteration),
+            Message::Transform {
+                entity: "world/anchor".into(),
+                rotation: rows(&rotation),
+                translation: [m[(0, 3)] as f32, m[(1, 3)] as f32, m[(2, 3)] as f32],
+            },
+            Message::Points { entity: "world/itf".into(), positions: f32s(&positions), colors, radius: self.radius },
+            Message::Scalar { entity: format!("{prefix}/L_ITF"), value: s.terms.itf },
+            Message::Scalar { entity: format!("{prefix}/L_PEN"), value: s.terms.pen },
+            Message::Scalar { entity: format!("{prefix}/total"), value: s.terms.total },
+        ])
+    }
+
+    /// The IBS of the interaction at one iteration, coloured by the distance of each vertex to
+    /// its generating samples (equal, by definition, for the anchor's and the target's). Only
+    /// the part within `clip` (metres) of the objects is shown: the rest runs out to the
+    /// bounding shell and would hide the objects.
+    pub fn ibs(
+        &self,
+        restart: usize,
+        iteration: usize,
+        ibs: &crate::interface::Ibs,
+        anchor_samples: &[Point3<f64>],
+        clip: f64,
+    ) -> Message {
+        let mut dist = vec![0.0; ibs.vertices.len()];
+        for (t, tri) in ibs.triangles.iter().enumerate() {
+            let a = anchor_samples[ibs.pairs[t][0] as usize];
+            for &v in tri {
+                dist[v as usize] = (ibs.vertices[v as usize] - a).norm();
+            }
+        }
+        let triangles: Vec<[u32; 3]> =
+            ibs.triangles.iter().filter(|t| t.iter().all(|&v| dist[v as usize] <= clip)).copied().collect();
+        let scale = ColorScale::new("IBS distance", "mm", 0.0, clip * 1000.0);
+        Message::Batch(vec![
+            self.clock(restart, iteration),
+            Message::Mesh {
+                entity: "world/ibs".into(),
+                vertices: f32s(&ibs.vertices),
+                triangles,
+                color: [255, 255, 255, 255],
+                vertex_colors: Some(dist.iter().map(|&d| scale.color(d * 1000.0)).collect()),
+            },
+        ])
+    }
+
+    pub fn event(&self, restart: usize, iteration: usize, level: super::Level, text: String) -> Message {
+        Message::Batch(vec![self.clock(restart, iteration), Message::Event { entity: "log".into(), level, text }])
+    }
 }

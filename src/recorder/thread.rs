@@ -1,6 +1,6 @@
 //! The recorder thread and its handle.
 
-use super::messages::{Clock, Level, Message};
+use super::messages::{Clock, Layout, Level, Message};
 use crossbeam::channel::{bounded, Receiver, Sender};
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
@@ -8,7 +8,10 @@ use std::thread::JoinHandle;
 /// Where a recording goes.
 #[derive(Clone, Debug)]
 pub enum Sink {
+    /// An `.rrd` file.
     File(PathBuf),
+    /// A Rerun viewer spawned from PATH, streamed to live.
+    Viewer,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +22,8 @@ pub enum RecorderError {
     Logging(String),
     #[error("the recorder thread stopped unexpectedly")]
     Crashed,
+    #[error("--spawn: {0}")]
+    NoViewer(String),
 }
 
 /// What the recorder did.
@@ -40,15 +45,23 @@ pub struct Recorder {
 impl Recorder {
     /// Opens the sink (reporting an unwritable path now, before any computation) and starts the
     /// recorder thread.
-    pub fn start(sink: &Sink, application: &'static str) -> Result<Self, RecorderError> {
-        let rec = match sink {
-            Sink::File(path) => {
-                check_writable(path)?;
-                rerun::RecordingStreamBuilder::new(application)
-                    .save(path)
-                    .map_err(|e| RecorderError::Unwritable { path: path.clone(), reason: e.to_string() })?
+    pub fn start(sinks: &[Sink], application: &'static str, layout: Layout) -> Result<Self, RecorderError> {
+        let mut boxed: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+        for sink in sinks {
+            match sink {
+                Sink::File(path) => {
+                    check_writable(path)?;
+                    let file = rerun::sink::FileSink::new(path)
+                        .map_err(|e| RecorderError::Unwritable { path: path.clone(), reason: e.to_string() })?;
+                    boxed.push(Box::new(file));
+                }
+                Sink::Viewer => boxed.push(Box::new(spawn_viewer()?)),
             }
-        };
+        }
+        let rec = rerun::RecordingStreamBuilder::new(application)
+            .with_blueprint(blueprint(layout))
+            .set_sinks(boxed)
+            .map_err(|e| RecorderError::Logging(e.to_string()))?;
         let (tx, rx) = bounded(CHANNEL_CAPACITY);
         let thread = std::thread::Builder::new()
             .name("dina-recorder".into())
@@ -87,6 +100,62 @@ impl Recorder {
 impl Drop for Recorder {
     fn drop(&mut self) {
         let _ = self.close();
+    }
+}
+
+/// The viewer layout sent with the recording.
+fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial3DView, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
+    };
+    match layout {
+        Layout::Interface => Blueprint::new(
+            Horizontal::new([
+                Spatial3DView::new("interface (IBS, ITF)").with_origin("/world").into(),
+                TextDocumentView::new("summary").with_origin("/summary").into(),
+            ])
+            .with_column_shares([3.0, 1.0]),
+        ),
+        Layout::Analogy => Blueprint::new(
+            Horizontal::new([
+                Vertical::new([
+                    Spatial3DView::new("demo (ITF coloured by distance)").with_origin("/demo").into(),
+                    TimeSeriesView::new("losses").with_origin("/loss").into(),
+                ])
+                .into(),
+                Vertical::new([
+                    Spatial3DView::new("analogy (ITF coloured by error)").with_origin("/world").into(),
+                    TextLogView::new("events").with_origin("/log").into(),
+                ])
+                .with_row_shares([3.0, 1.0])
+                .into(),
+            ])
+            .with_column_shares([1.0, 1.6]),
+        )
+        // Open on the final result; the user scrubs back through the restarts.
+        .with_time_panel(
+            rerun::blueprint::TimePanel::new()
+                .with_timeline("step")
+                .with_play_state(rerun::blueprint::components::PlayState::Following),
+        ),
+    }
+}
+
+/// Starts a viewer from PATH and connects to it; a clear error when there is none.
+fn spawn_viewer() -> Result<rerun::sink::GrpcSink, RecorderError> {
+    let on_path = std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|dir| dir.join("rerun").is_file()))
+        .unwrap_or(false);
+    if !on_path {
+        return Err(RecorderError::NoViewer(
+            "no Rerun viewer ('rerun') on PATH; install it with `pip install rerun-sdk==0.36.3`, or write a file with --record FILE.rrd".into(),
+        ));
+    }
+    let info = rerun::spawn(&rerun::SpawnOptions::default()).map_err(|e| RecorderError::NoViewer(e.to_string()))?;
+    let url = format!("rerun+http://127.0.0.1:{}/proxy", info.port);
+    match url.parse::<rerun::external::re_uri::RedapUri>() {
+        Ok(rerun::external::re_uri::RedapUri::Proxy(uri)) => Ok(rerun::sink::GrpcSink::new(uri)),
+        _ => Err(RecorderError::NoViewer(format!("cannot connect to the viewer at {url}"))),
     }
 }
 
@@ -192,6 +261,25 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             log(&entity, &rerun::TextLog::new(text).with_level(level))?;
         }
         Message::Scalar { entity, value } => log(&entity, &rerun::Scalars::new([value]))?,
+        Message::Transform { entity, rotation, translation } => {
+            let m = rerun::datatypes::Mat3x3([
+                rotation[0][0],
+                rotation[1][0],
+                rotation[2][0],
+                rotation[0][1],
+                rotation[1][1],
+                rotation[2][1],
+                rotation[0][2],
+                rotation[1][2],
+                rotation[2][2],
+            ]);
+            log(&entity, &rerun::Transform3D::from_translation_mat3x3(translation, m))?;
+        }
+        Message::Batch(messages) => {
+            for m in messages {
+                log_one(rec, is_static, m)?;
+            }
+        }
     }
     Ok(())
 }

@@ -1,0 +1,110 @@
+//! An analogy problem: the demo interaction (anchor, source) described by its ITF, and a target
+//! object, prepared for the objective of [`crate::objective`]. Everything is in world
+//! coordinates: the anchor and source as placed in the demo, the target as the user gave it.
+
+use crate::demo::ObjectiveConfig;
+use crate::distance::SurfaceDistance;
+use crate::geometry::Point3;
+use crate::interface::{IbsError, Interaction, InterfaceSettings};
+use crate::mesh::Mesh;
+use crate::objective::RigidObjective;
+use crate::optimise::rina::CentroidFrame;
+use crate::sampling::{self, sample_surface};
+
+pub struct AnalogySetup {
+    pub anchor: Mesh,
+    pub source: Mesh,
+    pub target: Mesh,
+    /// The demo's IBS and ITF (section 3.1).
+    pub demo: Interaction,
+    pub anchor_surface: SurfaceDistance,
+    pub target_surface: SurfaceDistance,
+    pub anchor_points: Vec<Point3<f64>>,
+    pub target_samples: Vec<Point3<f64>>,
+    pub frame: CentroidFrame,
+    pub objective: ObjectiveConfig,
+    /// The ITF points the optimiser uses (indices into `demo.itf`): all of them, or an even
+    /// stride of `objective.max_itf_points` when the ITF is larger.
+    pub itf_used: Vec<usize>,
+    itf_points: Vec<Point3<f64>>,
+    itf_demo: Vec<f64>,
+}
+
+/// Random stream of the target samples used by L_PEN.
+const TARGET_STREAM: u64 = 3;
+
+/// Area-weighted centroid of a surface (independent of how densely it is meshed).
+pub fn surface_centroid(mesh: &Mesh) -> Point3<f64> {
+    let mut sum = nalgebra::Vector3::zeros();
+    let mut area = 0.0;
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t);
+        let w = mesh.triangle_area(t);
+        sum += (a.coords + b.coords + c.coords) * (w / 3.0);
+        area += w;
+    }
+    if area > 0.0 {
+        Point3::from(sum / area)
+    } else {
+        crate::geometry::bounding_box(&mesh.vertices)
+            .map(|(l, h)| nalgebra::center(&l, &h))
+            .unwrap_or_else(Point3::origin)
+    }
+}
+
+/// At most `n` indices of a list of `len`, by an even stride (deterministic, spread over it).
+pub fn evenly_strided_indices(len: usize, n: usize) -> Vec<usize> {
+    if len <= n {
+        return (0..len).collect();
+    }
+    (0..n).map(|k| k * len / n).collect()
+}
+
+/// At most `n` points from `points`, by an even stride.
+pub fn evenly_strided(points: &[Point3<f64>], n: usize) -> Vec<Point3<f64>> {
+    evenly_strided_indices(points.len(), n).into_iter().map(|i| points[i]).collect()
+}
+
+impl AnalogySetup {
+    pub fn new(
+        anchor: Mesh,
+        source: Mesh,
+        target: Mesh,
+        interface: &InterfaceSettings,
+        objective: &ObjectiveConfig,
+    ) -> Result<Self, IbsError> {
+        let demo = Interaction::compute(&anchor, &source, interface)?;
+        let target_samples =
+            sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(interface.seed, TARGET_STREAM))
+                .points;
+        let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
+        let itf_used = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
+        Ok(Self {
+            itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
+            itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
+            itf_used,
+            anchor_surface: SurfaceDistance::new(&anchor),
+            target_surface: SurfaceDistance::new(&target),
+            anchor_points: evenly_strided(&anchor.vertices, objective.pen_anchor_points),
+            target_samples,
+            frame,
+            objective: objective.clone(),
+            demo,
+            anchor,
+            source,
+            target,
+        })
+    }
+
+    pub fn objective(&self) -> RigidObjective<'_> {
+        RigidObjective {
+            itf_points: &self.itf_points,
+            itf_demo: &self.itf_demo,
+            anchor_points: &self.anchor_points,
+            anchor: &self.anchor_surface,
+            target: &self.target_surface,
+            target_samples: &self.target_samples,
+            weights: self.objective.weights,
+        }
+    }
+}

@@ -1,0 +1,405 @@
+//! `dina run`: RINA on a target, from a demo file (or the built-in demo), optionally recorded.
+
+use super::inputs;
+use anyhow::{anyhow, bail, Context};
+use clap::Args;
+use crossbeam::channel::{bounded, Receiver, Sender};
+use dina::analogy::{evenly_strided, AnalogySetup};
+use dina::builtin;
+use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
+use dina::geometry::pose::RigidPose;
+use dina::geometry::{Matrix4, Vector3};
+use dina::interface::{compute_ibs, InterfaceSettings};
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use dina::mesh::Mesh;
+use dina::optimise::rina::{run_rina, Observer, RestartResult, RinaResult, Snapshot};
+use dina::recorder::{scene::RinaView, Layout, Level, Recorder, Sink};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Demo file (TOML, see the README). Omit it for the built-in demo (a mug on a rack's peg).
+    demo: Option<PathBuf>,
+    /// Target mesh (.obj, .ply, .stl) or `builtin:NAME`. Default with the built-in demo:
+    /// builtin:tall_mug, turned and moved away.
+    #[arg(long)]
+    target: Option<String>,
+    /// Target's world transform: 16 numbers, row-major, or a file holding them.
+    #[arg(long, allow_hyphen_values = true)]
+    target_transform: Option<String>,
+    /// Write a Rerun recording (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Stream live to a Rerun viewer started from PATH (with --record, both).
+    #[arg(long)]
+    spawn: bool,
+    /// Write the result as JSON: the anchor's final world transform, every restart's loss terms,
+    /// the chosen restart, timings.
+    #[arg(long)]
+    output: Option<PathBuf>,
+    /// Overrides the demo's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Overrides the demo's rina.restarts.
+    #[arg(long)]
+    restarts: Option<usize>,
+    /// Overrides the demo's rina.iterations.
+    #[arg(long)]
+    iterations: Option<usize>,
+    /// Record the IBS of the current interaction every K-th iteration of each restart (0: never).
+    /// Each costs about 10 ms against well under 1 ms for an optimiser iteration, so the default
+    /// is every 10th; it is computed off the optimiser's threads.
+    #[arg(long, default_value_t = 10)]
+    ibs_every: usize,
+    /// Samples per object for the recorded per-iteration IBS.
+    #[arg(long, default_value_t = 2000)]
+    ibs_samples: usize,
+}
+
+/// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
+/// analogy has work to do.
+fn default_target_transform() -> Matrix4<f64> {
+    let axis = nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 0.5));
+    nalgebra::Isometry3::from_parts(
+        Vector3::new(0.3, 0.1, 0.05).into(),
+        nalgebra::UnitQuaternion::from_axis_angle(&axis, 50f64.to_radians()),
+    )
+    .to_homogeneous()
+}
+
+fn mesh_of(role: &str, object: &Object) -> anyhow::Result<Mesh> {
+    match &object.mesh {
+        MeshSource::Builtin(name) => Ok(builtin::by_name(name)
+            .ok_or_else(|| anyhow!("{role}: no built-in '{name}'"))?
+            .transformed(&object.transform)),
+        MeshSource::File(path) => inputs::mesh(role, path, &object.transform, DEFAULT_WELD_TOLERANCE),
+    }
+}
+
+enum Event {
+    Begin(usize, RigidPose),
+    Iteration(Snapshot),
+    End(RestartResult),
+}
+
+/// Forwards the optimiser's progress to the main thread; the bounded channel makes the optimiser
+/// wait when the recorder is behind (nothing is dropped).
+struct Forward(Sender<Event>);
+
+impl Observer for Forward {
+    fn restart_begins(&self, restart: usize, pose: &RigidPose) {
+        let _ = self.0.send(Event::Begin(restart, *pose));
+    }
+    fn iteration(&self, snapshot: Snapshot) {
+        let _ = self.0.send(Event::Iteration(snapshot));
+    }
+    fn restart_ends(&self, result: &RestartResult) {
+        let _ = self.0.send(Event::End(result.clone()));
+    }
+}
+
+#[derive(Serialize)]
+struct Output {
+    dina_version: &'static str,
+    demo: String,
+    target: String,
+    seed: u64,
+    /// The anchor's final world transform (row-major 4x4): the demo anchor's transform composed
+    /// with the rigid analogy T.
+    anchor_transform: [[f64; 4]; 4],
+    /// T itself: the rigid map applied to the anchor as placed in the demo.
+    rigid_transform: [[f64; 4]; 4],
+    chosen_restart: usize,
+    restarts: Vec<RestartResult>,
+    timings_ms: Timings,
+}
+
+#[derive(Serialize, Default)]
+struct Timings {
+    load: f64,
+    itf: f64,
+    rina: f64,
+    total: f64,
+}
+
+fn rows(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
+    [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| m[(r, c)]))
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let mut demo = match &args.demo {
+        Some(path) => Demo::load(path)?,
+        None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
+    };
+    if let Some(seed) = args.seed {
+        demo.interface.seed = seed;
+    }
+    if let Some(r) = args.restarts {
+        anyhow::ensure!(r >= 1, "--restarts must be at least 1");
+        demo.rina.restarts = r;
+    }
+    if let Some(i) = args.iterations {
+        anyhow::ensure!(i >= 1, "--iterations must be at least 1");
+        demo.rina.iterations = i;
+    }
+    let (target_name, target_transform) = match (&args.target, &args.demo) {
+        (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
+        (None, None) => (
+            "builtin:tall_mug".to_string(),
+            match &args.target_transform {
+                Some(_) => inputs::transform("--target-transform", args.target_transform.as_deref())?,
+                None => default_target_transform(),
+            },
+        ),
+        (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
+    };
+    let anchor = mesh_of("anchor", &demo.anchor).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
+    let target = match target_name.strip_prefix("builtin:") {
+        Some(name) => builtin::by_name(name)
+            .ok_or_else(|| {
+                anyhow!(
+                    "--target: no built-in '{name}'; the built-ins are {}",
+                    builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
+                )
+            })?
+            .transformed(&target_transform),
+        None => inputs::mesh("target", Path::new(&target_name), &target_transform, DEFAULT_WELD_TOLERANCE)?,
+    };
+    let load_time = t0.elapsed();
+
+    // Sinks first, so that an unwritable path or a missing viewer fails before the work.
+    let mut sinks = Vec::new();
+    if let Some(p) = &args.record {
+        sinks.push(Sink::File(p.clone()));
+    }
+    if args.spawn {
+        sinks.push(Sink::Viewer);
+    }
+    let recorder = if sinks.is_empty() { None } else { Some(Recorder::start(&sinks, "dina", Layout::Analogy)?) };
+
+    let t1 = Instant::now();
+    let interface = InterfaceSettings {
+        anchor_samples: demo.interface.samples,
+        source_samples: demo.interface.samples,
+        seed: demo.interface.seed,
+    };
+    let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective)?;
+    let itf_time = t1.elapsed();
+    let view = std::sync::Arc::new(RinaView {
+        itf_points: setup.itf_used.iter().map(|&i| setup.demo.itf.points[i]).collect(),
+        itf_demo: setup.itf_used.iter().map(|&i| setup.demo.itf.distance[i]).collect(),
+        steps_per_restart: demo.rina.iterations,
+        radius: (setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1) * 0.004) as f32,
+    });
+    if let Some(r) = &recorder {
+        for m in view.setup_messages(&setup.anchor, &setup.source, &setup.target, &setup.demo) {
+            r.send(m);
+        }
+    }
+    eprintln!(
+        "RINA: {} restarts x {} iterations; ITF {} points ({} used), demo IBS {:.0} ms",
+        demo.rina.restarts,
+        demo.rina.iterations,
+        setup.demo.itf.len(),
+        setup.itf_used.len(),
+        itf_time.as_secs_f64() * 1000.0
+    );
+
+    let t2 = Instant::now();
+    let (tx, rx) = bounded::<Event>(256);
+    let objective = setup.objective();
+    let result = std::thread::scope(|s| -> anyhow::Result<RinaResult> {
+        let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
+            let (objective, setup, demo) = (&objective, &setup, &demo);
+            move || {
+                let observer = Forward(tx);
+                run_rina(objective, &setup.frame, &demo.rina, demo.interface.seed, &observer)
+            }
+        })?;
+        bridge(rx, recorder.as_ref(), &view, &setup, &args, demo.rina.restarts * demo.rina.iterations);
+        match worker.join() {
+            Ok(r) => Ok(r),
+            Err(panic) => {
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                if let Some(r) = &recorder {
+                    r.send(view.event(demo.rina.restarts, 0, Level::Error, format!("the optimiser failed: {what}")));
+                }
+                Err(anyhow!("the optimiser failed: {what}"))
+            }
+        }
+    })?;
+    let rina_time = t2.elapsed();
+
+    let best = result.best();
+    let t = best.pose.matrix();
+    let anchor_world = t * demo.anchor.transform;
+    if let Some(r) = &recorder {
+        let end = demo.rina.restarts;
+        let mut final_snapshot =
+            Snapshot { restart: end, iteration: 0, pose: best.pose, terms: best.terms, itf_distance: Vec::new() };
+        let objective = setup.objective();
+        final_snapshot.itf_distance =
+            objective.evaluate(&best.pose, &mut dina::objective::Hints::new(&objective)).itf_distance;
+        r.send(view.iteration(&final_snapshot));
+        r.send(view.event(
+            end,
+            0,
+            Level::Info,
+            format!(
+                "best restart chosen: {} (total {:.5}, L_ITF {:.5}, L_PEN {:.5})",
+                best.restart, best.terms.total, best.terms.itf, best.terms.pen
+            ),
+        ));
+        if args.ibs_every > 0 {
+            let (a, b) = ibs_inputs(&setup, &best.pose, args.ibs_samples);
+            if let Ok(ibs) = compute_ibs(&a, &b) {
+                r.send(view.ibs(end, 0, &ibs, &a, ibs_clip(&setup)));
+            }
+        }
+    }
+    let timings = Timings { load: ms(load_time), itf: ms(itf_time), rina: ms(rina_time), total: ms(t0.elapsed()) };
+    println!("# dina run\n- demo: {}\n- target: {target_name}", demo.path.display());
+    for r in &result.restarts {
+        println!(
+            "- restart {}: total {:.5} (L_ITF {:.5}, L_PEN {:.5}) after {} iterations{}",
+            r.restart,
+            r.terms.total,
+            r.terms.itf,
+            r.terms.pen,
+            r.iterations,
+            if r.restart == result.best { "  <- chosen" } else { "" }
+        );
+    }
+    println!("- anchor world transform (row-major): {:?}", rows(&anchor_world));
+    println!(
+        "- timings: load {:.0} ms, ITF {:.0} ms, RINA {:.0} ms, total {:.0} ms",
+        timings.load, timings.itf, timings.rina, timings.total
+    );
+    if let Some(path) = &args.output {
+        let out = Output {
+            dina_version: env!("CARGO_PKG_VERSION"),
+            demo: demo.path.display().to_string(),
+            target: target_name.clone(),
+            seed: demo.interface.seed,
+            anchor_transform: rows(&anchor_world),
+            rigid_transform: rows(&t),
+            chosen_restart: result.best,
+            restarts: result.restarts.clone(),
+            timings_ms: timings,
+        };
+        std::fs::write(path, serde_json::to_vec_pretty(&out)?)
+            .with_context(|| format!("{}: cannot write the output", path.display()))?;
+        println!("output: {}", path.display());
+    }
+    if let Some(r) = recorder {
+        r.finish()?;
+        if let Some(p) = &args.record {
+            println!("recording: {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+/// How far from the objects the recorded IBS reaches: a quarter of the target's size.
+fn ibs_clip(setup: &AnalogySetup) -> f64 {
+    0.25 * setup.target.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
+}
+
+/// The anchor's samples moved by `pose`, and the target's samples, for an IBS of the current
+/// interaction.
+fn ibs_inputs(
+    setup: &AnalogySetup,
+    pose: &RigidPose,
+    n: usize,
+) -> (Vec<dina::geometry::Point3<f64>>, Vec<dina::geometry::Point3<f64>>) {
+    let a = evenly_strided(&setup.demo.anchor_samples.points, n).iter().map(|p| pose.apply(p)).collect();
+    (a, evenly_strided(&setup.target_samples, n))
+}
+
+/// The main thread's loop while the optimiser runs: progress, and recorder messages (the
+/// per-iteration IBS computed on the rayon pool, off the optimiser's own work).
+fn bridge(
+    rx: Receiver<Event>,
+    recorder: Option<&Recorder>,
+    view: &std::sync::Arc<RinaView>,
+    setup: &AnalogySetup,
+    args: &RunArgs,
+    total: usize,
+) {
+    let progress = indicatif::ProgressBar::new(total as u64).with_style(
+        indicatif::ProgressStyle::with_template("RINA {bar:40} {pos}/{len} iterations {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
+    let pending = crossbeam::sync::WaitGroup::new();
+    {
+        for event in rx {
+            match event {
+                Event::Begin(k, pose) => {
+                    if let Some(r) = recorder {
+                        let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
+                        r.send(view.event(
+                            k,
+                            0,
+                            Level::Info,
+                            format!(
+                                "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
+                                pose.rotation.angle().to_degrees(),
+                                axis.x,
+                                axis.y,
+                                axis.z
+                            ),
+                        ));
+                    }
+                }
+                Event::Iteration(s) => {
+                    progress.inc(1);
+                    let Some(r) = recorder else { continue };
+                    r.send(view.iteration(&s));
+                    if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
+                        let (tx, view, done, clip) = (r.sender(), view.clone(), pending.clone(), ibs_clip(setup));
+                        let (a, b) = ibs_inputs(setup, &s.pose, args.ibs_samples);
+                        rayon::spawn(move || {
+                            if let Ok(ibs) = compute_ibs(&a, &b) {
+                                let _ = tx.send(view.ibs(s.restart, s.iteration, &ibs, &a, clip));
+                            }
+                            drop(done);
+                        });
+                    }
+                }
+                Event::End(result) => {
+                    progress.set_message(format!("restart {} done: {:.4}", result.restart, result.terms.total));
+                    if let Some(r) = recorder {
+                        r.send(view.event(
+                            result.restart,
+                            result.iterations.saturating_sub(1),
+                            Level::Info,
+                            format!(
+                                "restart {} ends: total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
+                                result.restart,
+                                result.terms.total,
+                                result.terms.itf,
+                                result.terms.pen,
+                                result.best_iteration
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    pending.wait();
+    progress.finish_and_clear();
+}

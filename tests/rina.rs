@@ -1,0 +1,125 @@
+//! RINA (issue: rigid interaction analogy): gradients against finite differences, and the
+//! self-analogy acceptance on a built-in demo and on a real-mesh demo.
+
+use dina::analogy::AnalogySetup;
+use dina::builtin::{mug, mug_on_peg_pose, peg_rack, MUG};
+use dina::demo::ObjectiveConfig;
+use dina::geometry::pose::{uniform_rotation, RigidPose};
+use dina::geometry::{Matrix4, Point3, Vector3};
+use dina::interface::InterfaceSettings;
+use dina::mesh::Mesh;
+use dina::objective::{Hints, Weights};
+use dina::optimise::rina::{run_rina, RinaSettings, Silent};
+use dina::sampling;
+
+fn random_rigid(seed: u64) -> Matrix4<f64> {
+    let mut rng = sampling::rng(seed, 77);
+    let r = uniform_rotation(&mut rng);
+    let t = Vector3::new(0.3, -0.2, 0.15) * (seed as f64 * 0.37).sin();
+    nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
+}
+
+fn builtin_setup(target_transform: &Matrix4<f64>, weights: Weights) -> AnalogySetup {
+    let source = mug(&MUG).transformed(&mug_on_peg_pose(&MUG));
+    let target = source.transformed(target_transform);
+    let objective = ObjectiveConfig { weights, ..Default::default() };
+    let interface = InterfaceSettings { anchor_samples: 3000, source_samples: 3000, seed: 1 };
+    AnalogySetup::new(peg_rack(), source, target, &interface, &objective).unwrap()
+}
+
+/// Central differences of the total loss along each of the 6 pose directions.
+fn finite_difference(setup: &AnalogySetup, pose: &RigidPose, h: f64) -> [f64; 6] {
+    let obj = setup.objective();
+    let f = |p: &RigidPose| obj.evaluate(p, &mut Hints::new(&obj)).terms.total;
+    let mut g = [0.0; 6];
+    for k in 0..6 {
+        let mut d = [0.0; 6];
+        d[k] = h;
+        let step = |s: f64| {
+            pose.retract(&Vector3::new(s * d[0], s * d[1], s * d[2]), &Vector3::new(s * d[3], s * d[4], s * d[5]))
+        };
+        g[k] = (f(&step(1.0)) - f(&step(-1.0))) / (2.0 * h);
+    }
+    g
+}
+
+#[test]
+fn gradients_match_finite_differences() {
+    // A pose near the demo's, pushed into the target so that both penetration terms are active.
+    for (weights, what) in [
+        (Weights { itf: 1.0, pen: 0.0, lambda: 2.0 }, "L_ITF"),
+        (Weights { itf: 0.0, pen: 1.0, lambda: 2.0 }, "L_PEN"),
+        (Weights::default(), "total"),
+    ] {
+        let g_true = random_rigid(3);
+        let setup = builtin_setup(&g_true, weights);
+        let pivot = setup.frame.source;
+        let (r, t) = dina::geometry::pose::rigid_parts(&g_true, 1e-9).unwrap();
+        // g_true as a pose about the pivot, then nudged 4 mm sideways and 3 degrees.
+        let exact = RigidPose {
+            rotation: nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+            translation: r * pivot.coords + t,
+            pivot,
+        };
+        let obj = setup.objective();
+        // The first nudge (about 3 degrees, 1-2 cm) that makes both penetration terms active.
+        let pose = (0..200)
+            .map(|k| {
+                let mut rng = sampling::rng(k, 5);
+                let mut v = || nalgebra::Vector3::from_fn(|_, _| dina::geometry::pose::standard_normal(&mut rng));
+                exact.retract(&(v() * 0.03), &(v() * 0.012))
+            })
+            .find(|p| {
+                let t = obj.evaluate(p, &mut Hints::new(&obj)).terms;
+                what == "L_ITF" || (t.pen_anchor > 0.0 && t.pen_target > 0.0)
+            })
+            .expect("a pose where both penetration terms are active");
+        let eval = obj.evaluate(&pose, &mut Hints::new(&obj));
+        let fd = finite_difference(&setup, &pose, 1e-7);
+        for k in 0..6 {
+            let scale = eval.gradient.iter().map(|g| g.abs()).fold(1e-9, f64::max);
+            assert!(
+                (eval.gradient[k] - fd[k]).abs() < 2e-3 * scale,
+                "{what} component {k}: analytic {:?} vs FD {:?}",
+                eval.gradient,
+                fd
+            );
+        }
+    }
+}
+
+/// Relative pose error of a RINA result against the truth: rotation angle (degrees) and the
+/// displacement (metres) of the demo's ITF centroid.
+fn pose_error(found: &RigidPose, truth: &Matrix4<f64>, itf: &[Point3<f64>]) -> (f64, f64) {
+    let (r, _) = dina::geometry::pose::rigid_parts(truth, 1e-9).unwrap();
+    let rot = found.rotation.to_rotation_matrix();
+    let angle = (rot * r.inverse()).angle().to_degrees();
+    let c = Point3::from(itf.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / itf.len() as f64);
+    (angle, (found.apply(&c) - truth.transform_point(&c)).norm())
+}
+
+fn self_analogy(make: impl Fn(&Matrix4<f64>) -> AnalogySetup, name: &str) {
+    let mut ok = 0;
+    let mut report = Vec::new();
+    for seed in 0..10 {
+        let truth = random_rigid(100 + seed);
+        let setup = make(&truth);
+        let result = run_rina(&setup.objective(), &setup.frame, &RinaSettings::default(), seed, &Silent);
+        let (deg, m) = pose_error(&result.best().pose, &truth, &setup.demo.itf.points);
+        report.push(format!("seed {seed}: {deg:.2} deg, {:.2} mm, loss {:.4}", m * 1000.0, result.best().terms.total));
+        if deg < 2.0 && m < 0.002 {
+            ok += 1;
+        }
+    }
+    println!("{name}:\n{}", report.join("\n"));
+    assert!(ok >= 9, "{name}: self-analogy recovered {ok}/10\n{}", report.join("\n"));
+}
+
+#[test]
+fn self_analogy_builtin_mug_on_rack() {
+    self_analogy(|t| builtin_setup(t, Weights::default()), "built-in mug on rack");
+}
+
+fn load(path: &std::path::Path) -> Mesh {
+    dina::mesh::load::load_mesh(path, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap().mesh
+}
