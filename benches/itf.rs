@@ -1,13 +1,12 @@
 //! Benchmark: sampling + Voronoi (IBS) + ITF + distances for 5000 + 5000 samples.
 //! Target (foundation issue): at most 100 ms on a 2-core machine.
 //!
-//! `cargo bench --bench itf`: the YCB mug beside the mug rack from `../shared/data` when present,
-//! and the built-in ring on the peg always.
+//! `cargo bench --bench itf`: the built-in ring on the peg, and the YCB mug hanging on the mug
+//! rack (`tests/demos/ycb_mug_on_rack.toml`, meshes from `../shared/data`) when present.
 
 use dina::builtin::default_scene;
-use dina::geometry::{Matrix4, Point3, Vector3};
 use dina::interface::{Interaction, InterfaceSettings};
-use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::mesh::Mesh;
 use std::time::{Duration, Instant};
 
@@ -45,18 +44,16 @@ fn main() {
     println!("threads: {}", rayon::current_num_threads());
     let (rack, ring) = default_scene();
     bench("built-in ring on peg, 5000 + 5000", &rack, &ring);
-    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if data.is_dir() {
-        let rack = load_mesh(&data.join("objects/rigid/simple_rack.obj"), DEFAULT_WELD_TOLERANCE).expect("rack").mesh;
-        let mug = load_mesh(&data.join("objects/ycb/025_mug.obj"), DEFAULT_WELD_TOLERANCE).expect("mug").mesh;
-        let (rlo, rhi) = rack.bounds().unwrap();
-        let (mlo, mhi) = mug.bounds().unwrap();
-        let target =
-            Point3::new(rhi.x + 0.5 * (mhi.x - mlo.x) + 0.01, 0.5 * (rlo.y + rhi.y), rhi.z - 0.5 * (mhi.z - mlo.z));
-        let shift = target - nalgebra::center(&mlo, &mhi);
-        let mug = mug.transformed(&Matrix4::new_translation(&Vector3::new(shift.x, shift.y, shift.z)));
-        bench("YCB mug beside the rack, 5000 + 5000", &rack, &mug);
-    } else {
-        println!("../shared/data absent: real-mesh benchmark skipped");
+    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/demos/ycb_mug_on_rack.toml");
+    match dina::demo::Demo::load(&demo).and_then(|d| {
+        let mesh = |o: &dina::demo::Object| {
+            o.mesh(DEFAULT_WELD_TOLERANCE)
+                .map(|m| m.0)
+                .map_err(|e| dina::demo::DemoError::Invalid { path: demo.clone(), message: e.to_string() })
+        };
+        Ok((mesh(&d.anchor)?, mesh(&d.source)?))
+    }) {
+        Ok((rack, mug)) => bench("YCB mug hanging on the rack, 5000 + 5000", &rack, &mug),
+        Err(e) => println!("real-mesh benchmark skipped ({e}); it needs ../shared/data"),
     }
 }

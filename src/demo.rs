@@ -21,6 +21,9 @@
 
 use crate::geometry::transform::validate_affine;
 use crate::geometry::Matrix4;
+use crate::mesh::load::{load_mesh, MeshError};
+use crate::mesh::validate::MeshWarning;
+use crate::mesh::Mesh;
 use crate::objective::Weights;
 use crate::optimise::rina::RinaSettings;
 use serde::Deserialize;
@@ -78,7 +81,7 @@ pub struct ObjectiveConfig {
 
 impl Default for ObjectiveConfig {
     fn default() -> Self {
-        Self { weights: Weights::default(), pen_anchor_points: 2000, pen_target_samples: 2000, max_itf_points: 400 }
+        Self { weights: Weights::default(), pen_anchor_points: 2000, pen_target_samples: 2000, max_itf_points: 200 }
     }
 }
 
@@ -113,7 +116,25 @@ struct RawDemo {
 }
 
 /// The built-in default demo: the built-in mug hanging by its handle on the built-in rack.
-pub const BUILTIN_DEMO: &str = include_str!("demo/builtin.toml");
+pub const BUILTIN_DEMO: &str = include_str!("../tests/demos/builtin_mug_on_rack.toml");
+
+impl Object {
+    /// The object's mesh in world coordinates (its transform applied), with the loader's
+    /// warnings (none for built-ins).
+    pub fn mesh(&self, weld_tolerance: f64) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
+        match &self.mesh {
+            MeshSource::Builtin(name) => {
+                // Names are checked when the demo is parsed.
+                let mesh = crate::builtin::by_name(name).unwrap_or_default();
+                Ok((mesh.transformed(&self.transform), Vec::new()))
+            }
+            MeshSource::File(path) => {
+                let loaded = load_mesh(path, weld_tolerance)?;
+                Ok((loaded.mesh.transformed(&self.transform), loaded.warnings))
+            }
+        }
+    }
+}
 
 impl Demo {
     pub fn load(path: &Path) -> Result<Self, DemoError> {

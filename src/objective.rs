@@ -2,8 +2,8 @@
 //!
 //! - L_ITF(T) = sum over ITF points p of | d(p, O_s) - d(T p, O_t) |  (Eq. 2);
 //! - L_PEN(T) = sum over anchor points x_i inside O_t of (x_t - x_i) . n_t
-//!   + lambda * sum over target samples x_j inside T O_a of (x_a - x_j) . n_a  (Eq. 3), where
-//!   x_t (x_a) is the nearest point of the other surface and n_t (n_a) its outward normal there;
+//!   plus lambda times the sum over target samples x_j inside T O_a of (x_a - x_j) . n_a (Eq. 3),
+//!   where x_t (x_a) is the nearest point of the other surface, n_t (n_a) its outward normal;
 //! - total = w_itf L_ITF + w_pen L_PEN  (Eq. 4 with w_itf = w_pen = 1).
 //!
 //! Gradients are analytic, with respect to a left rotation increment delta (world axes) and the

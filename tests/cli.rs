@@ -160,3 +160,116 @@ fn recording_is_written() {
     assert!(bytes.len() > 10_000, "recording has content ({} bytes)", bytes.len());
     assert_eq!(&bytes[..4], b"RRF2", "an rrd file");
 }
+
+const DEMO_OK: &str = "[anchor]\nmesh = \"builtin:rack\"\n[source]\nmesh = \"builtin:mug\"\n[interface]\nsamples = 1500\n[rina]\nrestarts = 4\niterations = 30\n";
+
+#[test]
+fn run_rejects_bad_demo_files_and_targets() {
+    let d = scratch("run-bad");
+    let good_demo = write(&d, "good.toml", DEMO_OK);
+    let no_faces = write(&d, "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
+        (
+            vec![write(&d, "unknown.toml", &DEMO_OK.replace("[rina]", "[rina]\nspeed = 3"))],
+            vec!["unknown.toml", "speed"],
+        ),
+        (
+            vec![write(
+                &d,
+                "shape.toml",
+                &DEMO_OK.replace(
+                    "mesh = \"builtin:mug\"",
+                    "mesh = \"builtin:mug\"\ntransform = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]",
+                ),
+            )],
+            vec!["shape.toml", "source.transform", "4 rows of 4"],
+        ),
+        (
+            vec![write(&d, "missing.toml", &DEMO_OK.replace("builtin:rack", "nowhere.obj"))],
+            vec!["missing.toml", "nowhere.obj", "no such file"],
+        ),
+        (
+            vec![write(&d, "typo.toml", &DEMO_OK.replace("builtin:rack", "builtin:rak"))],
+            vec!["typo.toml", "anchor.mesh", "builtin:rack"],
+        ),
+        (vec![d.join("absent.toml").display().to_string()], vec!["absent.toml", "cannot read"]),
+        (vec![good_demo.clone()], vec!["--target"]),
+        (vec![good_demo.clone(), "--target".into(), no_faces.clone()], vec!["points.obj", "no faces"]),
+        (vec![good_demo.clone(), "--target".into(), "builtin:teapot".into()], vec!["builtin:teapot", "builtin:mug"]),
+        (
+            vec![good_demo.clone(), "--target".into(), "builtin:mug".into(), "--target-transform".into(), "1 2".into()],
+            vec!["--target-transform", "16 numbers"],
+        ),
+        (
+            vec![
+                good_demo.clone(),
+                "--target".into(),
+                "builtin:mug".into(),
+                "--record".into(),
+                "/nonexistent-dir/r.rrd".into(),
+            ],
+            vec!["/nonexistent-dir/r.rrd"],
+        ),
+    ];
+    for (args, expect) in &cases {
+        let mut all = vec!["run"];
+        all.extend(args.iter().map(|s| s.as_str()));
+        assert_fails(&all, expect);
+    }
+    // --spawn with no viewer on PATH.
+    let out = Command::new(env!("CARGO_BIN_EXE_dina"))
+        .args(["run", &good_demo, "--target", "builtin:mug", "--spawn"])
+        .env("PATH", d.display().to_string())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--spawn") && err.contains("PATH") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
+fn run_writes_output_and_recording_independently_of_threads() {
+    let d = scratch("run-ok");
+    let demo = write(&d, "demo.toml", DEMO_OK);
+    let run = |threads: &str, name: &str, record: bool| -> serde_json::Value {
+        let out_path = d.join(name);
+        let rec = d.join(format!("{name}.rrd"));
+        let mut args = vec![
+            "--threads",
+            threads,
+            "run",
+            &demo,
+            "--target",
+            "builtin:mug",
+            "--target-transform",
+            "0 -1 0 0.2  1 0 0 0  0 0 1 0.1  0 0 0 1",
+            "--output",
+            out_path.to_str().unwrap(),
+        ];
+        if record {
+            args.extend(["--record", rec.to_str().unwrap()]);
+        }
+        let out = dina(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        if record {
+            let bytes = std::fs::read(&rec).unwrap();
+            assert!(bytes.len() > 100_000 && &bytes[..4] == b"RRF2", "a recording was written");
+        }
+        serde_json::from_slice(&std::fs::read(out_path).unwrap()).unwrap()
+    };
+    let one = run("1", "one.json", true);
+    let two = run("2", "two.json", false);
+    assert_eq!(one["restarts"], two["restarts"], "same losses on 1 and 2 threads, recording or not");
+    assert_eq!(one["anchor_transform"], two["anchor_transform"]);
+    assert_eq!(one["restarts"].as_array().unwrap().len(), 4);
+    let m = one["anchor_transform"].as_array().unwrap();
+    assert_eq!(m.len(), 4);
+    assert_eq!(m[3], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+    let chosen = one["chosen_restart"].as_u64().unwrap() as usize;
+    let totals: Vec<f64> =
+        one["restarts"].as_array().unwrap().iter().map(|r| r["terms"]["total"].as_f64().unwrap()).collect();
+    assert!(totals.iter().all(|&t| t >= totals[chosen]), "the chosen restart has the lowest objective");
+    assert!(one["timings_ms"]["rina"].as_f64().unwrap() > 0.0);
+}

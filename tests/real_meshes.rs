@@ -2,7 +2,6 @@
 //! folder is absent (it is not part of the repository).
 
 use dina::geometry::point_triangle::point_triangle_distance;
-use dina::geometry::{Matrix4, Point3, Vector3};
 use dina::interface::{Interaction, InterfaceSettings};
 use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
 use dina::mesh::validate::MeshWarning;
@@ -42,16 +41,15 @@ fn every_ycb_scan_loads_with_honest_warnings() {
 
 #[test]
 fn mug_on_the_rack_itf() {
-    let Some(dir) = data_dir() else { return };
-    let rack = load_mesh(&dir.join("objects/rigid/simple_rack.obj"), DEFAULT_WELD_TOLERANCE).unwrap().mesh;
-    let mug = load_mesh(&dir.join("objects/ycb/025_mug.obj"), DEFAULT_WELD_TOLERANCE).unwrap().mesh;
-    // Put the mug next to the rack's top, a few centimetres off.
-    let (rlo, rhi) = rack.bounds().unwrap();
-    let (mlo, mhi) = mug.bounds().unwrap();
-    let target =
-        Point3::new(rhi.x + 0.5 * (mhi.x - mlo.x) + 0.01, 0.5 * (rlo.y + rhi.y), rhi.z - 0.5 * (mhi.z - mlo.z));
-    let shift = target - nalgebra::center(&mlo, &mhi);
-    let mug = mug.transformed(&Matrix4::new_translation(&Vector3::new(shift.x, shift.y, shift.z)));
+    if data_dir().is_none() {
+        return;
+    }
+    let demo =
+        dina::demo::Demo::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/demos/ycb_mug_on_rack.toml"))
+            .unwrap();
+    let (rack, _) = demo.anchor.mesh(DEFAULT_WELD_TOLERANCE).unwrap();
+    let (mug, warnings) = demo.source.mesh(DEFAULT_WELD_TOLERANCE).unwrap();
+    assert!(!warnings.iter().any(|w| matches!(w, MeshWarning::LooksLikeMillimetres { .. })));
     let it = Interaction::compute(&rack, &mug, &InterfaceSettings::default()).unwrap();
     assert!(it.itf.len() > 100, "ITF of {} points", it.itf.len());
     // Spot-check the distances against brute force over all of the mug's triangles.
@@ -65,8 +63,9 @@ fn mug_on_the_rack_itf() {
             .fold(f64::INFINITY, f64::min);
         assert!((brute - it.itf.distance[k]).abs() < 1e-7);
     }
-    // The ITF faces the mug: its points are on the mug's side of the rack.
-    let mean_x = it.itf.points.iter().map(|p| p.x).sum::<f64>() / it.itf.len() as f64;
-    let rack_mid = 0.5 * (rlo.x + rhi.x);
-    assert!(mean_x > rack_mid, "ITF on the side of the rack that faces the mug");
+    // The mug hangs on the peg: the closest ITF points are within a few millimetres, on the peg.
+    let (k, d) =
+        it.itf.distance.iter().enumerate().fold((0, f64::INFINITY), |b, (k, &d)| if d < b.1 { (k, d) } else { b });
+    assert!(d < 0.003, "closest ITF point {d} m from the mug");
+    assert!(it.itf.points[k].x > 0.04, "it is on the peg, away from the post: {:?}", it.itf.points[k]);
 }

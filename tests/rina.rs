@@ -120,6 +120,41 @@ fn self_analogy_builtin_mug_on_rack() {
     self_analogy(|t| builtin_setup(t, Weights::default()), "built-in mug on rack");
 }
 
-fn load(path: &std::path::Path) -> Mesh {
-    dina::mesh::load::load_mesh(path, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap().mesh
+fn data_dir() -> Option<std::path::PathBuf> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("SKIPPED: {} is absent; the real-mesh RINA tests need it", dir.display());
+        None
+    }
+}
+
+/// The demo file's meshes, placed as the file says.
+fn demo_meshes(file: &str) -> (Mesh, Mesh) {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/demos").join(file);
+    let demo = dina::demo::Demo::load(&path).unwrap();
+    (demo.anchor.mesh(1e-6).unwrap().0, demo.source.mesh(1e-6).unwrap().0)
+}
+
+#[test]
+fn self_analogy_ycb_mug_on_rack() {
+    if data_dir().is_none() {
+        return;
+    }
+    let (rack, mug) = demo_meshes("ycb_mug_on_rack.toml");
+    self_analogy(
+        |t| {
+            let target = mug.transformed(t);
+            AnalogySetup::new(
+                rack.clone(),
+                mug.clone(),
+                target,
+                &InterfaceSettings::default(),
+                &ObjectiveConfig::default(),
+            )
+            .unwrap()
+        },
+        "YCB mug on the rack",
+    );
 }

@@ -23,8 +23,12 @@ pub fn transform(flag: &str, value: Option<&str>) -> anyhow::Result<Matrix4<f64>
 /// Loads a mesh, prints its warnings, applies its world transform.
 pub fn mesh(role: &str, path: &Path, world: &Matrix4<f64>, weld_tolerance: f64) -> anyhow::Result<Mesh> {
     let loaded = load_mesh(path, weld_tolerance)?;
-    for w in &loaded.warnings {
+    print_warnings(role, path, &loaded.warnings);
+    Ok(loaded.mesh.transformed(world))
+}
+
+pub fn print_warnings(role: &str, path: &Path, warnings: &[dina::mesh::validate::MeshWarning]) {
+    for w in warnings {
         eprintln!("warning: {} ({role}): {w}", path.display());
     }
-    Ok(loaded.mesh.transformed(world))
 }

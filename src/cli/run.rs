@@ -53,8 +53,9 @@ pub struct RunArgs {
     /// is every 10th; it is computed off the optimiser's threads.
     #[arg(long, default_value_t = 10)]
     ibs_every: usize,
-    /// Samples per object for the recorded per-iteration IBS.
-    #[arg(long, default_value_t = 2000)]
+    /// Samples per object for the recorded per-iteration IBS (the demo's own IBS uses the demo's
+    /// sample count).
+    #[arg(long, default_value_t = 1500)]
     ibs_samples: usize,
 }
 
@@ -145,6 +146,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         anyhow::ensure!(i >= 1, "--iterations must be at least 1");
         demo.rina.iterations = i;
     }
+    let anchor = mesh_of("anchor", &demo.anchor).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
     let (target_name, target_transform) = match (&args.target, &args.demo) {
         (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
         (None, None) => (
@@ -156,13 +159,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ),
         (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
     };
-    let anchor = mesh_of("anchor", &demo.anchor).with_context(|| format!("{}: anchor", demo.path.display()))?;
-    let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
     let target = match target_name.strip_prefix("builtin:") {
         Some(name) => builtin::by_name(name)
             .ok_or_else(|| {
                 anyhow!(
-                    "--target: no built-in '{name}'; the built-ins are {}",
+                    "--target: no built-in object 'builtin:{name}'; the built-ins are {}",
                     builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
                 )
             })?
@@ -248,7 +249,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         let objective = setup.objective();
         final_snapshot.itf_distance =
             objective.evaluate(&best.pose, &mut dina::objective::Hints::new(&objective)).itf_distance;
-        r.send(view.iteration(&final_snapshot));
+        r.send(view.result(&final_snapshot));
         r.send(view.event(
             end,
             0,

@@ -46,6 +46,15 @@ pub struct RinaSettings {
     pub screen: usize,
     /// ITF points used for screening (an even stride over the ITF).
     pub screen_points: usize,
+    /// The best 3 x `restarts` screened rotations are refined by this many iterations (L_ITF on
+    /// the screening points) and ranked again.
+    pub screen_iterations: usize,
+    /// Restarts advance together in rounds of this many iterations.
+    pub round: usize,
+    /// After `prune_after` iterations, a restart whose best objective is above `prune_ratio`
+    /// times the best restart's stops (0 disables pruning: every restart runs to the end).
+    pub prune_ratio: f64,
+    pub prune_after: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -59,16 +68,20 @@ impl Default for RinaSettings {
     fn default() -> Self {
         Self {
             restarts: 10,
-            iterations: 100,
+            iterations: 80,
             lr_rotation: 0.08,
             lr_translation: 0.008,
             lr_final_fraction: 0.01,
             translation_std: 0.01,
-            patience: 30,
+            patience: 20,
             min_improvement: 1e-5,
             init: RotationInit::Spread,
-            screen: 256,
-            screen_points: 128,
+            screen: 192,
+            screen_points: 64,
+            screen_iterations: 15,
+            round: 10,
+            prune_ratio: 3.0,
+            prune_after: 20,
         }
     }
 }
@@ -166,9 +179,29 @@ pub fn initial_poses(
             .par_iter()
             .map(|r| coarse.evaluate(&at(*r), &mut crate::objective::Hints::new(&coarse)).terms.itf)
             .collect();
-        let mut order: Vec<usize> = (0..candidates.len()).collect();
-        order.sort_by(|&a, &b| scores[a].total_cmp(&scores[b]).then(a.cmp(&b)));
-        order.iter().take(settings.restarts).map(|&i| candidates[i]).collect()
+        let best_first = |scores: &[f64]| {
+            let mut order: Vec<usize> = (0..scores.len()).collect();
+            order.sort_by(|&a, &b| scores[a].total_cmp(&scores[b]).then(a.cmp(&b)));
+            order
+        };
+        // The most promising few take a short optimisation on the coarse objective, and are
+        // ranked again by where it took them: a candidate 20 degrees from the right basin can
+        // score worse than one sitting in a wrong one.
+        let shortlist: Vec<usize> = best_first(&scores).into_iter().take(settings.restarts * 3).collect();
+        let quick =
+            RinaSettings { iterations: settings.screen_iterations.max(1), patience: usize::MAX, ..settings.clone() };
+        let refined: Vec<(f64, UnitQuaternion<f64>)> = shortlist
+            .par_iter()
+            .map(|&i| {
+                let mut state = RestartState::new(&coarse, at(candidates[i]), i);
+                while !state.done {
+                    state.step(&coarse, &quick, &Silent);
+                }
+                (state.best.0, state.best.1.rotation)
+            })
+            .collect();
+        let order = best_first(&refined.iter().map(|r| r.0).collect::<Vec<_>>());
+        order.iter().take(settings.restarts).map(|&k| refined[k].1).collect()
     } else {
         candidate_rotations(settings.restarts, settings, seed)
     };
@@ -183,7 +216,10 @@ pub fn initial_poses(
         .collect()
 }
 
-/// Runs every restart and picks the best.
+/// Runs every restart and picks the best. Restarts advance in rounds of `round` iterations,
+/// in parallel; after each round, restarts whose best objective is above `prune_ratio` times
+/// the best of all stop early (they are in a worse basin and rarely catch up). Decisions depend
+/// only on the losses, so the result is the same for any thread count.
 pub fn run_rina(
     objective: &RigidObjective,
     frame: &CentroidFrame,
@@ -192,59 +228,107 @@ pub fn run_rina(
     observer: &dyn Observer,
 ) -> RinaResult {
     let starts = initial_poses(objective, frame, settings, seed);
-    let restarts: Vec<RestartResult> = starts
-        .par_iter()
+    let mut states: Vec<RestartState> = starts
+        .iter()
         .enumerate()
         .map(|(k, &start)| {
             observer.restart_begins(k, &start);
-            let result = optimise_restart(objective, start, settings, k, observer);
-            observer.restart_ends(&result);
-            result
+            RestartState::new(objective, start, k)
         })
         .collect();
+    let round = settings.round.max(1);
+    while states.iter().any(|s| !s.done) {
+        states.par_iter_mut().filter(|s| !s.done).for_each(|s| {
+            for _ in 0..round {
+                if s.done {
+                    break;
+                }
+                s.step(objective, settings, observer);
+            }
+        });
+        if settings.prune_ratio > 0.0 {
+            let best = states.iter().map(|s| s.best.0).fold(f64::INFINITY, f64::min);
+            for s in states.iter_mut().filter(|s| !s.done) {
+                if s.best.0 > settings.prune_ratio * best && s.iteration >= settings.prune_after {
+                    s.done = true;
+                }
+            }
+        }
+    }
+    let restarts: Vec<RestartResult> = states.into_iter().map(|s| s.result()).collect();
+    for r in &restarts {
+        observer.restart_ends(r);
+    }
     let best = (0..restarts.len())
         .min_by(|&a, &b| restarts[a].terms.total.total_cmp(&restarts[b].terms.total).then(a.cmp(&b)))
         .unwrap_or(0);
     RinaResult { restarts, best }
 }
 
-/// Adam on (delta, t) from `start`, returning the best pose visited.
-pub fn optimise_restart(
-    objective: &RigidObjective,
-    start: RigidPose,
-    settings: &RinaSettings,
+/// One restart's optimiser state: Adam on (delta, t), the best pose visited, stopping.
+struct RestartState {
     restart: usize,
-    observer: &dyn Observer,
-) -> RestartResult {
-    let mut hints = Hints::new(objective);
-    let mut adam = Adam::<6>::default();
-    let mut pose = start;
-    let mut best = (f64::INFINITY, start, LossTerms::default(), 0usize);
-    let mut last_improvement = (f64::INFINITY, 0usize);
-    let mut iterations = 0;
-    for it in 0..settings.iterations.max(1) {
-        let eval = objective.evaluate(&pose, &mut hints);
-        iterations = it + 1;
-        if eval.terms.total < best.0 {
-            best = (eval.terms.total, pose, eval.terms, it);
+    start: RigidPose,
+    pose: RigidPose,
+    adam: Adam<6>,
+    hints: Hints,
+    best: (f64, RigidPose, LossTerms, usize),
+    last_improvement: (f64, usize),
+    iteration: usize,
+    done: bool,
+}
+
+impl RestartState {
+    fn new(objective: &RigidObjective, start: RigidPose, restart: usize) -> Self {
+        Self {
+            restart,
+            start,
+            pose: start,
+            adam: Adam::default(),
+            hints: Hints::new(objective),
+            best: (f64::INFINITY, start, LossTerms::default(), 0),
+            last_improvement: (f64::INFINITY, 0),
+            iteration: 0,
+            done: false,
         }
-        if eval.terms.total < last_improvement.0 * (1.0 - settings.min_improvement) {
-            last_improvement = (eval.terms.total, it);
+    }
+
+    fn step(&mut self, objective: &RigidObjective, settings: &RinaSettings, observer: &dyn Observer) {
+        let it = self.iteration;
+        let eval = objective.evaluate(&self.pose, &mut self.hints);
+        self.iteration += 1;
+        if eval.terms.total < self.best.0 {
+            self.best = (eval.terms.total, self.pose, eval.terms, it);
+        }
+        if eval.terms.total < self.last_improvement.0 * (1.0 - settings.min_improvement) {
+            self.last_improvement = (eval.terms.total, it);
         }
         observer.iteration(Snapshot {
-            restart,
+            restart: self.restart,
             iteration: it,
-            pose,
+            pose: self.pose,
             terms: eval.terms,
             itf_distance: eval.itf_distance,
         });
-        if it - last_improvement.1 >= settings.patience || it + 1 == settings.iterations {
-            break;
+        if it - self.last_improvement.1 >= settings.patience || it + 1 >= settings.iterations {
+            self.done = true;
+            return;
         }
         let s = cosine_schedule(it, settings.iterations, settings.lr_final_fraction);
         let (lr_r, lr_t) = (settings.lr_rotation * s, settings.lr_translation * s);
-        let step = adam.step(&eval.gradient, &[lr_r, lr_r, lr_r, lr_t, lr_t, lr_t]);
-        pose = pose.retract(&Vector3::new(step[0], step[1], step[2]), &Vector3::new(step[3], step[4], step[5]));
+        let step = self.adam.step(&eval.gradient, &[lr_r, lr_r, lr_r, lr_t, lr_t, lr_t]);
+        self.pose =
+            self.pose.retract(&Vector3::new(step[0], step[1], step[2]), &Vector3::new(step[3], step[4], step[5]));
     }
-    RestartResult { restart, initial: start, pose: best.1, terms: best.2, best_iteration: best.3, iterations }
+
+    fn result(self) -> RestartResult {
+        RestartResult {
+            restart: self.restart,
+            initial: self.start,
+            pose: self.best.1,
+            terms: self.best.2,
+            best_iteration: self.best.3,
+            iterations: self.iteration,
+        }
+    }
 }

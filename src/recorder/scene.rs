@@ -173,25 +173,39 @@ impl RinaView {
 
     /// One optimiser iteration: the anchor's pose, the ITF errors, the loss terms.
     pub fn iteration(&self, s: &Snapshot) -> Message {
+        let prefix = format!("loss/restart_{}", s.restart);
+        let mut batch = vec![self.clock(s.restart, s.iteration)];
+        batch.extend(self.pose(s));
+        batch.extend([
+            Message::Scalar { entity: format!("{prefix}/L_ITF"), value: s.terms.itf },
+            Message::Scalar { entity: format!("{prefix}/L_PEN"), value: s.terms.pen },
+            Message::Scalar { entity: format!("{prefix}/total"), value: s.terms.total },
+        ]);
+        Message::Batch(batch)
+    }
+
+    /// The chosen result, one step after the last restart: its pose and ITF errors.
+    pub fn result(&self, s: &Snapshot) -> Message {
+        let mut batch = vec![self.clock(s.restart, s.iteration)];
+        batch.extend(self.pose(s));
+        Message::Batch(batch)
+    }
+
+    fn pose(&self, s: &Snapshot) -> [Message; 2] {
         let scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
         let positions: Vec<Point3<f64>> = self.itf_points.iter().map(|p| s.pose.apply(p)).collect();
         let colors =
             s.itf_distance.iter().zip(&self.itf_demo).map(|(d, d0)| scale.color((d - d0).abs() * 1000.0)).collect();
         let m = s.pose.matrix();
         let rotation = m.fixed_view::<3, 3>(0, 0).into_owned();
-        let prefix = format!("loss/restart_{}", s.restart);
-        Message::Batch(vec![
-            self.clock(s.restart, s.iteration),
+        [
             Message::Transform {
                 entity: "world/anchor".into(),
                 rotation: rows(&rotation),
                 translation: [m[(0, 3)] as f32, m[(1, 3)] as f32, m[(2, 3)] as f32],
             },
             Message::Points { entity: "world/itf".into(), positions: f32s(&positions), colors, radius: self.radius },
-            Message::Scalar { entity: format!("{prefix}/L_ITF"), value: s.terms.itf },
-            Message::Scalar { entity: format!("{prefix}/L_PEN"), value: s.terms.pen },
-            Message::Scalar { entity: format!("{prefix}/total"), value: s.terms.total },
-        ])
+        ]
     }
 
     /// The IBS of the interaction at one iteration, coloured by the distance of each vertex to
