@@ -51,10 +51,9 @@ pub fn itf_scene(
     let radius = (size * 0.0015).max(1e-5);
     let legend_at = |k: f32| [hi.x as f32 + size * (0.08 + 0.08 * k), lo.y as f32, lo.z as f32];
 
-    vec![
-        Message::Clock(Clock::Static),
-        mesh_message("world/anchor", anchor, ANCHOR_COLOR),
-        mesh_message("world/source", source, SOURCE_COLOR),
+    let mut messages = vec![Message::Clock(Clock::Static)];
+    messages.extend(interaction_messages("world", anchor, source, &itf.points, &itf_mm, &itf_scale, radius));
+    messages.extend([
         Message::Points {
             entity: "world/samples/anchor".into(),
             positions: f32s(&interaction.anchor_samples.points),
@@ -74,12 +73,6 @@ pub fn itf_scene(
             color: [255, 255, 255, 255],
             vertex_colors: Some(ibs_mm.iter().map(|&d| ibs_scale.color(d)).collect()),
         },
-        Message::Points {
-            entity: "world/itf".into(),
-            positions: f32s(&itf.points),
-            colors: itf_mm.iter().map(|&d| itf_scale.color(d)).collect(),
-            radius,
-        },
         Message::Legend {
             entity: "world/legend/itf".into(),
             scale: itf_scale.clone(),
@@ -93,6 +86,29 @@ pub fn itf_scene(
             length: size * 0.5,
         },
         Message::Document { entity: "summary".into(), markdown: summary + &legend_text(&[&itf_scale, &ibs_scale]) },
+    ]);
+    messages
+}
+
+/// An interaction under `prefix`: the two meshes and the ITF points coloured by `values`.
+fn interaction_messages(
+    prefix: &str,
+    anchor: &Mesh,
+    other: &Mesh,
+    itf: &[Point3<f64>],
+    values: &[f64],
+    scale: &ColorScale,
+    radius: f32,
+) -> [Message; 3] {
+    [
+        mesh_message(&format!("{prefix}/anchor"), anchor, ANCHOR_COLOR),
+        mesh_message(&format!("{prefix}/source"), other, SOURCE_COLOR),
+        Message::Points {
+            entity: format!("{prefix}/itf"),
+            positions: f32s(itf),
+            colors: values.iter().map(|&d| scale.color(d)).collect(),
+            radius,
+        },
     ]
 }
 
@@ -144,16 +160,9 @@ impl RinaView {
         let size = (hi - lo).norm() as f32;
         let (tlo, thi) = bounding_box(&target.vertices).unwrap_or_default();
         let tsize = (thi - tlo).norm() as f32;
-        vec![
-            Message::Clock(Clock::Static),
-            mesh_message("demo/anchor", anchor, ANCHOR_COLOR),
-            mesh_message("demo/source", source, SOURCE_COLOR),
-            Message::Points {
-                entity: "demo/itf".into(),
-                positions: f32s(&demo.itf.points),
-                colors: mm.iter().map(|&d| demo_scale.color(d)).collect(),
-                radius: self.radius,
-            },
+        let mut messages = vec![Message::Clock(Clock::Static)];
+        messages.extend(interaction_messages("demo", anchor, source, &demo.itf.points, &mm, &demo_scale, self.radius));
+        messages.extend([
             Message::Legend {
                 entity: "demo/legend".into(),
                 scale: demo_scale,
@@ -168,7 +177,8 @@ impl RinaView {
                 origin: [thi.x as f32 + 0.3 * tsize, tlo.y as f32, tlo.z as f32],
                 length: 0.5 * tsize,
             },
-        ]
+        ]);
+        messages
     }
 
     /// One optimiser iteration: the anchor's pose, the ITF errors, the loss terms.
