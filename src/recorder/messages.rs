@@ -31,7 +31,7 @@ pub enum Level {
 pub enum Message {
     /// Sets the clock for the messages that follow.
     Clock(Clock),
-    /// A triangle mesh with one colour or per-vertex colours.
+    /// A triangle mesh with one colour (RGBA) or per-vertex colours (RGB, with `color`'s alpha).
     Mesh {
         entity: String,
         vertices: Vec<[f32; 3]>,

@@ -246,7 +246,7 @@ impl RinaView {
                 entity: "world/ibs".into(),
                 vertices: f32s(&ibs.vertices),
                 triangles,
-                color: [255, 255, 255, 255],
+                color: [255, 255, 255, 110],
                 vertex_colors: Some(dist.iter().map(|&d| scale.color(d * 1000.0)).collect()),
             },
         ])

@@ -212,9 +212,12 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
         Message::Mesh { entity, vertices, triangles, color, vertex_colors } => {
             let mut mesh = rerun::Mesh3D::new(vertices).with_triangle_indices(triangles);
             mesh = match vertex_colors {
-                Some(colors) => {
-                    mesh.with_vertex_colors(colors.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b)))
-                }
+                // The colour's alpha applies to every vertex (a see-through IBS).
+                Some(colors) => mesh
+                    .with_vertex_colors(
+                        colors.into_iter().map(|[r, g, b]| rerun::Color::from_unmultiplied_rgba(r, g, b, color[3])),
+                    )
+                    .with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(255, 255, 255, color[3])),
                 None => mesh.with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(
                     color[0], color[1], color[2], color[3],
                 )),
