@@ -64,7 +64,7 @@ impl Default for InterfaceConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObjectiveConfig {
     #[serde(flatten)]

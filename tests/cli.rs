@@ -273,3 +273,31 @@ fn run_writes_output_and_recording_independently_of_threads() {
     assert!(totals.iter().all(|&t| t >= totals[chosen]), "the chosen restart has the lowest objective");
     assert!(one["timings_ms"]["rina"].as_f64().unwrap() > 0.0);
 }
+
+/// Ctrl-C halfway through a recorded run: the run stops, says where, exits with 130, and the
+/// recording is closed properly (CI also checks it with `rerun rrd verify` and reads the event).
+#[test]
+fn interrupted_run_closes_its_recording() {
+    let d = scratch("sigint");
+    let rec = d.join("interrupted.rrd");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dina"))
+        .args(["run", "--ibs-every", "1", "--record", rec.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the optimiser is well under way (the recording grows past its static part).
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&rec).map(|m| m.len()).unwrap_or(0) < 3_000_000 && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(child.try_wait().unwrap().is_none(), "still running when interrupted");
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted at step") && !err.contains("panicked"), "{err}");
+    let bytes = std::fs::read(&rec).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2");
+}

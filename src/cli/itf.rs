@@ -8,7 +8,7 @@ use dina::distance::SurfaceDistance;
 use dina::export::interface_json;
 use dina::interface::{ibs_clearance, Interaction, InterfaceSettings};
 use dina::mesh::{load::DEFAULT_WELD_TOLERANCE, Mesh};
-use dina::recorder::{scene, Layout, Recorder, Sink};
+use dina::recorder::{scene, Layout, Message, Recorder, Sink};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -105,7 +105,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
             (
                 a.transformed(&anchor_transform),
                 s.transformed(&source_transform),
-                ("built-in peg rack".into(), "built-in ring".into()),
+                ("builtin:rack".into(), "builtin:ring".into()),
             )
         }
         _ => bail!("give both --anchor and --source, or neither for the built-in demo"),
@@ -120,20 +120,31 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
 
     let interaction = Interaction::compute(&anchor, &source, &settings)?;
     let summary = summary_text(&names, &anchor, &source, &interaction, load_time);
-    print!("{summary}");
+    say!("{}", summary.trim_end());
 
     if let Some(path) = &args.export {
         let json = serde_json::to_vec(&interface_json(&interaction, &settings))?;
         std::fs::write(path, json).with_context(|| format!("{}: cannot write the export", path.display()))?;
-        println!("export: {}", path.display());
+        say!("export: {}", path.display());
     }
     if let (Some(recorder), Some(path)) = (recorder, &args.record) {
         let clearance = ibs_clearance(&interaction.ibs, &SurfaceDistance::new(&anchor), &SurfaceDistance::new(&source));
         for m in scene::itf_scene(&anchor, &source, &interaction, &clearance, summary.clone()) {
             recorder.send(m);
         }
+        let settings = serde_json::json!({
+            "anchor_samples": settings.anchor_samples,
+            "source_samples": settings.source_samples,
+            "seed": settings.seed,
+            "weld_tolerance": args.weld_tolerance,
+        });
+        let inputs = [("anchor", names.0.clone()), ("source", names.1.clone())];
+        recorder.send(Message::Document {
+            entity: "provenance".into(),
+            markdown: super::provenance::document(&inputs, &settings),
+        });
         recorder.finish()?;
-        println!("recording: {}", path.display());
+        say!("recording: {}", path.display());
     }
     Ok(())
 }

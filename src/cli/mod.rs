@@ -1,8 +1,20 @@
 //! Subcommands.
 
+/// `println!` that ignores a closed stdout (`dina ... | head`): a report that nobody reads is not
+/// worth a panic, and the work and the recording must finish.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod inputs;
 mod itf;
+mod provenance;
 mod run;
+
+pub use run::Interrupted;
 
 use clap::{Parser, Subcommand};
 

@@ -16,6 +16,7 @@ use dina::optimise::rina::{run_rina, Observer, RestartResult, RinaResult, Snapsh
 use dina::recorder::{scene::RinaView, Layout, Level, Recorder, Sink};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
@@ -85,11 +86,25 @@ enum Event {
     End(RestartResult),
 }
 
+/// Set by Ctrl-C (SIGINT) or SIGTERM: the optimiser stops at its next iteration, and the run
+/// records where it stopped and closes the recording properly.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The error a run ends with when interrupted (the binary exits with 130).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted at step {step}; the recording and outputs hold everything up to there")]
+pub struct Interrupted {
+    pub step: i64,
+}
+
 /// Forwards the optimiser's progress to the main thread; the bounded channel makes the optimiser
 /// wait when the recorder is behind (nothing is dropped).
 struct Forward(Sender<Event>);
 
 impl Observer for Forward {
+    fn should_stop(&self) -> bool {
+        INTERRUPTED.load(Ordering::Relaxed)
+    }
     fn restart_begins(&self, restart: usize, pose: &RigidPose) {
         let _ = self.0.send(Event::Begin(restart, *pose));
     }
@@ -131,6 +146,8 @@ fn rows(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
+    // A second handler cannot be installed in one process; that only happens in tests.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     let mut demo = match &args.demo {
         Some(path) => Demo::load(path)?,
         None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
@@ -200,6 +217,31 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         for m in view.setup_messages(&setup.anchor, &setup.source, &setup.target, &setup.demo) {
             r.send(m);
         }
+        let name = |o: &Object| match &o.mesh {
+            MeshSource::Builtin(n) => format!("builtin:{n}"),
+            MeshSource::File(p) => p.display().to_string(),
+        };
+        let settings = serde_json::json!({
+            "seed": demo.interface.seed,
+            "interface": { "samples": demo.interface.samples },
+            "objective": &demo.objective,
+            "rina": &demo.rina,
+            "anchor_transform": rows(&demo.anchor.transform),
+            "source_transform": rows(&demo.source.transform),
+            "target_transform": rows(&target_transform),
+            "ibs_every": args.ibs_every,
+            "ibs_samples": args.ibs_samples,
+        });
+        let inputs = [
+            ("demo", demo.path.display().to_string()),
+            ("anchor", name(&demo.anchor)),
+            ("source", name(&demo.source)),
+            ("target", target_name.clone()),
+        ];
+        r.send(dina::recorder::Message::Document {
+            entity: "provenance".into(),
+            markdown: super::provenance::document(&inputs, &settings),
+        });
     }
     eprintln!(
         "RINA: {} restarts x {} iterations; ITF {} points ({} used), demo IBS {:.0} ms",
@@ -213,6 +255,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let t2 = Instant::now();
     let (tx, rx) = bounded::<Event>(256);
     let objective = setup.objective();
+    let last_step = AtomicI64::new(0);
     let result = std::thread::scope(|s| -> anyhow::Result<RinaResult> {
         let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
             let (objective, setup, demo) = (&objective, &setup, &demo);
@@ -221,7 +264,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
                 run_rina(objective, &setup.frame, &demo.rina, demo.interface.seed, &observer)
             }
         })?;
-        bridge(rx, recorder.as_ref(), &view, &setup, &args, demo.rina.restarts * demo.rina.iterations);
+        bridge(rx, recorder.as_ref(), &view, &setup, &args, demo.rina.restarts * demo.rina.iterations, &last_step);
         match worker.join() {
             Ok(r) => Ok(r),
             Err(panic) => {
@@ -238,6 +281,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     })?;
     let rina_time = t2.elapsed();
+    let interrupted =
+        INTERRUPTED.load(Ordering::Relaxed).then(|| Interrupted { step: last_step.load(Ordering::Relaxed) });
+    if let (Some(i), Some(r)) = (&interrupted, &recorder) {
+        r.send(view.event(demo.rina.restarts, 0, Level::Warn, format!("interrupted at step {}", i.step)));
+    }
 
     let best = result.best();
     let t = best.pose.matrix();
@@ -267,9 +315,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     }
     let timings = Timings { load: ms(load_time), itf: ms(itf_time), rina: ms(rina_time), total: ms(t0.elapsed()) };
-    println!("# dina run\n- demo: {}\n- target: {target_name}", demo.path.display());
+    say!("# dina run\n- demo: {}\n- target: {target_name}", demo.path.display());
     for r in &result.restarts {
-        println!(
+        say!(
             "- restart {}: total {:.5} (L_ITF {:.5}, L_PEN {:.5}) after {} iterations{}",
             r.restart,
             r.terms.total,
@@ -279,34 +327,46 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             if r.restart == result.best { "  <- chosen" } else { "" }
         );
     }
-    println!("- anchor world transform (row-major): {:?}", rows(&anchor_world));
-    println!(
+    say!("- anchor world transform (row-major): {:?}", rows(&anchor_world));
+    say!(
         "- timings: load {:.0} ms, ITF {:.0} ms, RINA {:.0} ms, total {:.0} ms",
-        timings.load, timings.itf, timings.rina, timings.total
+        timings.load,
+        timings.itf,
+        timings.rina,
+        timings.total
     );
+    let out = Output {
+        dina_version: env!("CARGO_PKG_VERSION"),
+        demo: demo.path.display().to_string(),
+        target: target_name.clone(),
+        seed: demo.interface.seed,
+        anchor_transform: rows(&anchor_world),
+        rigid_transform: rows(&t),
+        chosen_restart: result.best,
+        restarts: result.restarts.clone(),
+        timings_ms: timings,
+    };
+    let json = serde_json::to_string_pretty(&out)?;
     if let Some(path) = &args.output {
-        let out = Output {
-            dina_version: env!("CARGO_PKG_VERSION"),
-            demo: demo.path.display().to_string(),
-            target: target_name.clone(),
-            seed: demo.interface.seed,
-            anchor_transform: rows(&anchor_world),
-            rigid_transform: rows(&t),
-            chosen_restart: result.best,
-            restarts: result.restarts.clone(),
-            timings_ms: timings,
-        };
-        std::fs::write(path, serde_json::to_vec_pretty(&out)?)
-            .with_context(|| format!("{}: cannot write the output", path.display()))?;
-        println!("output: {}", path.display());
+        std::fs::write(path, &json).with_context(|| format!("{}: cannot write the output", path.display()))?;
+        say!("output: {}", path.display());
+    }
+    if let Some(r) = &recorder {
+        r.send(dina::recorder::Message::Document {
+            entity: "result".into(),
+            markdown: format!("# result\n```json\n{json}\n```\n"),
+        });
     }
     if let Some(r) = recorder {
         r.finish()?;
         if let Some(p) = &args.record {
-            println!("recording: {}", p.display());
+            say!("recording: {}", p.display());
         }
     }
-    Ok(())
+    match interrupted {
+        Some(i) => Err(i.into()),
+        None => Ok(()),
+    }
 }
 
 fn ms(d: Duration) -> f64 {
@@ -338,6 +398,7 @@ fn bridge(
     setup: &AnalogySetup,
     args: &RunArgs,
     total: usize,
+    last_step: &AtomicI64,
 ) {
     let progress = indicatif::ProgressBar::new(total as u64).with_style(
         indicatif::ProgressStyle::with_template("RINA {bar:40} {pos}/{len} iterations {msg}")
@@ -345,58 +406,60 @@ fn bridge(
     );
     // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
     let pending = crossbeam::sync::WaitGroup::new();
-    {
-        for event in rx {
-            match event {
-                Event::Begin(k, pose) => {
-                    if let Some(r) = recorder {
-                        let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
-                        r.send(view.event(
-                            k,
-                            0,
-                            Level::Info,
-                            format!(
-                                "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
-                                pose.rotation.angle().to_degrees(),
-                                axis.x,
-                                axis.y,
-                                axis.z
-                            ),
-                        ));
-                    }
+    for event in rx {
+        match event {
+            Event::Begin(k, pose) => {
+                if let Some(r) = recorder {
+                    let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
+                    r.send(view.event(
+                        k,
+                        0,
+                        Level::Info,
+                        format!(
+                            "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
+                            pose.rotation.angle().to_degrees(),
+                            axis.x,
+                            axis.y,
+                            axis.z
+                        ),
+                    ));
                 }
-                Event::Iteration(s) => {
-                    progress.inc(1);
-                    let Some(r) = recorder else { continue };
-                    r.send(view.iteration(&s));
-                    if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
-                        let (tx, view, done, clip) = (r.sender(), view.clone(), pending.clone(), ibs_clip(setup));
-                        let (a, b) = ibs_inputs(setup, &s.pose, args.ibs_samples);
-                        rayon::spawn(move || {
+            }
+            Event::Iteration(s) => {
+                progress.inc(1);
+                last_step.fetch_max(view.step(s.restart, s.iteration), Ordering::Relaxed);
+                let Some(r) = recorder else { continue };
+                r.send(view.iteration(&s));
+                if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
+                    let (tx, view, done, clip) = (r.sender(), view.clone(), pending.clone(), ibs_clip(setup));
+                    let (a, b) = ibs_inputs(setup, &s.pose, args.ibs_samples);
+                    rayon::spawn(move || {
+                        // After an interruption, pending IBS work is dropped, not waited for.
+                        if !INTERRUPTED.load(Ordering::Relaxed) {
                             if let Ok(ibs) = compute_ibs(&a, &b) {
                                 let _ = tx.send(view.ibs(s.restart, s.iteration, &ibs, &a, clip));
                             }
-                            drop(done);
-                        });
-                    }
+                        }
+                        drop(done);
+                    });
                 }
-                Event::End(result) => {
-                    progress.set_message(format!("restart {} done: {:.4}", result.restart, result.terms.total));
-                    if let Some(r) = recorder {
-                        r.send(view.event(
+            }
+            Event::End(result) => {
+                progress.set_message(format!("restart {} done: {:.4}", result.restart, result.terms.total));
+                if let Some(r) = recorder {
+                    r.send(view.event(
+                        result.restart,
+                        result.iterations.saturating_sub(1),
+                        Level::Info,
+                        format!(
+                            "restart {} ends: total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
                             result.restart,
-                            result.iterations.saturating_sub(1),
-                            Level::Info,
-                            format!(
-                                "restart {} ends: total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
-                                result.restart,
-                                result.terms.total,
-                                result.terms.itf,
-                                result.terms.pen,
-                                result.best_iteration
-                            ),
-                        ));
-                    }
+                            result.terms.total,
+                            result.terms.itf,
+                            result.terms.pen,
+                            result.best_iteration
+                        ),
+                    ));
                 }
             }
         }

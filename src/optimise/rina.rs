@@ -111,6 +111,11 @@ pub trait Observer: Sync {
     fn restart_begins(&self, _restart: usize, _pose: &RigidPose) {}
     fn iteration(&self, _snapshot: Snapshot) {}
     fn restart_ends(&self, _result: &RestartResult) {}
+    /// Asked before every iteration: true stops all restarts where they are (an interrupted
+    /// run); the result is then the best of what was reached.
+    fn should_stop(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that ignores everything (recording off).
@@ -240,12 +245,15 @@ pub fn run_rina(
     while states.iter().any(|s| !s.done) {
         states.par_iter_mut().filter(|s| !s.done).for_each(|s| {
             for _ in 0..round {
-                if s.done {
+                if s.done || observer.should_stop() {
                     break;
                 }
                 s.step(objective, settings, observer);
             }
         });
+        if observer.should_stop() {
+            break;
+        }
         if settings.prune_ratio > 0.0 {
             let best = states.iter().map(|s| s.best.0).fold(f64::INFINITY, f64::min);
             for s in states.iter_mut().filter(|s| !s.done) {
@@ -322,11 +330,13 @@ impl RestartState {
     }
 
     fn result(self) -> RestartResult {
+        // A restart stopped before its first iteration (an interrupted run) can never win.
+        let unvisited = LossTerms { total: f64::INFINITY, ..LossTerms::default() };
         RestartResult {
             restart: self.restart,
             initial: self.start,
             pose: self.best.1,
-            terms: self.best.2,
+            terms: if self.iteration == 0 { unvisited } else { self.best.2 },
             best_iteration: self.best.3,
             iterations: self.iteration,
         }

@@ -106,7 +106,7 @@ impl Drop for Recorder {
 /// The viewer layout sent with the recording.
 fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
-        Blueprint, Horizontal, Spatial3DView, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
+        Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
     };
     match layout {
         Layout::Interface => Blueprint::new(
@@ -125,7 +125,12 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
                 .into(),
                 Vertical::new([
                     Spatial3DView::new("analogy (ITF coloured by error)").with_origin("/world").into(),
-                    TextLogView::new("events").with_origin("/log").into(),
+                    Tabs::new([
+                        TextLogView::new("events").with_origin("/log").into(),
+                        TextDocumentView::new("provenance").with_origin("/provenance").into(),
+                        TextDocumentView::new("result").with_origin("/result").into(),
+                    ])
+                    .into(),
                 ])
                 .with_row_shares([3.0, 1.0])
                 .into(),
