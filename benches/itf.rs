@@ -4,6 +4,9 @@
 //! `cargo bench --bench itf`: the built-in ring on the peg, and the YCB mug hanging on the mug
 //! rack (`tests/demos/ycb_mug_on_rack.toml`, meshes from `../shared/data`) when present.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use dina::builtin::default_scene;
 use dina::interface::{Interaction, InterfaceSettings};
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
@@ -44,7 +47,7 @@ fn main() {
     println!("threads: {}", rayon::current_num_threads());
     let (rack, ring) = default_scene();
     bench("built-in ring on peg, 5000 + 5000", &rack, &ring);
-    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/demos/ycb_mug_on_rack.toml");
+    let demo = common::root().join("tests/demos/ycb_mug_on_rack.toml");
     match dina::demo::Demo::load(&demo).and_then(|d| {
         let mesh = |o: &dina::demo::Object| {
             o.mesh(DEFAULT_WELD_TOLERANCE)

@@ -6,6 +6,9 @@
 //! time: every iteration's snapshot recorded with no per-iteration IBS (`--ibs-every 0`), with
 //! the default (the IBS every 10th iteration), and with the IBS every iteration.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use dina::analogy::AnalogySetup;
 use dina::demo::Demo;
 use dina::interface::InterfaceSettings;
@@ -89,7 +92,7 @@ fn with_recording(name: &str, demo: &Path, target: &str, ibs_every: &str) {
 
 fn main() {
     println!("threads: {}", rayon::current_num_threads());
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = common::root();
     let mut cases = vec![(
         "built-in mug on rack -> builtin:tall_mug",
         root.join("tests/demos/builtin_mug_on_rack.toml"),

@@ -3,6 +3,8 @@
 //! Jacobson et al. 2013), on built-in solids and on the real scans of ../shared/data (which
 //! have a few non-manifold edges and small holes).
 
+mod common;
+
 use dina::distance::SurfaceDistance;
 use dina::geometry::{Point3, Vector3};
 use dina::mesh::Mesh;
@@ -58,11 +60,8 @@ fn builtin_solids_agree_everywhere() {
 
 #[test]
 fn real_scans_agree_almost_everywhere() {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/objects");
-    if !dir.is_dir() {
-        eprintln!("SKIPPED: {} is absent; this test needs the shared scans", dir.display());
-        return;
-    }
+    let Some(data) = common::shared_data() else { return };
+    let dir = data.join("objects");
     for file in [
         "ycb/025_mug.obj",
         "ycb/011_banana.obj",

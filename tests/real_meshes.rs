@@ -1,6 +1,8 @@
 //! Real scans from `../shared/data` (YCB objects, the mug rack). Skipped, saying so, when the
 //! folder is absent (it is not part of the repository).
 
+mod common;
+
 use dina::geometry::point_triangle::point_triangle_distance;
 use dina::interface::{Interaction, InterfaceSettings};
 use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
@@ -8,13 +10,7 @@ use dina::mesh::validate::MeshWarning;
 use std::path::PathBuf;
 
 fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("SKIPPED: {} is absent; these tests need the shared data beside the repository", dir.display());
-        None
-    }
+    common::shared_data()
 }
 
 #[test]
@@ -44,9 +40,7 @@ fn mug_on_the_rack_itf() {
     if data_dir().is_none() {
         return;
     }
-    let demo =
-        dina::demo::Demo::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/demos/ycb_mug_on_rack.toml"))
-            .unwrap();
+    let demo = dina::demo::Demo::load(&common::root().join("tests/demos/ycb_mug_on_rack.toml")).unwrap();
     let (rack, _) = demo.anchor.mesh(DEFAULT_WELD_TOLERANCE).unwrap();
     let (mug, warnings) = demo.source.mesh(DEFAULT_WELD_TOLERANCE).unwrap();
     assert!(!warnings.iter().any(|w| matches!(w, MeshWarning::LooksLikeMillimetres { .. })));

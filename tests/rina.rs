@@ -1,6 +1,8 @@
 //! RINA (issue: rigid interaction analogy): gradients against finite differences, and the
 //! self-analogy acceptance on a built-in demo and on a real-mesh demo.
 
+mod common;
+
 use dina::analogy::AnalogySetup;
 use dina::builtin::{mug, mug_on_peg_pose, peg_rack, MUG};
 use dina::demo::ObjectiveConfig;
@@ -121,18 +123,12 @@ fn self_analogy_builtin_mug_on_rack() {
 }
 
 fn data_dir() -> Option<std::path::PathBuf> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("SKIPPED: {} is absent; the real-mesh RINA tests need it", dir.display());
-        None
-    }
+    common::shared_data()
 }
 
 /// The demo file's meshes, placed as the file says.
 fn demo_meshes(file: &str) -> (Mesh, Mesh) {
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/demos").join(file);
+    let path = common::root().join("tests/demos").join(file);
     let demo = dina::demo::Demo::load(&path).unwrap();
     (demo.anchor.mesh(1e-6).unwrap().0, demo.source.mesh(1e-6).unwrap().0)
 }

@@ -146,6 +146,9 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         recorder.finish()?;
         say!("recording: {}", path.display());
     }
+    if super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(super::Interrupted { step: 0 }.into());
+    }
     Ok(())
 }
 

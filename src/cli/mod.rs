@@ -39,7 +39,12 @@ enum Command {
     Run(run::RunArgs),
 }
 
+/// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
+/// at its next iteration, and every command closes its recording properly before it exits.
+pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;

@@ -1,6 +1,7 @@
 //! `dina run`: RINA on a target, from a demo file (or the built-in demo), optionally recorded.
 
 use super::inputs;
+use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use crossbeam::channel::{bounded, Receiver, Sender};
@@ -16,7 +17,7 @@ use dina::optimise::rina::{run_rina, Observer, RestartResult, RinaResult, Snapsh
 use dina::recorder::{scene::RinaView, Layout, Level, Recorder, Sink};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::atomic::{AtomicI64, Ordering};
 use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
@@ -86,10 +87,6 @@ enum Event {
     End(RestartResult),
 }
 
-/// Set by Ctrl-C (SIGINT) or SIGTERM: the optimiser stops at its next iteration, and the run
-/// records where it stopped and closes the recording properly.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
 /// The error a run ends with when interrupted (the binary exits with 130).
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted at step {step}; the recording and outputs hold everything up to there")]
@@ -146,8 +143,6 @@ fn rows(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    // A second handler cannot be installed in one process; that only happens in tests.
-    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     let mut demo = match &args.demo {
         Some(path) => Demo::load(path)?,
         None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
