@@ -199,6 +199,10 @@ impl Demo {
         if r.restarts == 0 || r.iterations == 0 {
             return Err("rina.restarts and rina.iterations must be at least 1".into());
         }
+        if self.objective.max_itf_points == 0 || r.screen_points == 0 || r.round == 0 {
+            return Err("objective.max_itf_points, rina.screen_points and rina.round must be at least 1".into());
+        }
+        non_negative("rina.prune_ratio", r.prune_ratio)?;
         positive("rina.lr_rotation", r.lr_rotation)?;
         positive("rina.lr_translation", r.lr_translation)?;
         positive("rina.lr_final_fraction", r.lr_final_fraction)?;
