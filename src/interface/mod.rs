@@ -61,9 +61,14 @@ impl Interaction {
         let source_samples =
             sample_surface(source, settings.source_samples, &mut sampling::rng(settings.seed, SOURCE_STREAM));
         let t1 = Instant::now();
-        let ibs = compute_ibs(&anchor_samples.points, &source_samples.points)?;
+        // The source's BVH is built on the other core while the Delaunay runs (it is sequential).
+        let (ibs, source_distance) = rayon::join(
+            || compute_ibs(&anchor_samples.points, &source_samples.points),
+            || SurfaceDistance::new(source),
+        );
+        let ibs = ibs?;
         let t2 = Instant::now();
-        let itf = extract_itf(&anchor_samples.points, &ibs, &SurfaceDistance::new(source));
+        let itf = extract_itf(&anchor_samples.points, &ibs, &source_distance);
         let t3 = Instant::now();
         let timings = StageTimings { sampling: t1 - t0, ibs: t2 - t1, itf: t3 - t2 };
         Ok(Self { anchor_samples, source_samples, ibs, itf, timings })
