@@ -31,6 +31,7 @@ pub struct Closest {
 /// A mesh prepared for nearest-point queries.
 pub struct SurfaceDistance {
     mesh: Mesh,
+    bounds: (Point3<f64>, Point3<f64>),
     origin: Vector3<f64>,
     bvh: TriMesh,
     normals: PseudoNormals,
@@ -101,11 +102,16 @@ impl SurfaceDistance {
         let origin = (lo.coords + hi.coords) * 0.5;
         let vertices = mesh.vertices.iter().map(|p| to_parry(&(p.coords - origin))).collect();
         let bvh = TriMesh::new(vertices, mesh.triangles.clone()).expect("a mesh with at least one triangle");
-        Self { mesh: mesh.clone(), origin, bvh, normals: PseudoNormals::new(mesh) }
+        Self { mesh: mesh.clone(), bounds: (lo, hi), origin, bvh, normals: PseudoNormals::new(mesh) }
     }
 
     pub fn mesh(&self) -> &Mesh {
         &self.mesh
+    }
+
+    /// The mesh's axis-aligned bounds (computed once).
+    pub fn bounds(&self) -> &(Point3<f64>, Point3<f64>) {
+        &self.bounds
     }
 
     /// Nearest surface point to `p`.

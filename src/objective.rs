@@ -155,7 +155,7 @@ impl RigidObjective<'_> {
 
         if self.weights.pen != 0.0 {
             // Anchor points inside the target: depth (x_t - x) . n_t, gradient -n_t.
-            let bounds = self.target.mesh().bounds().unwrap_or_default();
+            let bounds = *self.target.bounds();
             for (k, p) in self.anchor_points.iter().enumerate() {
                 let q = pose.rotation * (p - pose.pivot);
                 let x = Point3::from(q + pose.translation);
@@ -167,7 +167,7 @@ impl RigidObjective<'_> {
                 }
             }
             // Target samples inside the moved anchor, measured in the anchor's own frame.
-            let bounds = self.anchor.mesh().bounds().unwrap_or_default();
+            let bounds = *self.anchor.bounds();
             for (k, x) in self.target_samples.iter().enumerate() {
                 let y = pose.inverse_apply(x);
                 if let Some(s) = penetration(self.anchor, &bounds, &y, &mut hints.target[k], &mut hints.target_clear[k])
