@@ -44,6 +44,28 @@ pub enum MeshSource {
     File(PathBuf),
 }
 
+impl MeshSource {
+    /// `builtin:NAME`, or a path taken relative to `base`.
+    pub fn parse(text: &str, base: &Path) -> Result<Self, String> {
+        match text.strip_prefix("builtin:") {
+            Some(b) if crate::builtin::NAMES.contains(&b) => Ok(MeshSource::Builtin(b.into())),
+            Some(b) => Err(format!(
+                "no built-in object 'builtin:{b}'; the built-ins are {}",
+                crate::builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
+            )),
+            None => Ok(MeshSource::File(base.join(text))),
+        }
+    }
+
+    /// How it is written in demo files and outputs.
+    pub fn name(&self) -> String {
+        match self {
+            MeshSource::Builtin(n) => format!("builtin:{n}"),
+            MeshSource::File(p) => p.display().to_string(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Object {
     pub mesh: MeshSource,
@@ -149,16 +171,7 @@ impl Demo {
         let raw: RawDemo = toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let object = |name: &str, o: RawObject| -> Result<Object, DemoError> {
-            let mesh = match o.mesh.strip_prefix("builtin:") {
-                Some(b) if crate::builtin::NAMES.contains(&b) => MeshSource::Builtin(b.into()),
-                Some(b) => {
-                    return Err(invalid(format!(
-                        "{name}.mesh: no built-in object '{b}'; the built-ins are {}",
-                        crate::builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
-                    )))
-                }
-                None => MeshSource::File(base.join(&o.mesh)),
-            };
+            let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| invalid(format!("{name}.mesh: {e}")))?;
             let transform = match o.transform {
                 None => Matrix4::identity(),
                 Some(rows) => matrix(&rows).map_err(|e| invalid(format!("{name}.transform: {e}")))?,

@@ -171,17 +171,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ),
         (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
     };
-    let target = match target_name.strip_prefix("builtin:") {
-        Some(name) => builtin::by_name(name)
-            .ok_or_else(|| {
-                anyhow!(
-                    "--target: no built-in object 'builtin:{name}'; the built-ins are {}",
-                    builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
-                )
-            })?
-            .transformed(&target_transform),
-        None => inputs::mesh("target", Path::new(&target_name), &target_transform, DEFAULT_WELD_TOLERANCE)?,
+    // The target is an object like the demo's, named on the command line.
+    let target_object = Object {
+        mesh: MeshSource::parse(&target_name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?,
+        transform: target_transform,
     };
+    let target = mesh_of("target", &target_object)?;
     let load_time = t0.elapsed();
 
     // Sinks first, so that an unwritable path or a missing viewer fails before the work.
@@ -212,10 +207,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         for m in view.setup_messages(&setup.anchor, &setup.source, &setup.target, &setup.demo) {
             r.send(m);
         }
-        let name = |o: &Object| match &o.mesh {
-            MeshSource::Builtin(n) => format!("builtin:{n}"),
-            MeshSource::File(p) => p.display().to_string(),
-        };
         let settings = serde_json::json!({
             "seed": demo.interface.seed,
             "interface": { "samples": demo.interface.samples },
@@ -229,8 +220,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         });
         let inputs = [
             ("demo", demo.path.display().to_string()),
-            ("anchor", name(&demo.anchor)),
-            ("source", name(&demo.source)),
+            ("anchor", demo.anchor.mesh.name()),
+            ("source", demo.source.mesh.name()),
             ("target", target_name.clone()),
         ];
         r.send(dina::recorder::Message::Document {
@@ -289,7 +280,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         let end = demo.rina.restarts;
         let mut final_snapshot =
             Snapshot { restart: end, iteration: 0, pose: best.pose, terms: best.terms, itf_distance: Vec::new() };
-        let objective = setup.objective();
         final_snapshot.itf_distance =
             objective.evaluate(&best.pose, &mut dina::objective::Hints::new(&objective)).itf_distance;
         r.send(view.result(&final_snapshot));
