@@ -3,6 +3,7 @@
 pub mod delaunay;
 pub mod point_triangle;
 pub mod pose;
+pub mod surface_nets;
 pub mod transform;
 pub mod weld;
 

@@ -32,9 +32,14 @@ pub struct LoadedMesh {
 /// in coordinates that were written twice.
 pub const DEFAULT_WELD_TOLERANCE: f64 = 1e-6;
 
-/// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
-/// and zero-area faces dropped (with a warning).
-pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
+/// Reads and checks a mesh file as written: no welding, no cleaning, vertex order kept (for
+/// files whose vertex indices other data refers to, like a skinned hand's weights).
+pub fn load_raw(path: &Path) -> Result<Mesh, MeshError> {
+    read_checked(path, read_obj_in_order)
+}
+
+/// Reads a mesh file (OBJ through `read_obj`) and checks its indices and coordinates.
+fn read_checked(path: &Path, read_obj: fn(&Path) -> Result<RawMesh, MeshError>) -> Result<Mesh, MeshError> {
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => MeshError::NotFound { path: path.into() },
         _ => MeshError::Unreadable { path: path.into(), source: e },
@@ -56,6 +61,58 @@ pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshErr
     validate::check_indices(&faces, vertices.len()).map_err(invalid)?;
     let raw = Mesh::new(vertices, faces.iter().map(|f| f.map(|i| i as u32)).collect());
     validate::check(&raw).map_err(invalid)?;
+    Ok(raw)
+}
+
+/// OBJ positions and faces exactly as the file numbers them (tobj renumbers vertices in the
+/// order faces first use them, which breaks data indexed by the file's vertex numbers).
+/// Reads `v` and `f` lines (`f a/b/c ...`, negative indices, polygons fanned); ignores the rest.
+fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
+    let text = std::fs::read_to_string(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    let (mut vertices, mut faces) = (Vec::new(), Vec::new());
+    for (n, line) in text.lines().enumerate() {
+        let bad = |what: &str| parse_error(path, "OBJ", format!("line {}: {what}", n + 1));
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let c: Vec<f64> = words
+                    .take(3)
+                    .map(|w| w.parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad("a vertex coordinate is not a number"))?;
+                if c.len() != 3 {
+                    return Err(bad("a vertex needs x, y and z"));
+                }
+                vertices.push(Point3::new(c[0], c[1], c[2]));
+            }
+            Some("f") => {
+                let idx: Vec<u64> = words
+                    .map(|w| {
+                        let i: i64 = w
+                            .split('/')
+                            .next()
+                            .unwrap_or("")
+                            .parse()
+                            .map_err(|_| bad("a face index is not a number"))?;
+                        let resolved = if i < 0 { vertices.len() as i64 + i } else { i - 1 };
+                        u64::try_from(resolved).map_err(|_| bad("a face index is 0 or before the first vertex"))
+                    })
+                    .collect::<Result<_, _>>()?;
+                for j in 1..idx.len().saturating_sub(1) {
+                    faces.push([idx[0], idx[j], idx[j + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok((vertices, faces))
+}
+
+/// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
+/// and zero-area faces dropped (with a warning).
+pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
+    let raw = read_checked(path, read_obj)?;
+    let invalid = |problem| MeshError::Invalid { path: path.into(), problem };
     let (welded, collapsed) = raw.welded(weld_tolerance);
     if welded.triangles.is_empty() {
         return Err(invalid(MeshProblem::NoFaces { vertices: welded.vertices.len() }));

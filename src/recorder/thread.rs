@@ -198,6 +198,19 @@ fn run(rec: rerun::RecordingStream, rx: Receiver<Message>) -> Result<RecordingSu
     Ok(summary)
 }
 
+/// Area-weighted vertex normals of a triangle mesh (zero for unused vertices).
+fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let mut n = vec![nalgebra::Vector3::<f32>::zeros(); vertices.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| nalgebra::Vector3::from(vertices[i as usize]));
+        let face = (b - a).cross(&(c - a));
+        for &i in t {
+            n[i as usize] += face;
+        }
+    }
+    n.iter().map(|v| v.try_normalize(0.0).unwrap_or_default().into()).collect()
+}
+
 fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message) -> rerun::RecordingStreamResult<()> {
     let log = |entity: &str, archetype: &dyn rerun::AsComponents| {
         if *is_static {
@@ -215,7 +228,9 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             }
         }
         Message::Mesh { entity, vertices, triangles, color, vertex_colors } => {
-            let mut mesh = rerun::Mesh3D::new(vertices).with_triangle_indices(triangles);
+            // Vertex normals, so the viewer shades the surface instead of drawing a flat silhouette.
+            let normals = vertex_normals(&vertices, &triangles);
+            let mut mesh = rerun::Mesh3D::new(vertices).with_triangle_indices(triangles).with_vertex_normals(normals);
             mesh = match vertex_colors {
                 // The colour's alpha applies to every vertex (a see-through IBS).
                 Some(colors) => mesh
