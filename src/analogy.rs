@@ -5,8 +5,10 @@
 use crate::demo::ObjectiveConfig;
 use crate::distance::SurfaceDistance;
 use crate::geometry::Point3;
+use crate::hand::HandModel;
 use crate::interface::{IbsError, Interaction, InterfaceSettings};
 use crate::mesh::Mesh;
+use crate::objective::articulated::{ArticulatedObjective, Placement, SurfacePoint};
 use crate::objective::RigidObjective;
 use crate::optimise::rina::CentroidFrame;
 use crate::sampling::{self, sample_surface};
@@ -105,6 +107,53 @@ impl AnalogySetup {
             target: &self.target_surface,
             target_samples: &self.target_samples,
             weights: self.objective.weights,
+        }
+    }
+}
+
+/// The hand of a deformable analogy: the model, its demo placement and articulation, and the
+/// ITF points attached to its surface (the triangles and barycentric coordinates of the demo's
+/// anchor samples, which were drawn on this hand's mesh in the demo pose).
+pub struct HandSetup {
+    pub model: HandModel,
+    pub placement: Placement,
+    pub demo_articulation: Vec<f64>,
+    pub itf: Vec<SurfacePoint>,
+    pub pen_vertices: Vec<u32>,
+}
+
+impl AnalogySetup {
+    /// Attaches the hand whose demo-pose mesh is `self.anchor`.
+    pub fn hand(&self, model: HandModel, placement: Placement, demo_articulation: Vec<f64>) -> HandSetup {
+        let samples = &self.demo.anchor_samples;
+        let itf = self
+            .itf_used
+            .iter()
+            .map(|&i| {
+                let s = self.demo.itf.indices[i] as usize;
+                SurfacePoint { triangle: samples.triangle[s], barycentric: samples.barycentric[s] }
+            })
+            .collect();
+        let pen_vertices = evenly_strided_indices(model.rest.vertices.len(), self.objective.pen_anchor_points)
+            .into_iter()
+            .map(|v| v as u32)
+            .collect();
+        HandSetup { model, placement, demo_articulation, itf, pen_vertices }
+    }
+
+    /// The DINA objective: L_ITF + L_PEN on the deformable hand.
+    pub fn articulated_objective<'a>(&'a self, hand: &'a HandSetup, regulariser: f64) -> ArticulatedObjective<'a> {
+        ArticulatedObjective {
+            hand: &hand.model,
+            placement: hand.placement,
+            itf: &hand.itf,
+            itf_demo: &self.itf_demo,
+            pen_vertices: &hand.pen_vertices,
+            target: &self.target_surface,
+            target_samples: &self.target_samples,
+            weights: self.objective.weights,
+            regulariser,
+            demo_articulation: &hand.demo_articulation,
         }
     }
 }

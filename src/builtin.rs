@@ -228,12 +228,24 @@ pub fn by_name(name: &str) -> Option<Mesh> {
         "ring" => ring(),
         "mug" => mug(&MUG),
         "tall_mug" => mug(&TALL_MUG),
+        "can" => can(0.033, 0.12),
+        "slim_can" => can(0.026, 0.14),
+        "ball" => sphere(0.035, 24, 48),
         _ => return None,
     })
 }
 
 /// The names [`by_name`] knows.
-pub const NAMES: [&str; 4] = ["rack", "ring", "mug", "tall_mug"];
+pub const NAMES: [&str; 7] = ["rack", "ring", "mug", "tall_mug", "can", "slim_can", "ball"];
+
+/// A closed cylinder of `radius` and `height` centred at the origin, axis along z (a drinks
+/// can, for grasp demos).
+pub fn can(radius: f64, height: f64) -> Mesh {
+    let m = cylinder(radius, height, 64);
+    let mut shift = Matrix4::identity();
+    shift[(2, 3)] = -0.5 * height;
+    m.transformed(&shift)
+}
 
 #[cfg(test)]
 mod tests {

@@ -6,6 +6,12 @@
 //! mesh = "builtin:rack"        # a built-in object, or a mesh path relative to this file
 //! transform = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]   # row-major, optional
 //!
+//! # or, for a hand (the deformable anchor of DINA):
+//! # hand = "builtin"           # or a skinned-hand/1 .json path relative to this file
+//! # transform = ...            # the hand model's world placement (rigid)
+//! # [anchor.pose]              # joint angles in degrees by dof name (missing: 0, the rest pose)
+//! # index1_flex = 40.0
+//!
 //! [source]
 //! mesh = "../meshes/mug.obj"
 //!
@@ -17,14 +23,22 @@
 //!
 //! [rina]                       # optional: the rigid optimiser
 //! restarts = 10
+//!
+//! [dina]                       # optional: the deformable step (hand anchors only)
+//! iterations = 200
 //! ```
 
+use crate::geometry::pose::rigid_parts;
 use crate::geometry::transform::validate_affine;
 use crate::geometry::Matrix4;
+use crate::hand::file::{load_skinned_hand, HandError, HandWarning};
+use crate::hand::HandModel;
 use crate::mesh::load::{load_mesh, MeshError};
 use crate::mesh::validate::MeshWarning;
 use crate::mesh::Mesh;
+use crate::objective::articulated::Placement;
 use crate::objective::Weights;
+use crate::optimise::dina::DinaSettings;
 use crate::optimise::rina::RinaSettings;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -72,6 +86,30 @@ pub struct Object {
     pub transform: Matrix4<f64>,
 }
 
+/// Where a hand model comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum HandSource {
+    Builtin,
+    /// A `skinned-hand/1` JSON file.
+    Skinned(PathBuf),
+}
+
+/// A hand anchor: the model, its world placement (rigid) and the demo's joint angles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandAnchor {
+    pub hand: HandSource,
+    pub transform: Matrix4<f64>,
+    /// (dof name, degrees), as written.
+    pub pose_degrees: Vec<(String, f64)>,
+}
+
+/// The demo's anchor: a rigid object, or a hand.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Anchor {
+    Rigid(Object),
+    Hand(HandAnchor),
+}
+
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InterfaceConfig {
@@ -110,11 +148,12 @@ impl Default for ObjectiveConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Demo {
     pub path: PathBuf,
-    pub anchor: Object,
+    pub anchor: Anchor,
     pub source: Object,
     pub interface: InterfaceConfig,
     pub objective: ObjectiveConfig,
     pub rina: RinaSettings,
+    pub dina: DinaSettings,
 }
 
 #[derive(Deserialize)]
@@ -126,8 +165,17 @@ struct RawObject {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct RawAnchor {
+    mesh: Option<String>,
+    hand: Option<String>,
+    transform: Option<Vec<Vec<f64>>>,
+    pose: Option<std::collections::BTreeMap<String, f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawDemo {
-    anchor: RawObject,
+    anchor: RawAnchor,
     source: RawObject,
     #[serde(default)]
     interface: InterfaceConfig,
@@ -135,6 +183,8 @@ struct RawDemo {
     objective: ObjectiveConfig,
     #[serde(default)]
     rina: RinaSettings,
+    #[serde(default)]
+    dina: DinaSettings,
 }
 
 /// The built-in default demo: the built-in mug hanging by its handle on the built-in rack.
@@ -158,6 +208,99 @@ impl Object {
     }
 }
 
+#[derive(Debug, thiserror::Error)]
+pub enum AnchorError {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Hand(#[from] HandError),
+    #[error("{0}")]
+    Pose(String),
+}
+
+impl HandAnchor {
+    /// The hand model, with the loader's warnings.
+    pub fn model(&self) -> Result<(HandModel, Vec<HandWarning>), HandError> {
+        match &self.hand {
+            HandSource::Builtin => Ok((crate::hand::builtin::builtin_hand(), Vec::new())),
+            HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings)),
+        }
+    }
+
+    /// The demo's articulation on `model`'s pose space (radians), checked against its limits.
+    pub fn articulation(&self, model: &HandModel) -> Result<Vec<f64>, String> {
+        let mut theta = model.rest_articulation();
+        for (name, degrees) in &self.pose_degrees {
+            let k = model.dof_index(name).ok_or_else(|| {
+                let names: Vec<&str> = model.dofs.iter().map(|d| d.name.as_str()).collect();
+                format!("anchor.pose.{name}: no such joint angle; the hand has {}", names.join(", "))
+            })?;
+            let d = &model.dofs[k];
+            let r = degrees.to_radians();
+            if !(d.lower - 1e-9..=d.upper + 1e-9).contains(&r) {
+                return Err(format!(
+                    "anchor.pose.{name} = {degrees} degrees is outside its limits [{:.0}, {:.0}]",
+                    d.lower.to_degrees(),
+                    d.upper.to_degrees()
+                ));
+            }
+            theta[k] = r.clamp(d.lower, d.upper);
+        }
+        Ok(theta)
+    }
+
+    /// The hand model's world placement (checked rigid when parsed).
+    pub fn placement(&self) -> Placement {
+        let (rotation, translation) = rigid_parts(&self.transform, 1e-6)
+            .unwrap_or_else(|| (nalgebra::Rotation3::identity(), self.transform.fixed_view::<3, 1>(0, 3).into_owned()));
+        Placement { rotation: rotation.into_inner(), translation }
+    }
+}
+
+impl Anchor {
+    /// The anchor's world transform (for a hand: the model's placement).
+    pub fn transform(&self) -> &Matrix4<f64> {
+        match self {
+            Anchor::Rigid(o) => &o.transform,
+            Anchor::Hand(h) => &h.transform,
+        }
+    }
+
+    /// How it is written in outputs.
+    pub fn name(&self) -> String {
+        match self {
+            Anchor::Rigid(o) => o.mesh.name(),
+            Anchor::Hand(h) => match &h.hand {
+                HandSource::Builtin => "hand:builtin".into(),
+                HandSource::Skinned(p) => format!("hand:{}", p.display()),
+            },
+        }
+    }
+
+    /// The anchor's mesh in the demo's world (a hand in the demo's pose), with warnings.
+    pub fn mesh(&self, weld_tolerance: f64) -> Result<(Mesh, Vec<String>), AnchorError> {
+        match self {
+            Anchor::Rigid(o) => {
+                let (mesh, warnings) = o.mesh(weld_tolerance)?;
+                Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+            }
+            Anchor::Hand(h) => {
+                let (model, warnings) = h.model()?;
+                let theta = h.articulation(&model).map_err(AnchorError::Pose)?;
+                let mesh = posed_hand_mesh(&model, &h.placement(), &theta);
+                Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+            }
+        }
+    }
+}
+
+/// A hand's mesh at an articulation, placed in the world.
+pub fn posed_hand_mesh(model: &HandModel, placement: &Placement, articulation: &[f64]) -> Mesh {
+    use crate::hand::kinematics;
+    let v = kinematics::skin(model, &kinematics::frames(model, articulation));
+    Mesh::new(v.iter().map(|p| placement.apply(p)).collect(), model.rest.triangles.clone())
+}
+
 impl Demo {
     pub fn load(path: &Path) -> Result<Self, DemoError> {
         let text =
@@ -178,13 +321,57 @@ impl Demo {
             };
             Ok(Object { mesh, transform })
         };
+        let anchor = match (raw.anchor.mesh, raw.anchor.hand) {
+            (Some(mesh), None) => {
+                if raw.anchor.pose.is_some() {
+                    return Err(invalid(
+                        "anchor.pose: only a hand anchor has a pose; remove it or use hand = ...".into(),
+                    ));
+                }
+                Anchor::Rigid(object("anchor", RawObject { mesh, transform: raw.anchor.transform })?)
+            }
+            (None, Some(hand)) => {
+                let source = if hand == "builtin" {
+                    HandSource::Builtin
+                } else if hand.ends_with(".json") {
+                    HandSource::Skinned(base.join(&hand))
+                } else if hand.ends_with(".pkl") {
+                    return Err(invalid(format!(
+                        "anchor.hand: '{hand}' is a MANO file; dina does not read MANO files yet (a skinned-hand/1 .json or \"builtin\" works)"
+                    )));
+                } else {
+                    return Err(invalid(format!(
+                        "anchor.hand: '{hand}' is neither \"builtin\" nor a skinned-hand/1 .json file"
+                    )));
+                };
+                let transform = match raw.anchor.transform {
+                    None => Matrix4::identity(),
+                    Some(rows) => matrix(&rows).map_err(|e| invalid(format!("anchor.transform: {e}")))?,
+                };
+                if rigid_parts(&transform, 1e-6).is_none() {
+                    return Err(invalid(
+                        "anchor.transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use a left hand file for a left hand)".into(),
+                    ));
+                }
+                let pose_degrees: Vec<(String, f64)> = raw.anchor.pose.unwrap_or_default().into_iter().collect();
+                if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
+                    return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
+                }
+                Anchor::Hand(HandAnchor { hand: source, transform, pose_degrees })
+            }
+            (Some(_), Some(_)) => return Err(invalid("anchor: give either mesh or hand, not both".into())),
+            (None, None) => {
+                return Err(invalid("anchor: missing mesh (a rigid anchor) or hand (a hand anchor)".into()))
+            }
+        };
         let demo = Demo {
             path: path.into(),
-            anchor: object("anchor", raw.anchor)?,
+            anchor,
             source: object("source", raw.source)?,
             interface: raw.interface,
             objective: raw.objective,
             rina: raw.rina,
+            dina: raw.dina,
         };
         demo.check().map_err(invalid)?;
         Ok(demo)
@@ -221,12 +408,52 @@ impl Demo {
         positive("rina.lr_final_fraction", r.lr_final_fraction)?;
         non_negative("rina.translation_std", r.translation_std)?;
         non_negative("rina.min_improvement", r.min_improvement)?;
+        let d = &self.dina;
+        if d.iterations == 0 {
+            return Err("dina.iterations must be at least 1".into());
+        }
+        positive("dina.lr_rotation", d.lr_rotation)?;
+        positive("dina.lr_translation", d.lr_translation)?;
+        positive("dina.lr_articulation", d.lr_articulation)?;
+        positive("dina.lr_final_fraction", d.lr_final_fraction)?;
+        non_negative("dina.min_improvement", d.min_improvement)?;
+        non_negative("dina.regulariser", d.regulariser)?;
         let w = &self.objective.weights;
         non_negative("objective.itf", w.itf)?;
         non_negative("objective.pen", w.pen)?;
         non_negative("objective.lambda", w.lambda)?;
         Ok(())
     }
+}
+
+/// A demo file for a hand anchor (what `dina grasp` writes): `hand` and `source` as they go in
+/// the file (paths relative to it, or built-in names), the hand's placement, its joint angles
+/// in degrees, and a comment (each line prefixed with `# `).
+pub fn hand_demo_toml(
+    comment: &str,
+    hand: &str,
+    placement: &Matrix4<f64>,
+    pose_degrees: &[(String, f64)],
+    source: &str,
+    source_transform: &Matrix4<f64>,
+) -> String {
+    let matrix = |m: &Matrix4<f64>| {
+        let rows: Vec<String> = (0..4)
+            .map(|r| format!("  [{}]", (0..4).map(|c| format!("{:.9}", m[(r, c)])).collect::<Vec<_>>().join(", ")))
+            .collect();
+        format!("[\n{},\n]", rows.join(",\n"))
+    };
+    let quote = |s: &str| toml::Value::String(s.to_string()).to_string();
+    let mut out = String::new();
+    for line in comment.lines() {
+        out += &format!("# {line}\n");
+    }
+    out += &format!("\n[anchor]\nhand = {}\ntransform = {}\n\n[anchor.pose]\n", quote(hand), matrix(placement));
+    for (name, degrees) in pose_degrees {
+        out += &format!("{name} = {degrees:.3}\n");
+    }
+    out += &format!("\n[source]\nmesh = {}\ntransform = {}\n", quote(source), matrix(source_transform));
+    out
 }
 
 /// A 4x4 matrix from 4 rows of 4 numbers (row-major), checked to be an invertible affine map.
@@ -256,15 +483,15 @@ mod tests {
     #[test]
     fn builtin_demo_parses() {
         let d = Demo::parse(BUILTIN_DEMO, Path::new("builtin.toml")).unwrap();
-        assert_eq!(d.anchor.mesh, MeshSource::Builtin("rack".into()));
+        assert!(matches!(&d.anchor, Anchor::Rigid(o) if o.mesh == MeshSource::Builtin("rack".into())));
         assert_eq!(d.rina.restarts, 10);
     }
 
     #[test]
     fn relative_paths_and_defaults() {
         let d = parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"builtin:mug\"\n").unwrap();
-        assert_eq!(d.anchor.mesh, MeshSource::File(PathBuf::from("/demos/a.obj")));
-        assert_eq!(d.anchor.transform, Matrix4::identity());
+        assert_eq!(d.anchor.name(), "/demos/a.obj");
+        assert_eq!(d.anchor.transform(), &Matrix4::identity());
         assert_eq!(d.objective.weights.lambda, 2.0);
     }
 

@@ -45,38 +45,60 @@ pub struct SignedClosest {
     pub normal: Vector3<f64>,
 }
 
-/// Unit face normals, and angle-weighted pseudo-normals of vertices and edges.
+/// Unit face normals, and angle-weighted pseudo-normals of vertices and edges. Edges are
+/// numbered once (`tri_edges[t][k]` is the edge from corner k to corner k + 1 of triangle t),
+/// so the normals of a deforming mesh are recomputed without hashing.
 struct PseudoNormals {
     face: Vec<Vector3<f64>>,
     vertex: Vec<Vector3<f64>>,
-    edge: std::collections::HashMap<(u32, u32), Vector3<f64>>,
+    edge: Vec<Vector3<f64>>,
+    tri_edges: Vec<[u32; 3]>,
 }
 
 impl PseudoNormals {
     fn new(mesh: &Mesh) -> Self {
-        let mut face = Vec::with_capacity(mesh.triangles.len());
-        let mut vertex = vec![Vector3::zeros(); mesh.vertices.len()];
-        let mut edge: std::collections::HashMap<(u32, u32), Vector3<f64>> = Default::default();
+        let mut ids: std::collections::HashMap<(u32, u32), u32> = Default::default();
+        let tri_edges = mesh
+            .triangles
+            .iter()
+            .map(|tri| {
+                [0, 1, 2].map(|k| {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    let next = ids.len() as u32;
+                    *ids.entry((i.min(j), i.max(j))).or_insert(next)
+                })
+            })
+            .collect();
+        let mut normals =
+            Self { face: Vec::new(), vertex: Vec::new(), edge: vec![Vector3::zeros(); ids.len()], tri_edges };
+        normals.update(mesh);
+        normals
+    }
+
+    /// Recomputes every normal for the mesh's current vertices (same triangles).
+    fn update(&mut self, mesh: &Mesh) {
+        self.face.clear();
+        self.vertex.clear();
+        self.vertex.resize(mesh.vertices.len(), Vector3::zeros());
+        self.edge.iter_mut().for_each(|e| *e = Vector3::zeros());
         for (t, tri) in mesh.triangles.iter().enumerate() {
             let [a, b, c] = mesh.corners(t);
             let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::zeros);
-            face.push(n);
+            self.face.push(n);
             let p = [a, b, c];
             for k in 0..3 {
                 // Angle of the triangle at corner k weights its normal at that vertex.
                 let (u, w) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
                 let angle = u.angle(&w);
                 if angle.is_finite() {
-                    vertex[tri[k] as usize] += angle * n;
+                    self.vertex[tri[k] as usize] += angle * n;
                 }
-                let (i, j) = (tri[k], tri[(k + 1) % 3]);
-                *edge.entry((i.min(j), i.max(j))).or_insert_with(Vector3::zeros) += n;
+                self.edge[self.tri_edges[t][k] as usize] += n;
             }
         }
         let unit = |v: &mut Vector3<f64>| *v = v.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
-        vertex.iter_mut().for_each(unit);
-        edge.values_mut().for_each(unit);
-        Self { face, vertex, edge }
+        self.vertex.iter_mut().for_each(unit);
+        self.edge.iter_mut().for_each(unit);
     }
 
     /// The pseudo-normal of the feature that barycentric coordinates `bary` on triangle `tri` lie
@@ -86,9 +108,10 @@ impl PseudoNormals {
         match zeros {
             2 => self.vertex[tri[bary.iter().position(|&w| w != 0.0).unwrap_or(0)] as usize],
             1 => {
+                // The edge opposite the zero coordinate's corner runs from corner z + 1 to z + 2.
                 let z = bary.iter().position(|&w| w == 0.0).unwrap_or(0);
-                let (i, j) = (tri[(z + 1) % 3], tri[(z + 2) % 3]);
-                self.edge.get(&(i.min(j), i.max(j))).copied().unwrap_or(self.face[t as usize])
+                let _ = tri;
+                self.edge[self.tri_edges[t as usize][(z + 1) % 3] as usize]
             }
             _ => self.face[t as usize],
         }
@@ -103,6 +126,16 @@ impl SurfaceDistance {
         let vertices = mesh.vertices.iter().map(|p| to_parry(&(p.coords - origin))).collect();
         let bvh = TriMesh::new(vertices, mesh.triangles.clone()).expect("a mesh with at least one triangle");
         Self { mesh: mesh.clone(), bounds: (lo, hi), origin, bvh, normals: PseudoNormals::new(mesh) }
+    }
+
+    /// Moves the vertices (same triangles): the BVH is refitted, not rebuilt, and the normals
+    /// recomputed. For a deforming mesh (the hand in DINA), far cheaper than [`Self::new`].
+    pub fn set_vertices(&mut self, vertices: &[Point3<f64>]) {
+        self.mesh.vertices.copy_from_slice(vertices);
+        self.bounds = self.mesh.bounds().unwrap_or_default();
+        let local: Vec<PVec> = vertices.iter().map(|p| to_parry(&(p.coords - self.origin))).collect();
+        self.bvh.set_vertices(&local);
+        self.normals.update(&self.mesh);
     }
 
     pub fn mesh(&self) -> &Mesh {

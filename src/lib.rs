@@ -14,6 +14,7 @@ pub mod demo;
 pub mod distance;
 pub mod export;
 pub mod geometry;
+pub mod grasp;
 pub mod hand;
 pub mod interface;
 pub mod mesh;

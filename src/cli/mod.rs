@@ -9,6 +9,7 @@ macro_rules! say {
     }};
 }
 
+mod grasp;
 mod inputs;
 mod itf;
 mod provenance;
@@ -35,8 +36,11 @@ enum Command {
     Itf(itf::ItfArgs),
     /// The built-in demo: `dina itf` on built-in objects, recorded to dina-demo.rrd by default.
     Demo(itf::DemoArgs),
-    /// RINA: the anchor's rigid pose on a target that reproduces the demo's ITF distances.
+    /// RINA, then DINA for a hand: the anchor's pose (and a hand's joint angles) on a target
+    /// that reproduce the demo's ITF distances.
     Run(run::RunArgs),
+    /// Author a hand demo: the hand approaches an object and closes its fingers on it.
+    Grasp(grasp::GraspArgs),
 }
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
@@ -53,5 +57,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Itf(args) => itf::run(args),
         Command::Demo(args) => itf::run(args.into_itf()),
         Command::Run(args) => run::run(args),
+        Command::Grasp(args) => grasp::run(args),
     }
 }

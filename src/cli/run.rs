@@ -5,14 +5,16 @@ use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use crossbeam::channel::{bounded, Receiver, Sender};
-use dina::analogy::{evenly_strided, AnalogySetup};
+use dina::analogy::{evenly_strided, evenly_strided_indices, AnalogySetup, HandSetup};
 use dina::builtin;
-use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
+use dina::demo::{posed_hand_mesh, Anchor, Demo, MeshSource, Object, BUILTIN_DEMO};
 use dina::geometry::pose::RigidPose;
 use dina::geometry::{Matrix4, Vector3};
 use dina::interface::{compute_ibs, InterfaceSettings};
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::mesh::Mesh;
+use dina::objective::articulated::{on_surface, HandPose};
+use dina::optimise::dina::{run_dina, DinaObserver, DinaResult, DinaSnapshot};
 use dina::optimise::rina::{run_rina, Observer, RestartResult, RinaResult, Snapshot};
 use dina::recorder::{scene::RinaView, Layout, Level, Recorder, Sink};
 use serde::Serialize;
@@ -85,6 +87,7 @@ enum Event {
     Begin(usize, RigidPose),
     Iteration(Snapshot),
     End(RestartResult),
+    Dina(DinaSnapshot),
 }
 
 /// The error a run ends with when interrupted (the binary exits with 130).
@@ -113,6 +116,15 @@ impl Observer for Forward {
     }
 }
 
+impl DinaObserver for Forward {
+    fn should_stop(&self) -> bool {
+        INTERRUPTED.load(Ordering::Relaxed)
+    }
+    fn iteration(&self, snapshot: DinaSnapshot) {
+        let _ = self.0.send(Event::Dina(snapshot));
+    }
+}
+
 #[derive(Serialize)]
 struct Output {
     dina_version: &'static str,
@@ -126,7 +138,20 @@ struct Output {
     rigid_transform: [[f64; 4]; 4],
     chosen_restart: usize,
     restarts: Vec<RestartResult>,
+    /// The deformable step (hand anchors): its loss terms before and after, the joint angles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dina: Option<DinaOutput>,
     timings_ms: Timings,
+}
+
+#[derive(Serialize)]
+struct DinaOutput {
+    #[serde(flatten)]
+    result: DinaResult,
+    /// The hand model's final world placement (row-major 4x4): T composed with the demo's.
+    hand_transform: [[f64; 4]; 4],
+    /// Final joint angles, degrees, by dof name.
+    pose_degrees: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Serialize, Default)]
@@ -134,6 +159,7 @@ struct Timings {
     load: f64,
     itf: f64,
     rina: f64,
+    dina: f64,
     total: f64,
 }
 
@@ -158,7 +184,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         anyhow::ensure!(i >= 1, "--iterations must be at least 1");
         demo.rina.iterations = i;
     }
-    let anchor = mesh_of("anchor", &demo.anchor).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    let (anchor, hand) = match &demo.anchor {
+        Anchor::Rigid(o) => (mesh_of("anchor", o).with_context(|| format!("{}: anchor", demo.path.display()))?, None),
+        Anchor::Hand(h) => {
+            let (model, warnings) = h.model()?;
+            for w in warnings {
+                eprintln!("warning: {}: {w}", demo.anchor.name());
+            }
+            let theta = h.articulation(&model).map_err(|e| anyhow!("{}: {e}", demo.path.display()))?;
+            let placement = h.placement();
+            (posed_hand_mesh(&model, &placement, &theta), Some((model, placement, theta)))
+        }
+    };
     let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
     let (target_name, target_transform) = match (&args.target, &args.demo) {
         (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
@@ -196,11 +233,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         seed: demo.interface.seed,
     };
     let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective)?;
+    let hand: Option<HandSetup> = hand.map(|(model, placement, theta)| setup.hand(model, placement, theta));
     let itf_time = t1.elapsed();
     let view = std::sync::Arc::new(RinaView {
         itf_points: setup.itf_used.iter().map(|&i| setup.demo.itf.points[i]).collect(),
         itf_demo: setup.itf_used.iter().map(|&i| setup.demo.itf.distance[i]).collect(),
         steps_per_restart: demo.rina.iterations,
+        restarts: demo.rina.restarts,
+        hand_triangles: hand.as_ref().map(|h| std::sync::Arc::new(h.model.rest.triangles.clone())),
         radius: (setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1) * 0.004) as f32,
     });
     if let Some(r) = &recorder {
@@ -212,7 +252,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             "interface": { "samples": demo.interface.samples },
             "objective": &demo.objective,
             "rina": &demo.rina,
-            "anchor_transform": rows(&demo.anchor.transform),
+            "dina": hand.as_ref().map(|_| &demo.dina),
+            "anchor_transform": rows(demo.anchor.transform()),
             "source_transform": rows(&demo.source.transform),
             "target_transform": rows(&target_transform),
             "ibs_every": args.ibs_every,
@@ -220,7 +261,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         });
         let inputs = [
             ("demo", demo.path.display().to_string()),
-            ("anchor", demo.anchor.mesh.name()),
+            ("anchor", demo.anchor.name()),
             ("source", demo.source.mesh.name()),
             ("target", target_name.clone()),
         ];
@@ -242,15 +283,25 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let (tx, rx) = bounded::<Event>(256);
     let objective = setup.objective();
     let last_step = AtomicI64::new(0);
-    let result = std::thread::scope(|s| -> anyhow::Result<RinaResult> {
+    let dina_started = std::sync::Mutex::new(None::<Instant>);
+    let (result, dina_result) = std::thread::scope(|s| -> anyhow::Result<(RinaResult, Option<DinaResult>)> {
         let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
-            let (objective, setup, demo) = (&objective, &setup, &demo);
+            let (objective, setup, demo, hand, dina_started) = (&objective, &setup, &demo, &hand, &dina_started);
             move || {
                 let observer = Forward(tx);
-                run_rina(objective, &setup.frame, &demo.rina, demo.interface.seed, &observer)
+                let rina = run_rina(objective, &setup.frame, &demo.rina, demo.interface.seed, &observer);
+                // DINA: from RINA's best rigid pose and the demo's articulation.
+                let dina = hand.as_ref().filter(|_| !INTERRUPTED.load(Ordering::Relaxed)).map(|h| {
+                    *dina_started.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now());
+                    let objective = setup.articulated_objective(h, demo.dina.regulariser);
+                    let start = HandPose { rigid: rina.best().pose, articulation: h.demo_articulation.clone() };
+                    run_dina(&objective, start, &demo.dina, &observer)
+                });
+                (rina, dina)
             }
         })?;
-        bridge(rx, recorder.as_ref(), &view, &setup, &args, demo.rina.restarts * demo.rina.iterations, &last_step);
+        let total = demo.rina.restarts * demo.rina.iterations + hand.as_ref().map_or(0, |_| demo.dina.iterations);
+        bridge(rx, recorder.as_ref(), &view, &setup, hand.as_ref(), &args, total, &last_step);
         match worker.join() {
             Ok(r) => Ok(r),
             Err(panic) => {
@@ -266,7 +317,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         }
     })?;
-    let rina_time = t2.elapsed();
+    let dina_start = dina_started.into_inner().unwrap_or_else(|e| e.into_inner());
+    let rina_time = dina_start.map_or(t2.elapsed(), |d| d - t2);
+    let dina_time = dina_start.map_or(Duration::ZERO, |d| d.elapsed());
     let interrupted =
         INTERRUPTED.load(Ordering::Relaxed).then(|| Interrupted { step: last_step.load(Ordering::Relaxed) });
     if let (Some(i), Some(r)) = (&interrupted, &recorder) {
@@ -275,7 +328,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 
     let best = result.best();
     let t = best.pose.matrix();
-    let anchor_world = t * demo.anchor.transform;
+    let anchor_world = t * demo.anchor.transform();
     if let Some(r) = &recorder {
         let end = demo.rina.restarts;
         let mut final_snapshot =
@@ -299,7 +352,30 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let timings = Timings { load: ms(load_time), itf: ms(itf_time), rina: ms(rina_time), total: ms(t0.elapsed()) };
+    let dina_out = match (&hand, &dina_result) {
+        (Some(h), Some(d)) => {
+            if let Some(r) = &recorder {
+                log_dina_result(r, &view, &setup, h, d, &demo, &args);
+            }
+            let hand_transform = d.pose.rigid.matrix() * demo.anchor.transform();
+            let pose_degrees = h
+                .model
+                .dofs
+                .iter()
+                .zip(&d.pose.articulation)
+                .map(|(dof, a)| (dof.name.clone(), a.to_degrees()))
+                .collect();
+            Some(DinaOutput { result: d.clone(), hand_transform: rows(&hand_transform), pose_degrees })
+        }
+        _ => None,
+    };
+    let timings = Timings {
+        load: ms(load_time),
+        itf: ms(itf_time),
+        rina: ms(rina_time),
+        dina: ms(dina_time),
+        total: ms(t0.elapsed()),
+    };
     say!("# dina run\n- demo: {}\n- target: {target_name}", demo.path.display());
     for r in &result.restarts {
         say!(
@@ -313,11 +389,25 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         );
     }
     say!("- anchor world transform (row-major): {:?}", rows(&anchor_world));
+    if let Some(d) = &dina_out {
+        say!(
+            "- DINA: total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5}) after {} iterations",
+            d.result.start_terms.total,
+            d.result.terms.total,
+            d.result.start_terms.itf,
+            d.result.terms.itf,
+            d.result.start_terms.pen,
+            d.result.terms.pen,
+            d.result.iterations
+        );
+        say!("- hand world transform (row-major): {:?}", d.hand_transform);
+    }
     say!(
-        "- timings: load {:.0} ms, ITF {:.0} ms, RINA {:.0} ms, total {:.0} ms",
+        "- timings: load {:.0} ms, ITF {:.0} ms, RINA {:.0} ms, DINA {:.0} ms, total {:.0} ms",
         timings.load,
         timings.itf,
         timings.rina,
+        timings.dina,
         timings.total
     );
     let out = Output {
@@ -329,6 +419,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         rigid_transform: rows(&t),
         chosen_restart: result.best,
         restarts: result.restarts.clone(),
+        dina: dina_out,
         timings_ms: timings,
     };
     let json = serde_json::to_string_pretty(&out)?;
@@ -374,6 +465,71 @@ fn ibs_inputs(
     (a, evenly_strided(&setup.target_samples, n))
 }
 
+/// The anchor's samples on the deformed hand (`vertices`, world), and the target's samples.
+fn dina_ibs_inputs(
+    setup: &AnalogySetup,
+    hand: &HandSetup,
+    vertices: &[dina::geometry::Point3<f64>],
+    n: usize,
+) -> (Vec<dina::geometry::Point3<f64>>, Vec<dina::geometry::Point3<f64>>) {
+    let samples = &setup.demo.anchor_samples;
+    let a = evenly_strided_indices(samples.points.len(), n)
+        .into_iter()
+        .map(|i| {
+            let p = dina::objective::articulated::SurfacePoint {
+                triangle: samples.triangle[i],
+                barycentric: samples.barycentric[i],
+            };
+            on_surface(&hand.model.rest, vertices, &p)
+        })
+        .collect();
+    (a, evenly_strided(&setup.target_samples, n))
+}
+
+/// DINA's result in the recording: the best pose's hand one step after the last iteration, the
+/// phase's end event and its IBS.
+fn log_dina_result(
+    r: &Recorder,
+    view: &RinaView,
+    setup: &AnalogySetup,
+    hand: &HandSetup,
+    d: &DinaResult,
+    demo: &Demo,
+    args: &RunArgs,
+) {
+    let objective = setup.articulated_objective(hand, demo.dina.regulariser);
+    let eval = objective.evaluate(&d.pose, &mut dina::objective::articulated::ArticulatedHints::new(&objective));
+    let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
+    let snapshot = DinaSnapshot {
+        iteration: d.iterations,
+        pose: d.pose.clone(),
+        terms: eval.terms,
+        itf_distance: eval.itf_distance,
+        vertices: eval.vertices,
+    };
+    r.send(view.dina_result(&snapshot, &itf_world));
+    r.send(view.dina_event(
+        d.iterations,
+        Level::Info,
+        format!(
+            "DINA ends: best at iteration {}, total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5})",
+            d.best_iteration,
+            d.start_terms.total,
+            d.terms.total,
+            d.start_terms.itf,
+            d.terms.itf,
+            d.start_terms.pen,
+            d.terms.pen
+        ),
+    ));
+    if args.ibs_every > 0 {
+        let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, args.ibs_samples);
+        if let Ok(ibs) = compute_ibs(&a, &b) {
+            r.send(view.dina_ibs(d.iterations, &ibs, &a, ibs_clip(setup)));
+        }
+    }
+}
+
 /// The main thread's loop while the optimiser runs: progress, and recorder messages (the
 /// per-iteration IBS computed on the rayon pool, off the optimiser's own work).
 fn bridge(
@@ -381,16 +537,19 @@ fn bridge(
     recorder: Option<&Recorder>,
     view: &std::sync::Arc<RinaView>,
     setup: &AnalogySetup,
+    hand: Option<&HandSetup>,
     args: &RunArgs,
     total: usize,
     last_step: &AtomicI64,
 ) {
     let progress = indicatif::ProgressBar::new(total as u64).with_style(
-        indicatif::ProgressStyle::with_template("RINA {bar:40} {pos}/{len} iterations {msg}")
+        indicatif::ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} iterations {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    progress.set_prefix("RINA");
     // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
     let pending = crossbeam::sync::WaitGroup::new();
+    let mut dina_begun = false;
     for event in rx {
         match event {
             Event::Begin(k, pose) => {
@@ -423,6 +582,38 @@ fn bridge(
                         if !INTERRUPTED.load(Ordering::Relaxed) {
                             if let Ok(ibs) = compute_ibs(&a, &b) {
                                 let _ = tx.send(view.ibs(s.restart, s.iteration, &ibs, &a, clip));
+                            }
+                        }
+                        drop(done);
+                    });
+                }
+            }
+            Event::Dina(s) => {
+                progress.inc(1);
+                progress.set_prefix("DINA");
+                last_step.fetch_max(view.dina_step(s.iteration), Ordering::Relaxed);
+                let (Some(r), Some(h)) = (recorder, hand) else { continue };
+                if !dina_begun {
+                    dina_begun = true;
+                    r.send(view.dina_event(
+                        s.iteration,
+                        Level::Info,
+                        format!(
+                            "DINA begins from RINA's best pose: the hand's pose and joint angles are optimised together ({} joint angles)",
+                            h.model.dofs.len()
+                        ),
+                    ));
+                }
+                let itf_world: Vec<_> = h.itf.iter().map(|p| on_surface(&h.model.rest, &s.vertices, p)).collect();
+                r.send(view.dina_iteration(&s, &itf_world));
+                if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
+                    let (tx, view, done, clip) = (r.sender(), view.clone(), pending.clone(), ibs_clip(setup));
+                    let (a, b) = dina_ibs_inputs(setup, h, &s.vertices, args.ibs_samples);
+                    let iteration = s.iteration;
+                    rayon::spawn(move || {
+                        if !INTERRUPTED.load(Ordering::Relaxed) {
+                            if let Ok(ibs) = compute_ibs(&a, &b) {
+                                let _ = tx.send(view.dina_ibs(iteration, &ibs, &a, clip));
                             }
                         }
                         drop(done);

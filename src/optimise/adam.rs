@@ -1,11 +1,11 @@
 //! Adam (Kingma and Ba 2015) over a small parameter vector, with a learning rate per parameter
 //! and a cosine-decayed schedule.
 
-/// Adam's moment estimates for `N` parameters.
+/// Adam's moment estimates for a parameter vector.
 #[derive(Clone, Debug)]
-pub struct Adam<const N: usize> {
-    m: [f64; N],
-    v: [f64; N],
+pub struct Adam {
+    m: Vec<f64>,
+    v: Vec<f64>,
     t: i32,
 }
 
@@ -13,24 +13,22 @@ pub const BETA1: f64 = 0.9;
 pub const BETA2: f64 = 0.999;
 const EPS: f64 = 1e-12;
 
-impl<const N: usize> Default for Adam<N> {
-    fn default() -> Self {
-        Self { m: [0.0; N], v: [0.0; N], t: 0 }
+impl Adam {
+    pub fn new(parameters: usize) -> Self {
+        Self { m: vec![0.0; parameters], v: vec![0.0; parameters], t: 0 }
     }
-}
 
-impl<const N: usize> Adam<N> {
     /// The step to add to the parameters for gradient `g` and learning rates `lr`.
-    pub fn step(&mut self, g: &[f64; N], lr: &[f64; N]) -> [f64; N] {
+    pub fn step(&mut self, g: &[f64], lr: &[f64]) -> Vec<f64> {
         self.t += 1;
         let (c1, c2) = (1.0 - BETA1.powi(self.t), 1.0 - BETA2.powi(self.t));
-        let mut out = [0.0; N];
-        for k in 0..N {
-            self.m[k] = BETA1 * self.m[k] + (1.0 - BETA1) * g[k];
-            self.v[k] = BETA2 * self.v[k] + (1.0 - BETA2) * g[k] * g[k];
-            out[k] = -lr[k] * (self.m[k] / c1) / ((self.v[k] / c2).sqrt() + EPS);
-        }
-        out
+        (0..self.m.len())
+            .map(|k| {
+                self.m[k] = BETA1 * self.m[k] + (1.0 - BETA1) * g[k];
+                self.v[k] = BETA2 * self.v[k] + (1.0 - BETA2) * g[k] * g[k];
+                -lr[k] * (self.m[k] / c1) / ((self.v[k] / c2).sqrt() + EPS)
+            })
+            .collect()
     }
 }
 
@@ -48,7 +46,7 @@ mod tests {
     fn minimises_a_badly_scaled_quadratic() {
         // f = 1000 x^2 + 0.001 (y - 3)^2: Adam's per-coordinate scaling handles both.
         let mut p = [1.0, 0.0];
-        let mut adam = Adam::<2>::default();
+        let mut adam = Adam::new(2);
         for i in 0..3000 {
             let g = [2000.0 * p[0], 0.002 * (p[1] - 3.0)];
             let s = cosine_schedule(i, 3000, 0.001);

@@ -1,6 +1,7 @@
 //! The optimisers of the paper's two-step method (section 3.2): RINA, the rigid analogy with
-//! random restarts, then (a later issue) DINA, the deformable one. Pure computation: progress
+//! random restarts ([`rina`]), then DINA, the deformable one ([`dina`]). Pure computation: progress
 //! goes out through an observer callback, never to Rerun directly.
 
 pub mod adam;
+pub mod dina;
 pub mod rina;

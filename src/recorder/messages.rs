@@ -39,6 +39,9 @@ pub enum Message {
         color: [u8; 4],
         vertex_colors: Option<Vec<[u8; 3]>>,
     },
+    /// New vertex positions for a mesh logged before (same triangles, which are only used here
+    /// for the normals and are not sent again).
+    MeshVertices { entity: String, vertices: Vec<[f32; 3]>, triangles: std::sync::Arc<Vec<[u32; 3]>> },
     /// Points with one colour each (or one for all when `colors` has a single entry).
     Points { entity: String, positions: Vec<[f32; 3]>, colors: Vec<[u8; 3]>, radius: f32 },
     /// A colour legend: a bar of swatches with labelled ends, placed at `origin` and running

@@ -11,6 +11,7 @@ use crate::colormap::ColorScale;
 use crate::geometry::{bounding_box, Point3};
 use crate::interface::Interaction;
 use crate::mesh::Mesh;
+use crate::optimise::dina::DinaSnapshot;
 use crate::optimise::rina::Snapshot;
 
 pub const ANCHOR_COLOR: [u8; 4] = [150, 165, 190, 255];
@@ -132,14 +133,19 @@ fn rows(m: &nalgebra::Matrix3<f64>) -> [[f32; 3]; 3] {
 /// coloured by its distance to the source, IBS), `world/target`, `world/anchor` (its mesh once,
 /// then its pose every step), `world/itf` (ITF points coloured by error), `world/ibs` (the IBS
 /// of the current interaction), `loss/restart_K/{L_ITF,L_PEN,total}`, `log` (events).
-/// Timelines: `step` runs through all restarts (restart K owns steps K * iterations ..), and
-/// `iteration` restarts at 0 with each restart.
+/// Timelines: `step` runs through all restarts (restart K owns steps K * iterations ..), then
+/// RINA's result, then DINA's iterations; `iteration` restarts at 0 with each restart and
+/// with DINA. During DINA, `world/anchor` holds the deformed hand's vertices (world
+/// coordinates, identity transform) and the losses go to `loss/dina/*`.
 #[derive(Clone)]
 pub struct RinaView {
     pub itf_points: Vec<Point3<f64>>,
     pub itf_demo: Vec<f64>,
     pub steps_per_restart: usize,
+    pub restarts: usize,
     pub radius: f32,
+    /// The hand's triangles (a hand anchor), for the normals of the deformed mesh.
+    pub hand_triangles: Option<std::sync::Arc<Vec<[u32; 3]>>>,
 }
 
 impl RinaView {
@@ -149,6 +155,81 @@ impl RinaView {
 
     fn clock(&self, restart: usize, iteration: usize) -> Message {
         Message::Clock(Clock::At(vec![("step", self.step(restart, iteration)), ("iteration", iteration as i64)]))
+    }
+
+    /// DINA's iteration i comes right after RINA's result.
+    pub fn dina_step(&self, iteration: usize) -> i64 {
+        self.step(self.restarts, 1 + iteration)
+    }
+
+    fn dina_clock(&self, iteration: usize) -> Message {
+        Message::Clock(Clock::At(vec![("step", self.dina_step(iteration)), ("iteration", iteration as i64)]))
+    }
+
+    /// One DINA iteration: the deformed hand, its ITF points (world) coloured by error, losses.
+    pub fn dina_iteration(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
+        let mut batch = vec![self.dina_clock(s.iteration)];
+        batch.extend(self.deformed(s, itf_world));
+        batch.extend([
+            Message::Scalar { entity: "loss/dina/L_ITF".into(), value: s.terms.itf },
+            Message::Scalar { entity: "loss/dina/L_PEN".into(), value: s.terms.pen },
+            Message::Scalar { entity: "loss/dina/total".into(), value: s.terms.total },
+        ]);
+        Message::Batch(batch)
+    }
+
+    /// DINA's result, one step after its last iteration.
+    pub fn dina_result(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
+        let mut batch = vec![self.dina_clock(s.iteration)];
+        batch.extend(self.deformed(s, itf_world));
+        Message::Batch(batch)
+    }
+
+    fn deformed(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Vec<Message> {
+        let scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
+        let colors =
+            s.itf_distance.iter().zip(&self.itf_demo).map(|(d, d0)| scale.color((d - d0).abs() * 1000.0)).collect();
+        let mut out = vec![Message::Transform {
+            entity: "world/anchor".into(),
+            rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            translation: [0.0; 3],
+        }];
+        if let Some(triangles) = &self.hand_triangles {
+            out.push(Message::MeshVertices {
+                entity: "world/anchor".into(),
+                vertices: f32s(&s.vertices),
+                triangles: triangles.clone(),
+            });
+        }
+        out.push(Message::Points {
+            entity: "world/itf".into(),
+            positions: f32s(itf_world),
+            colors,
+            radius: self.radius,
+        });
+        out
+    }
+
+    /// An event at DINA's iteration i.
+    pub fn dina_event(&self, iteration: usize, level: super::Level, text: String) -> Message {
+        Message::Batch(vec![self.dina_clock(iteration), Message::Event { entity: "log".into(), level, text }])
+    }
+
+    /// The IBS at DINA's iteration i (see [`Self::ibs`]).
+    pub fn dina_ibs(
+        &self,
+        iteration: usize,
+        ibs: &crate::interface::Ibs,
+        anchor_samples: &[Point3<f64>],
+        clip: f64,
+    ) -> Message {
+        match self.ibs(0, 0, ibs, anchor_samples, clip) {
+            Message::Batch(mut b) => {
+                b[0] = self.dina_clock(iteration);
+                Message::Batch(b)
+            }
+            other => other,
+        }
     }
 
     /// Timeless context: the demo and the target, the anchor's mesh, legends.
@@ -170,13 +251,15 @@ impl RinaView {
                 length: 0.5 * size,
             },
             mesh_message("world/target", target, SOURCE_COLOR),
-            mesh_message("world/anchor", anchor, ANCHOR_COLOR),
             Message::Legend {
                 entity: "world/legend".into(),
                 scale: error_scale,
                 origin: [thi.x as f32 + 0.3 * tsize, tlo.y as f32, tlo.z as f32],
                 length: 0.5 * tsize,
             },
+            // At step 0, not static: a deforming hand replaces its vertices later.
+            self.clock(0, 0),
+            mesh_message("world/anchor", anchor, ANCHOR_COLOR),
         ]);
         messages
     }

@@ -244,6 +244,10 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             };
             log(&entity, &mesh)?;
         }
+        Message::MeshVertices { entity, vertices, triangles } => {
+            let normals = vertex_normals(&vertices, &triangles);
+            log(&entity, &rerun::Mesh3D::update_fields().with_vertex_positions(vertices).with_vertex_normals(normals))?;
+        }
         Message::Points { entity, positions, colors, radius } => {
             let colors: Vec<rerun::Color> =
                 colors.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b)).collect();

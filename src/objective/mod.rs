@@ -13,6 +13,8 @@
 //! order); the penetration gradient is -n_t for anchor points and, for target samples, n_a for t
 //! and (x_j - t) x n_a for delta. Both are checked against finite differences in the tests.
 
+pub mod articulated;
+
 use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};

@@ -1,0 +1,143 @@
+//! `dina grasp`: authors a hand demo. The hand approaches the object, its fingers close until
+//! they touch it, and a demo file comes out (see [`dina::grasp`]).
+
+use super::inputs;
+use anyhow::{anyhow, bail, Context};
+use clap::Args;
+use dina::analogy::surface_centroid;
+use dina::demo::{hand_demo_toml, posed_hand_mesh, HandAnchor, HandSource, MeshSource, Object};
+use dina::distance::SurfaceDistance;
+use dina::geometry::{Matrix4, Vector3};
+use dina::grasp::{approach, close_hand, GraspSettings};
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use std::path::{Component, Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct GraspArgs {
+    /// The hand: `builtin` or a skinned-hand/1 .json file.
+    #[arg(long, default_value = "builtin")]
+    hand: String,
+    /// The object grasped (the demo's source): a mesh file or builtin:NAME.
+    #[arg(long, default_value = "builtin:can")]
+    object: String,
+    /// The object's world transform: 16 numbers, row-major, or a file holding them.
+    #[arg(long, allow_hyphen_values = true)]
+    object_transform: Option<String>,
+    /// Where the palm comes from: a direction x,y,z from the object's centroid.
+    #[arg(long, default_value = "1,0,0", allow_hyphen_values = true)]
+    from: String,
+    /// Where the fingers point: a direction x,y,z (made perpendicular to --from).
+    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true)]
+    fingers: String,
+    /// The hand's placement as a 4x4 rigid transform instead of the automatic approach.
+    #[arg(long, allow_hyphen_values = true)]
+    hand_transform: Option<String>,
+    /// Gap between hand and object after the approach, millimetres.
+    #[arg(long, default_value_t = 3.0)]
+    clearance_mm: f64,
+    /// The demo file to write.
+    #[arg(long, short)]
+    output: PathBuf,
+}
+
+fn direction(flag: &str, text: &str) -> anyhow::Result<Vector3<f64>> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|w| w.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow!("{flag}: '{text}' is not three numbers x,y,z"))?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) || Vector3::new(v[0], v[1], v[2]).norm() == 0.0 {
+        bail!("{flag}: '{text}' must be three finite numbers x,y,z, not all zero");
+    }
+    Ok(Vector3::new(v[0], v[1], v[2]))
+}
+
+/// `path` relative to `dir` (both made absolute), so the demo file works from anywhere.
+fn relative_to(path: &Path, dir: &Path) -> PathBuf {
+    let (Ok(p), Ok(d)) = (std::fs::canonicalize(path), std::fs::canonicalize(dir)) else { return path.into() };
+    let (pc, dc): (Vec<Component>, Vec<Component>) = (p.components().collect(), d.components().collect());
+    let common = pc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..dc.len() {
+        out.push("..");
+    }
+    for c in &pc[common..] {
+        out.push(c);
+    }
+    out
+}
+
+pub fn run(args: GraspArgs) -> anyhow::Result<()> {
+    let hand_source = match args.hand.as_str() {
+        "builtin" => HandSource::Builtin,
+        p if p.ends_with(".json") => HandSource::Skinned(PathBuf::from(p)),
+        p => bail!("--hand: '{p}' is neither builtin nor a skinned-hand/1 .json file"),
+    };
+    let anchor = HandAnchor { hand: hand_source.clone(), transform: Matrix4::identity(), pose_degrees: Vec::new() };
+    let (model, warnings) = anchor.model()?;
+    for w in warnings {
+        eprintln!("warning: {}: {w}", args.hand);
+    }
+    let object = Object {
+        mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
+        transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,
+    };
+    let (mesh, mesh_warnings) = object.mesh(DEFAULT_WELD_TOLERANCE)?;
+    for w in mesh_warnings {
+        eprintln!("warning: {}: {w}", args.object);
+    }
+    let surface = SurfaceDistance::new(&mesh);
+    let settings = GraspSettings { palm_clearance: args.clearance_mm * 1e-3, ..GraspSettings::default() };
+    let placement = match &args.hand_transform {
+        Some(t) => {
+            let m = inputs::transform("--hand-transform", Some(t))?;
+            HandAnchor { transform: m, ..anchor.clone() }.placement()
+        }
+        None => approach(
+            &model,
+            &surface,
+            &surface_centroid(&mesh),
+            &direction("--from", &args.from)?,
+            &direction("--fingers", &args.fingers)?,
+            settings.palm_clearance,
+        )
+        .ok_or_else(|| anyhow!("--from and --fingers: the hand cannot approach along these (parallel directions?)"))?,
+    };
+    let (theta, touching) = close_hand(&model, &placement, &surface, &model.rest_articulation(), &settings);
+    let posed = posed_hand_mesh(&model, &placement, &theta);
+    let contact = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).count();
+    let inside = posed.vertices.iter().filter(|v| surface.contains(v)).count();
+    let mut placement_m = Matrix4::identity();
+    placement_m.fixed_view_mut::<3, 3>(0, 0).copy_from(&placement.rotation);
+    placement_m.fixed_view_mut::<3, 1>(0, 3).copy_from(&placement.translation);
+    let out_dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = |s: &str| match s {
+        "builtin" => s.to_string(),
+        s if s.starts_with("builtin:") => s.to_string(),
+        s => relative_to(Path::new(s), out_dir).display().to_string(),
+    };
+    let fingers = ["index", "middle", "pinky", "ring", "thumb"];
+    let touched: Vec<&str> = fingers.iter().zip(&touching).filter(|(_, t)| **t).map(|(f, _)| *f).collect();
+    let comment = format!(
+        "A grasp authored by `dina grasp` (dina {}): {} on {}.\nFingers touching: {}; {contact} hand vertices within 2 mm, {inside} inside.",
+        env!("CARGO_PKG_VERSION"),
+        args.hand,
+        args.object,
+        if touched.is_empty() { "none".to_string() } else { touched.join(", ") },
+    );
+    let pose: Vec<(String, f64)> = model
+        .dofs
+        .iter()
+        .zip(&theta)
+        .filter(|(_, a)| a.abs() > 1e-9)
+        .map(|(d, a)| (d.name.clone(), a.to_degrees()))
+        .collect();
+    let text = hand_demo_toml(&comment, &name(&args.hand), &placement_m, &pose, &name(&args.object), &object.transform);
+    std::fs::write(&args.output, text)
+        .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
+    say!("# dina grasp\n{comment}\ndemo: {}", args.output.display());
+    if touched.is_empty() {
+        eprintln!("warning: no finger reached the object; try another --from / --fingers or a smaller --clearance-mm");
+    }
+    Ok(())
+}

@@ -1,0 +1,229 @@
+//! The objective of DINA (paper section 3.2, Eqs. 2-4 with O'_a = T D(O_a)): the same L_ITF and
+//! L_PEN as [`super::RigidObjective`], with the hand deformed by its articulation D and moved by
+//! the global pose T. ITF points are attached to the hand's surface (a triangle and barycentric
+//! coordinates), so they move with the skin.
+//!
+//! A vertex s(theta) of the skinned hand (model coordinates) is placed in the demo's world by
+//! the demo's hand placement B, then moved by T: x = T(B s). Every term's gradient is first
+//! gathered per vertex in world coordinates (an ITF point or the closest point of a triangle
+//! spreads its gradient over the triangle's corners by barycentric weight), then pulled back:
+//! to T as in the rigid case, and to theta through B, T and the skinning
+//! ([`crate::hand::kinematics::articulation_gradient`]). Exact, checked against finite
+//! differences in the tests.
+//!
+//! Target samples inside the hand need the deformed hand's surface: it is rebuilt only when a
+//! sample may have crossed it. Distance is 1-Lipschitz and no point of the surface moves further
+//! than its fastest vertex, so a sample whose clearance exceeds how far the hand's vertices have
+//! travelled since it was last measured is still outside.
+
+use super::{nearest, penetration, LossTerms, Weights, NO_HINT};
+use crate::distance::SurfaceDistance;
+use crate::geometry::pose::RigidPose;
+use crate::geometry::{Point3, Vector3};
+use crate::hand::{kinematics, HandModel};
+use crate::mesh::Mesh;
+use nalgebra::Matrix3;
+
+/// A point fixed on the hand's surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    pub triangle: u32,
+    pub barycentric: [f64; 3],
+}
+
+/// The global pose and the articulation (one angle per dof of the hand's pose space).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandPose {
+    pub rigid: RigidPose,
+    pub articulation: Vec<f64>,
+}
+
+/// A rigid map x -> R x + t (the demo's placement of the hand model).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl Placement {
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation * p.coords + self.translation)
+    }
+}
+
+pub struct ArticulatedObjective<'a> {
+    pub hand: &'a HandModel,
+    pub placement: Placement,
+    /// ITF points on the hand, and their demo distances d(p, O_s).
+    pub itf: &'a [SurfacePoint],
+    pub itf_demo: &'a [f64],
+    /// Hand vertices tested for penetration into the target.
+    pub pen_vertices: &'a [u32],
+    pub target: &'a SurfaceDistance,
+    pub target_samples: &'a [Point3<f64>],
+    pub weights: Weights,
+    /// Weight of an optional pull towards the demo's articulation, sum (theta - theta_demo)^2.
+    /// 0 by default: the paper relies on the rigid-then-deformable split instead.
+    pub regulariser: f64,
+    pub demo_articulation: &'a [f64],
+}
+
+/// What earlier evaluations learnt (see [`super::Hints`]), for a deforming hand.
+pub struct ArticulatedHints {
+    itf: Vec<u32>,
+    anchor: Vec<u32>,
+    anchor_clear: Vec<(Point3<f64>, f64)>,
+    target: Vec<u32>,
+    /// Per target sample: the hand's travel when it was last found outside, and its clearance.
+    target_clear: Vec<(f64, f64)>,
+    /// Sum over evaluations of the largest vertex displacement: a bound on how far any point of
+    /// the surface has moved since the start.
+    travel: f64,
+    last: Vec<Point3<f64>>,
+    /// The deformed hand's surface, refitted to the vertices when a query needs it.
+    surface: Option<SurfaceDistance>,
+}
+
+impl ArticulatedHints {
+    pub fn new(objective: &ArticulatedObjective) -> Self {
+        Self {
+            itf: vec![NO_HINT; objective.itf.len()],
+            anchor: vec![NO_HINT; objective.pen_vertices.len()],
+            anchor_clear: vec![(Point3::origin(), -1.0); objective.pen_vertices.len()],
+            target: vec![NO_HINT; objective.target_samples.len()],
+            target_clear: vec![(0.0, -1.0); objective.target_samples.len()],
+            travel: 0.0,
+            last: Vec::new(),
+            surface: None,
+        }
+    }
+}
+
+/// Loss terms, the gradient `[d delta (3), d t (3), d theta (dofs)]`, d(x, O_t) for every ITF
+/// point, and the hand's vertices in world coordinates.
+#[derive(Clone, Debug)]
+pub struct ArticulatedEvaluation {
+    pub terms: LossTerms,
+    pub gradient: Vec<f64>,
+    pub itf_distance: Vec<f64>,
+    pub vertices: Vec<Point3<f64>>,
+}
+
+impl ArticulatedObjective<'_> {
+    /// The hand's vertices in world coordinates at `pose`.
+    pub fn vertices(&self, pose: &HandPose) -> Vec<Point3<f64>> {
+        let frames = kinematics::frames(self.hand, &pose.articulation);
+        kinematics::skin(self.hand, &frames).iter().map(|s| pose.rigid.apply(&self.placement.apply(s))).collect()
+    }
+
+    /// The ITF points in world coordinates, given the hand's world vertices.
+    pub fn itf_points(&self, vertices: &[Point3<f64>]) -> Vec<Point3<f64>> {
+        self.itf.iter().map(|p| on_surface(&self.hand.rest, vertices, p)).collect()
+    }
+
+    pub fn evaluate(&self, pose: &HandPose, hints: &mut ArticulatedHints) -> ArticulatedEvaluation {
+        let frames = kinematics::frames(self.hand, &pose.articulation);
+        let model = kinematics::skin(self.hand, &frames);
+        let world: Vec<Point3<f64>> = model.iter().map(|s| pose.rigid.apply(&self.placement.apply(s))).collect();
+        let triangles = &self.hand.rest.triangles;
+        let mut gv = vec![Vector3::zeros(); world.len()];
+        let mut terms = LossTerms::default();
+        let spread = |gv: &mut [Vector3<f64>], t: u32, b: &[f64; 3], g: Vector3<f64>| {
+            for (k, &v) in triangles[t as usize].iter().enumerate() {
+                gv[v as usize] += g * b[k];
+            }
+        };
+
+        // L_ITF: |d_demo - d(x, O_t)| for ITF points riding on the skin.
+        let mut itf_distance = Vec::with_capacity(self.itf.len());
+        if self.weights.itf != 0.0 {
+            for (k, p) in self.itf.iter().enumerate() {
+                let x = on_surface(&self.hand.rest, &world, p);
+                let c = nearest(self.target, &x, &mut hints.itf[k]);
+                let residual = c.distance - self.itf_demo[k];
+                terms.itf += residual.abs();
+                itf_distance.push(c.distance);
+                if c.distance > 0.0 && residual != 0.0 {
+                    let g = (x - c.point) * (self.weights.itf * residual.signum() / c.distance);
+                    spread(&mut gv, p.triangle, &p.barycentric, g);
+                }
+            }
+        }
+
+        if self.weights.pen != 0.0 {
+            // Hand vertices inside the target: depth (x_t - x) . n_t, gradient -n_t.
+            let bounds = *self.target.bounds();
+            for (k, &v) in self.pen_vertices.iter().enumerate() {
+                let x = world[v as usize];
+                if let Some(s) = penetration(self.target, &bounds, &x, &mut hints.anchor[k], &mut hints.anchor_clear[k])
+                {
+                    terms.pen_anchor += (s.closest.point - x).dot(&s.normal).max(0.0);
+                    gv[v as usize] -= s.normal * self.weights.pen;
+                }
+            }
+            // Target samples inside the deformed hand: depth (x_a - x_j) . n_a; moving the
+            // surface point x_a changes it by n_a . dx_a.
+            if !hints.last.is_empty() {
+                hints.travel += world.iter().zip(&hints.last).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+            }
+            let bounds = crate::geometry::bounding_box(&world).unwrap_or((Point3::origin(), Point3::origin()));
+            let mut fresh = false;
+            let w = self.weights.pen * self.weights.lambda;
+            for (k, x) in self.target_samples.iter().enumerate() {
+                let (at, clearance) = hints.target_clear[k];
+                if !(0..3).all(|a| x[a] >= bounds.0[a] && x[a] <= bounds.1[a]) || hints.travel - at < clearance {
+                    continue;
+                }
+                if !fresh {
+                    match &mut hints.surface {
+                        Some(s) => s.set_vertices(&world),
+                        None => {
+                            hints.surface = Some(SurfaceDistance::new(&Mesh::new(world.clone(), triangles.clone())))
+                        }
+                    }
+                    fresh = true;
+                }
+                let Some(surface) = hints.surface.as_ref() else { continue };
+                let s = surface.signed(x, nearest(surface, x, &mut hints.target[k]));
+                if s.inside {
+                    hints.target_clear[k] = (hints.travel, -1.0);
+                    terms.pen_target += self.weights.lambda * (s.closest.point - x).dot(&s.normal).max(0.0);
+                    spread(&mut gv, s.closest.triangle, &s.closest.barycentric, s.normal * w);
+                } else {
+                    hints.target_clear[k] = (hints.travel, s.closest.distance);
+                }
+            }
+        }
+        terms.pen = terms.pen_anchor + terms.pen_target;
+        let mut regulariser = 0.0;
+        for (t, d) in pose.articulation.iter().zip(self.demo_articulation) {
+            regulariser += (t - d).powi(2);
+        }
+        terms.total = self.weights.itf * terms.itf + self.weights.pen * terms.pen + self.regulariser * regulariser;
+
+        // Pull back: to T (x = R (y - c) + t), then to theta through R and B.
+        let (mut grad_delta, mut grad_t) = (Vector3::zeros(), Vector3::zeros());
+        for (x, g) in world.iter().zip(&gv) {
+            grad_t += g;
+            grad_delta += (x.coords - pose.rigid.translation).cross(g);
+        }
+        let to_model = (pose.rigid.rotation.to_rotation_matrix().matrix() * self.placement.rotation).transpose();
+        let model_gradient: Vec<Vector3<f64>> = gv.iter().map(|g| to_model * g).collect();
+        let dtheta = kinematics::articulation_gradient(self.hand, &frames, &model_gradient);
+        let mut gradient = vec![grad_delta.x, grad_delta.y, grad_delta.z, grad_t.x, grad_t.y, grad_t.z];
+        gradient.extend(
+            dtheta
+                .iter()
+                .zip(pose.articulation.iter().zip(self.demo_articulation))
+                .map(|(g, (t, d))| g + 2.0 * self.regulariser * (t - d)),
+        );
+        hints.last = world.clone();
+        ArticulatedEvaluation { terms, gradient, itf_distance, vertices: world }
+    }
+}
+
+/// The point at barycentric coordinates `p` of a triangle of `mesh`'s topology over `vertices`.
+pub fn on_surface(mesh: &Mesh, vertices: &[Point3<f64>], p: &SurfacePoint) -> Point3<f64> {
+    let [a, b, c] = mesh.triangles[p.triangle as usize].map(|i| vertices[i as usize].coords);
+    Point3::from(a * p.barycentric[0] + b * p.barycentric[1] + c * p.barycentric[2])
+}
