@@ -49,12 +49,10 @@ fn main() {
     bench("built-in ring on peg, 5000 + 5000", &rack, &ring);
     let demo = common::root().join("tests/demos/ycb_mug_on_rack.toml");
     match dina::demo::Demo::load(&demo).and_then(|d| {
-        let mesh = |o: &dina::demo::Object| {
-            o.mesh(DEFAULT_WELD_TOLERANCE)
-                .map(|m| m.0)
-                .map_err(|e| dina::demo::DemoError::Invalid { path: demo.clone(), message: e.to_string() })
-        };
-        Ok((mesh(&d.anchor)?, mesh(&d.source)?))
+        let invalid =
+            |e: &dyn std::fmt::Display| dina::demo::DemoError::Invalid { path: demo.clone(), message: e.to_string() };
+        let anchor = d.anchor.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| invalid(&e))?.0;
+        Ok((anchor, d.source.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| invalid(&e))?.0))
     }) {
         Ok((rack, mug)) => bench("YCB mug hanging on the rack, 5000 + 5000", &rack, &mug),
         Err(e) => println!("real-mesh benchmark skipped ({e}); it needs ../shared/data"),

@@ -187,8 +187,11 @@ struct RawDemo {
     dina: DinaSettings,
 }
 
-/// The built-in default demo: the built-in mug hanging by its handle on the built-in rack.
-pub const BUILTIN_DEMO: &str = include_str!("../tests/demos/builtin_mug_on_rack.toml");
+/// The built-in default demo: the built-in hand grasping the built-in can (made by `dina grasp`).
+pub const BUILTIN_DEMO: &str = include_str!("../tests/demos/builtin_hand_on_can.toml");
+
+/// The built-in rigid demo: the built-in mug hanging by its handle on the built-in rack.
+pub const BUILTIN_RIGID_DEMO: &str = include_str!("../tests/demos/builtin_mug_on_rack.toml");
 
 impl Object {
     /// The object's mesh in world coordinates (its transform applied), with the loader's
@@ -482,8 +485,13 @@ mod tests {
 
     #[test]
     fn builtin_demo_parses() {
-        let d = Demo::parse(BUILTIN_DEMO, Path::new("builtin.toml")).unwrap();
+        let d = Demo::parse(BUILTIN_RIGID_DEMO, Path::new("builtin.toml")).unwrap();
         assert!(matches!(&d.anchor, Anchor::Rigid(o) if o.mesh == MeshSource::Builtin("rack".into())));
+        let d = Demo::parse(BUILTIN_DEMO, Path::new("builtin.toml")).unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!("the default demo is a hand") };
+        assert_eq!(h.hand, HandSource::Builtin);
+        let (model, _) = h.model().unwrap();
+        assert!(h.articulation(&model).unwrap().iter().any(|a| *a > 0.3), "the fingers are closed");
         assert_eq!(d.rina.restarts, 10);
     }
 
@@ -512,6 +520,25 @@ mod tests {
         assert!(e.contains("lr_rotaton"), "{e}");
         let e = parse("[source]\nmesh = \"b.obj\"\n").unwrap_err();
         assert!(e.contains("anchor"), "{e}");
+        let e = parse("[anchor]\nhand = \"MANO_RIGHT.pkl\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("anchor.hand") && e.contains("MANO"), "{e}");
+        let e = parse("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("not both"), "{e}");
+        let e = parse(
+            "[anchor]\nhand = \"builtin\"\ntransform = [[2,0,0,0],[0,2,0,0],[0,0,2,0],[0,0,0,1]]\n[source]\nmesh = \"b.obj\"\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("anchor.transform") && e.contains("rigid"), "{e}");
+        let d =
+            parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex1_flx = 3\n[source]\nmesh = \"b.obj\"\n").unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!() };
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        assert!(e.contains("anchor.pose.index1_flx") && e.contains("index1_flex"), "{e}");
+        let d = parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex2_flex = 170\n[source]\nmesh = \"b.obj\"\n")
+            .unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!() };
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        assert!(e.contains("outside its limits"), "{e}");
     }
 }
 
@@ -519,7 +546,7 @@ mod tests {
 mod builtin_pose {
     #[test]
     fn builtin_demo_pose_is_the_mug_on_the_peg() {
-        let d = super::Demo::parse(super::BUILTIN_DEMO, std::path::Path::new("builtin.toml")).unwrap();
+        let d = super::Demo::parse(super::BUILTIN_RIGID_DEMO, std::path::Path::new("builtin.toml")).unwrap();
         let expected = crate::builtin::mug_on_peg_pose(&crate::builtin::MUG);
         let rows: Vec<String> = (0..4)
             .map(|r| {

@@ -1,8 +1,8 @@
 //! Grasp authoring for demos (`dina grasp`): no captured grasp data can be had here, so a demo is
 //! made by placing the hand (an approach) and closing its fingers until they touch the object.
 //!
-//! Approach: the palm faces the object's centroid from a direction, the fingers point along a
-//! second one, and the hand slides in until its closest vertex is `palm_clearance` from the
+//! Approach: the palm (near the finger roots) faces the object's centroid from a direction, the
+//! fingers point along a second one, and the hand slides in until its closest vertex is `palm_clearance` from the
 //! object (bisection on the offset).
 //!
 //! Closing: each finger (and the thumb) curls along a fixed synergy of its flexion angles
@@ -38,6 +38,7 @@ impl Default for GraspSettings {
 /// `clearance` from the object. `None` when the directions are parallel or zero.
 pub fn approach(
     model: &HandModel,
+    articulation: &[f64],
     object: &SurfaceDistance,
     centroid: &Point3<f64>,
     from: &Vector3<f64>,
@@ -53,14 +54,15 @@ pub fn approach(
     let model_frame = Matrix3::from_columns(&[normal, along, normal.cross(&along)]);
     let world_frame = Matrix3::from_columns(&[-from, up, (-from).cross(&up)]);
     let rotation = Rotation3::from_matrix_unchecked(world_frame * model_frame.transpose()).into_inner();
-    // The palm's centre: between the wrist and the finger roots.
-    let palm = Point3::from([0, 1, 4, 7, 10].iter().map(|&j| model.joints[j].coords).sum::<Vector3<f64>>() / 5.0);
+    // Where the object sits on the palm: under the finger roots, as in a power grasp, so the
+    // fingers wrap around it.
+    let roots = [1, 4, 7, 10].iter().map(|&j| model.joints[j].coords).sum::<Vector3<f64>>() / 4.0;
+    let palm = Point3::from(roots);
     let place =
         |offset: f64| Placement { rotation, translation: centroid.coords + from * offset - rotation * palm.coords };
+    let posed = kinematics::skin(model, &kinematics::frames(model, articulation));
     let gap = |p: &Placement| {
-        model
-            .rest
-            .vertices
+        posed
             .iter()
             .map(|v| {
                 let x = p.apply(v);
@@ -88,6 +90,23 @@ pub fn approach(
         }
     }
     Some(place(far))
+}
+
+/// The pose a hand approaches in: the rest pose with the thumb swung out of the palm's way
+/// (each of its root's flexion and abduction at whichever limit takes the thumb tip furthest
+/// towards the back of the hand), so the palm can come close to the object.
+pub fn open_pose(model: &HandModel) -> Vec<f64> {
+    let mut theta = model.rest_articulation();
+    let Some((normal, _)) = palm_frame(&model.joints, model.side) else { return theta };
+    let tip = |t: &[f64]| kinematics::frames(model, t).apply(15, &model.tails[15]).coords.dot(&normal);
+    for name in ["thumb1_flex", "thumb1_abduct"] {
+        let Some(k) = model.dof_index(name) else { continue };
+        let (mut lo, mut hi) = (theta.clone(), theta.clone());
+        lo[k] = model.dofs[k].lower;
+        hi[k] = model.dofs[k].upper;
+        theta = if tip(&lo) < tip(&hi) { lo } else { hi };
+    }
+    theta
 }
 
 /// A finger's closing synergy: (dof, rate) in order from its root.

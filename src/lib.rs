@@ -18,6 +18,7 @@ pub mod grasp;
 pub mod hand;
 pub mod interface;
 pub mod mesh;
+pub mod metrics;
 pub mod objective;
 pub mod optimise;
 pub mod recorder;

@@ -8,8 +8,10 @@ use dina::analogy::surface_centroid;
 use dina::demo::{hand_demo_toml, posed_hand_mesh, HandAnchor, HandSource, MeshSource, Object};
 use dina::distance::SurfaceDistance;
 use dina::geometry::{Matrix4, Vector3};
-use dina::grasp::{approach, close_hand, GraspSettings};
+use dina::grasp::{approach, close_hand, open_pose, GraspSettings};
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use dina::recorder::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
+use dina::recorder::{Clock, Layout, Message, Recorder, Sink};
 use std::path::{Component, Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -38,6 +40,9 @@ pub struct GraspArgs {
     /// The demo file to write.
     #[arg(long, short)]
     output: PathBuf,
+    /// Also write a Rerun recording of the grasp (hand, object, contact vertices).
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 fn direction(flag: &str, text: &str) -> anyhow::Result<Vector3<f64>> {
@@ -86,8 +91,13 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     for w in mesh_warnings {
         eprintln!("warning: {}: {w}", args.object);
     }
+    let recorder = match &args.record {
+        Some(p) => Some(Recorder::start(&[Sink::File(p.clone())], "dina-grasp", Layout::Interface)?),
+        None => None,
+    };
     let surface = SurfaceDistance::new(&mesh);
     let settings = GraspSettings { palm_clearance: args.clearance_mm * 1e-3, ..GraspSettings::default() };
+    let open = open_pose(&model);
     let placement = match &args.hand_transform {
         Some(t) => {
             let m = inputs::transform("--hand-transform", Some(t))?;
@@ -95,6 +105,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         }
         None => approach(
             &model,
+            &open,
             &surface,
             &surface_centroid(&mesh),
             &direction("--from", &args.from)?,
@@ -103,7 +114,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         )
         .ok_or_else(|| anyhow!("--from and --fingers: the hand cannot approach along these (parallel directions?)"))?,
     };
-    let (theta, touching) = close_hand(&model, &placement, &surface, &model.rest_articulation(), &settings);
+    let (theta, touching) = close_hand(&model, &placement, &surface, &open, &settings);
     let posed = posed_hand_mesh(&model, &placement, &theta);
     let contact = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).count();
     let inside = posed.vertices.iter().filter(|v| surface.contains(v)).count();
@@ -118,11 +129,13 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     };
     let fingers = ["index", "middle", "pinky", "ring", "thumb"];
     let touched: Vec<&str> = fingers.iter().zip(&touching).filter(|(_, t)| **t).map(|(f, _)| *f).collect();
+    let command: Vec<String> = std::env::args().skip(1).collect();
     let comment = format!(
-        "A grasp authored by `dina grasp` (dina {}): {} on {}.\nFingers touching: {}; {contact} hand vertices within 2 mm, {inside} inside.",
+        "A grasp authored by `dina grasp` (dina {}): {} on {}.\nMade with: dina {}\nFingers touching: {}; {contact} hand vertices within 2 mm, {inside} inside.",
         env!("CARGO_PKG_VERSION"),
         args.hand,
         args.object,
+        command.join(" "),
         if touched.is_empty() { "none".to_string() } else { touched.join(", ") },
     );
     let pose: Vec<(String, f64)> = model
@@ -135,6 +148,26 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     let text = hand_demo_toml(&comment, &name(&args.hand), &placement_m, &pose, &name(&args.object), &object.transform);
     std::fs::write(&args.output, text)
         .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
+    if let Some(r) = recorder {
+        let near: Vec<_> = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).copied().collect();
+        r.send(Message::Clock(Clock::Static));
+        r.send(mesh_message("world/anchor", &posed, ANCHOR_COLOR));
+        r.send(mesh_message("world/source", &mesh, SOURCE_COLOR));
+        r.send(Message::Points {
+            entity: "world/contact".into(),
+            positions: near.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            colors: vec![[230, 40, 40]],
+            radius: 0.0015,
+        });
+        r.send(Message::Document {
+            entity: "summary".into(),
+            markdown: format!("# dina grasp\n{comment}\n\nRed: hand vertices within 2 mm of the object.\n"),
+        });
+        r.finish()?;
+        if let Some(p) = &args.record {
+            say!("recording: {}", p.display());
+        }
+    }
     say!("# dina grasp\n{comment}\ndemo: {}", args.output.display());
     if touched.is_empty() {
         eprintln!("warning: no finger reached the object; try another --from / --fingers or a smaller --clearance-mm");

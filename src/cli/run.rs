@@ -24,10 +24,11 @@ use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Demo file (TOML, see the README). Omit it for the built-in demo (a mug on a rack's peg).
+    /// Demo file (TOML, see the README). Omit it for the built-in demo (the built-in hand
+    /// grasping a can).
     demo: Option<PathBuf>,
     /// Target mesh (.obj, .ply, .stl) or `builtin:NAME`. Default with the built-in demo:
-    /// builtin:tall_mug, turned and moved away.
+    /// builtin:slim_can, turned and moved away.
     #[arg(long)]
     target: Option<String>,
     /// Target's world transform: 16 numbers, row-major, or a file holding them.
@@ -52,14 +53,15 @@ pub struct RunArgs {
     /// Overrides the demo's rina.iterations.
     #[arg(long)]
     iterations: Option<usize>,
-    /// Record the IBS of the current interaction every K-th iteration of each restart (0: never).
-    /// Each costs about 10 ms against well under 1 ms for an optimiser iteration, so the default
-    /// is every 10th; it is computed off the optimiser's threads.
-    #[arg(long, default_value_t = 10)]
+    /// Record the IBS of the current interaction every K-th iteration of each restart and of
+    /// DINA (0: never). Each costs about 10 ms against well under 1 ms for an optimiser
+    /// iteration, and about 150 kB of recording, so the default is every 20th; it is computed
+    /// off the optimiser's threads.
+    #[arg(long, default_value_t = 20)]
     ibs_every: usize,
     /// Samples per object for the recorded per-iteration IBS (the demo's own IBS uses the demo's
     /// sample count).
-    #[arg(long, default_value_t = 1500)]
+    #[arg(long, default_value_t = 1200)]
     ibs_samples: usize,
 }
 
@@ -200,7 +202,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let (target_name, target_transform) = match (&args.target, &args.demo) {
         (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
         (None, None) => (
-            "builtin:tall_mug".to_string(),
+            "builtin:slim_can".to_string(),
             match &args.target_transform {
                 Some(_) => inputs::transform("--target-transform", args.target_transform.as_deref())?,
                 None => default_target_transform(),
@@ -301,7 +303,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         })?;
         let total = demo.rina.restarts * demo.rina.iterations + hand.as_ref().map_or(0, |_| demo.dina.iterations);
-        bridge(rx, recorder.as_ref(), &view, &setup, hand.as_ref(), &args, total, &last_step);
+        let scene = Scene { view: &view, setup: &setup, hand: hand.as_ref() };
+        bridge(rx, recorder.as_ref(), scene, &args, total, &last_step);
         match worker.join() {
             Ok(r) => Ok(r),
             Err(panic) => {
@@ -532,16 +535,22 @@ fn log_dina_result(
 
 /// The main thread's loop while the optimiser runs: progress, and recorder messages (the
 /// per-iteration IBS computed on the rayon pool, off the optimiser's own work).
+/// What the bridge shows the events against.
+struct Scene<'a> {
+    view: &'a std::sync::Arc<RinaView>,
+    setup: &'a AnalogySetup,
+    hand: Option<&'a HandSetup>,
+}
+
 fn bridge(
     rx: Receiver<Event>,
     recorder: Option<&Recorder>,
-    view: &std::sync::Arc<RinaView>,
-    setup: &AnalogySetup,
-    hand: Option<&HandSetup>,
+    scene: Scene,
     args: &RunArgs,
     total: usize,
     last_step: &AtomicI64,
 ) {
+    let Scene { view, setup, hand } = scene;
     let progress = indicatif::ProgressBar::new(total as u64).with_style(
         indicatif::ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} iterations {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),

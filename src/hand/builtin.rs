@@ -15,8 +15,8 @@ use crate::geometry::surface_nets::surface_nets;
 use crate::geometry::{Point3, Vector3};
 use std::sync::OnceLock;
 
-/// Grid spacing of the surface nets, metres (about 3k vertices).
-const GRID: f64 = 0.0042;
+/// Grid spacing of the surface nets, metres (about 2.2k vertices).
+const GRID: f64 = 0.005;
 /// Width of the skin weights' cross-over at a joint, metres.
 const SIGMA: f64 = 0.006;
 
@@ -38,8 +38,11 @@ const FINGERS: [Finger; 4] = [
 /// Radius taper from a finger's root to its tip.
 const TAPER: [f64; 4] = [1.0, 0.93, 0.87, 0.82];
 
-/// The skeleton: joints (MANO order), bone tails, and each joint's radius at its pivot and tail.
-fn skeleton() -> ([Point3<f64>; 16], [Point3<f64>; 16], [(f64, f64); 16]) {
+/// Joints (MANO order), bone tails, and each bone's radius at its pivot and tail.
+type Skeleton = ([Point3<f64>; 16], [Point3<f64>; 16], [(f64, f64); 16]);
+
+/// The built-in hand's skeleton.
+fn skeleton() -> Skeleton {
     let mut joints = [Point3::origin(); 16];
     let mut tails = [Point3::origin(); 16];
     let mut radii = [(0.0, 0.0); 16];

@@ -40,8 +40,8 @@ pub fn frames(model: &HandModel, articulation: &[f64]) -> Frames {
         pivot: model.joints,
         axis: vec![Vector3::zeros(); model.dofs.len()],
     };
-    for j in 0..16 {
-        let (parent_rot, pivot) = match PARENTS[j] {
+    for (j, parent) in PARENTS.iter().enumerate() {
+        let (parent_rot, pivot) = match *parent {
             Some(p) => (f.rotation[p], f.apply(p, &model.joints[j])),
             None => (Matrix3::identity(), model.joints[j]),
         };

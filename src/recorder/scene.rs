@@ -320,17 +320,29 @@ impl RinaView {
                 dist[v as usize] = (ibs.vertices[v as usize] - a).norm();
             }
         }
-        let triangles: Vec<[u32; 3]> =
-            ibs.triangles.iter().filter(|t| t.iter().all(|&v| dist[v as usize] <= clip)).copied().collect();
+        // Keep the triangles within the clip, and only the vertices they use (the rest of the
+        // IBS runs out to the shell and would only make the recording larger).
+        let mut index = vec![u32::MAX; ibs.vertices.len()];
+        let mut kept = Vec::new();
+        let mut triangles = Vec::new();
+        for t in ibs.triangles.iter().filter(|t| t.iter().all(|&v| dist[v as usize] <= clip)) {
+            triangles.push(t.map(|v| {
+                if index[v as usize] == u32::MAX {
+                    index[v as usize] = kept.len() as u32;
+                    kept.push(v as usize);
+                }
+                index[v as usize]
+            }));
+        }
         let scale = ColorScale::new("IBS distance", "mm", 0.0, clip * 1000.0);
         Message::Batch(vec![
             self.clock(restart, iteration),
             Message::Mesh {
                 entity: "world/ibs".into(),
-                vertices: f32s(&ibs.vertices),
+                vertices: kept.iter().map(|&v| ibs.vertices[v]).map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
                 triangles,
                 color: [255, 255, 255, 110],
-                vertex_colors: Some(dist.iter().map(|&d| scale.color(d * 1000.0)).collect()),
+                vertex_colors: Some(kept.iter().map(|&v| scale.color(dist[v] * 1000.0)).collect()),
             },
         ])
     }

@@ -1,0 +1,143 @@
+//! DINA (issue: articulated hands and the deformable phase): gradients through the skinning
+//! against finite differences, joint limits, and the acceptance runs on the built-in hand demo:
+//! self-analogy with articulation (contact F1 at 2 mm >= 0.9 in 9 of 10 seeds) and a target
+//! scaled by 0.8 (DINA's contact F1 above RINA's on average).
+
+mod common;
+
+use dina::analogy::{AnalogySetup, HandSetup};
+use dina::demo::{posed_hand_mesh, Anchor, Demo};
+use dina::distance::SurfaceDistance;
+use dina::geometry::pose::{uniform_rotation, RigidPose};
+use dina::geometry::{Matrix4, Vector3};
+use dina::interface::InterfaceSettings;
+use dina::metrics::{contact_score, contact_vertices, CONTACT_THRESHOLD};
+use dina::objective::articulated::{ArticulatedHints, HandPose};
+use dina::optimise::dina::run_dina;
+use dina::optimise::rina::{run_rina, Silent};
+use dina::sampling;
+
+fn demo() -> Demo {
+    Demo::load(&common::root().join("tests/demos/builtin_hand_on_can.toml")).unwrap()
+}
+
+fn random_rigid(seed: u64) -> Matrix4<f64> {
+    let mut rng = sampling::rng(seed, 91);
+    let r = uniform_rotation(&mut rng);
+    let t = Vector3::new(0.25, -0.15, 0.1) * (seed as f64 * 0.61 + 0.3).sin();
+    nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
+}
+
+struct Case {
+    setup: AnalogySetup,
+    hand: HandSetup,
+    demo: Demo,
+}
+
+/// The demo against `target_of(source)`.
+fn case(target_of: impl Fn(&dina::mesh::Mesh) -> dina::mesh::Mesh, seed: u64) -> Case {
+    let demo = demo();
+    let Anchor::Hand(h) = &demo.anchor else { panic!("a hand demo") };
+    let (model, _) = h.model().unwrap();
+    let theta = h.articulation(&model).unwrap();
+    let placement = h.placement();
+    let anchor = posed_hand_mesh(&model, &placement, &theta);
+    let source = demo.source.mesh(1e-6).unwrap().0;
+    let target = target_of(&source);
+    let interface = InterfaceSettings { anchor_samples: 5000, source_samples: 5000, seed };
+    let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective).unwrap();
+    let hand = setup.hand(model, placement, theta);
+    Case { setup, hand, demo }
+}
+
+/// RINA from scratch, then DINA: the contact F1 of RINA's and DINA's hands on the target against
+/// the demo's contact on the source.
+fn f1s(c: &Case, seed: u64) -> (f64, f64, Vec<f64>) {
+    let truth = contact_vertices(&c.setup.anchor.vertices, &SurfaceDistance::new(&c.setup.source), CONTACT_THRESHOLD);
+    let rina = run_rina(&c.setup.objective(), &c.setup.frame, &c.demo.rina, seed, &Silent);
+    let objective = c.setup.articulated_objective(&c.hand, 0.0);
+    let start = HandPose { rigid: rina.best().pose, articulation: c.hand.demo_articulation.clone() };
+    let target = SurfaceDistance::new(&c.setup.target);
+    let rina_f1 = contact_score(&contact_vertices(&objective.vertices(&start), &target, CONTACT_THRESHOLD), &truth).f1;
+    let dina = run_dina(&objective, start, &c.demo.dina, &Silent);
+    let dina_f1 =
+        contact_score(&contact_vertices(&objective.vertices(&dina.pose), &target, CONTACT_THRESHOLD), &truth).f1;
+    (rina_f1, dina_f1, dina.pose.articulation)
+}
+
+#[test]
+fn gradients_through_the_skinning_match_finite_differences() {
+    // The demo's hand on the can, moved 3 mm into it and with the fingers turned a little, so
+    // that L_ITF and both penetration terms are active.
+    let c = case(|s| s.clone(), 0);
+    let objective = c.setup.articulated_objective(&c.hand, 0.3);
+    let mut articulation = c.hand.demo_articulation.clone();
+    for (k, a) in articulation.iter_mut().enumerate() {
+        *a += 0.05 * ((k as f64) * 1.3).sin();
+    }
+    c.hand.model.clamp(&mut articulation);
+    let identity = RigidPose::identity_about(c.setup.frame.source);
+    let pose = HandPose {
+        rigid: identity.retract(&Vector3::new(0.02, -0.01, 0.015), &Vector3::new(-0.003, 0.001, 0.0)),
+        articulation,
+    };
+    let eval = objective.evaluate(&pose, &mut ArticulatedHints::new(&objective));
+    assert!(eval.terms.itf > 0.0 && eval.terms.pen_anchor > 0.0 && eval.terms.pen_target > 0.0, "{:?}", eval.terms);
+    let f = |p: &HandPose| objective.evaluate(p, &mut ArticulatedHints::new(&objective)).terms.total;
+    let h = 1e-7;
+    let mut worst: f64 = 0.0;
+    for k in 0..eval.gradient.len() {
+        let moved = |s: f64| {
+            let mut p = pose.clone();
+            if k < 6 {
+                let mut d = [0.0; 6];
+                d[k] = s * h;
+                p.rigid = p.rigid.retract(&Vector3::new(d[0], d[1], d[2]), &Vector3::new(d[3], d[4], d[5]));
+            } else {
+                p.articulation[k - 6] += s * h;
+            }
+            p
+        };
+        let fd = (f(&moved(1.0)) - f(&moved(-1.0))) / (2.0 * h);
+        let scale = eval.gradient.iter().map(|g| g.abs()).fold(0.0, f64::max);
+        let err = (fd - eval.gradient[k]).abs() / scale;
+        worst = worst.max(err);
+        assert!(err < 1e-3, "parameter {k}: finite difference {fd} vs analytic {}", eval.gradient[k]);
+    }
+    eprintln!("worst relative gradient error {worst:.2e}");
+}
+
+#[test]
+fn self_analogy_with_articulation_recovers_the_contacts() {
+    let mut good = 0;
+    let mut scores = Vec::new();
+    for seed in 0..10 {
+        let c = case(|s| s.transformed(&random_rigid(seed)), seed);
+        let (rina, dina, articulation) = f1s(&c, seed);
+        for (a, d) in articulation.iter().zip(&c.hand.model.dofs) {
+            assert!(*a >= d.lower && *a <= d.upper, "{} outside its limits", d.name);
+        }
+        scores.push((rina, dina));
+        if dina >= 0.9 {
+            good += 1;
+        }
+    }
+    eprintln!("contact F1 (RINA, DINA) per seed: {scores:.3?}");
+    assert!(good >= 9, "{good} of 10 seeds reach F1 0.9: {scores:.3?}");
+}
+
+#[test]
+fn on_a_smaller_target_dina_beats_rina() {
+    let (mut rina_sum, mut dina_sum) = (0.0, 0.0);
+    let mut scores = Vec::new();
+    for seed in 0..10 {
+        let scale = Matrix4::new_scaling(0.8);
+        let c = case(|s| s.transformed(&(random_rigid(seed) * scale)), seed);
+        let (rina, dina, _) = f1s(&c, seed);
+        scores.push((rina, dina));
+        rina_sum += rina;
+        dina_sum += dina;
+    }
+    eprintln!("contact F1 (RINA, DINA) per seed, target x0.8: {scores:.3?}");
+    assert!(dina_sum > rina_sum, "mean F1: DINA {} vs RINA {}", dina_sum / 10.0, rina_sum / 10.0);
+}
