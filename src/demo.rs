@@ -8,6 +8,7 @@
 //!
 //! # or, for a hand (the deformable anchor of DINA):
 //! # hand = "builtin"           # or a skinned-hand/1 .json path relative to this file
+//! # side = "left"              # optional: mirror the model into a left (or right) hand
 //! # transform = ...            # the hand model's world placement (rigid)
 //! # [anchor.pose]              # joint angles in degrees by dof name (missing: 0, the rest pose)
 //! # index1_flex = 40.0
@@ -98,6 +99,8 @@ pub enum HandSource {
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandAnchor {
     pub hand: HandSource,
+    /// The side wanted; a model of the other side is mirrored (left hands from right ones).
+    pub side: Option<crate::hand::Side>,
     pub transform: Matrix4<f64>,
     /// (dof name, degrees), as written.
     pub pose_degrees: Vec<(String, f64)>,
@@ -168,6 +171,7 @@ struct RawObject {
 struct RawAnchor {
     mesh: Option<String>,
     hand: Option<String>,
+    side: Option<String>,
     transform: Option<Vec<Vec<f64>>>,
     pose: Option<std::collections::BTreeMap<String, f64>>,
 }
@@ -224,9 +228,13 @@ pub enum AnchorError {
 impl HandAnchor {
     /// The hand model, with the loader's warnings.
     pub fn model(&self) -> Result<(HandModel, Vec<HandWarning>), HandError> {
-        match &self.hand {
-            HandSource::Builtin => Ok((crate::hand::builtin::builtin_hand(), Vec::new())),
-            HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings)),
+        let (model, warnings) = match &self.hand {
+            HandSource::Builtin => (crate::hand::builtin::builtin_hand(), Vec::new()),
+            HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings))?,
+        };
+        match self.side {
+            Some(side) if side != model.side => Ok((model.mirrored(), warnings)),
+            _ => Ok((model, warnings)),
         }
     }
 
@@ -360,7 +368,15 @@ impl Demo {
                 if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
                     return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
                 }
-                Anchor::Hand(HandAnchor { hand: source, transform, pose_degrees })
+                let side = match raw.anchor.side.as_deref() {
+                    None => None,
+                    Some("right") => Some(crate::hand::Side::Right),
+                    Some("left") => Some(crate::hand::Side::Left),
+                    Some(other) => {
+                        return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\"")))
+                    }
+                };
+                Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees })
             }
             (Some(_), Some(_)) => return Err(invalid("anchor: give either mesh or hand, not both".into())),
             (None, None) => {
@@ -435,6 +451,7 @@ impl Demo {
 pub fn hand_demo_toml(
     comment: &str,
     hand: &str,
+    side: crate::hand::Side,
     placement: &Matrix4<f64>,
     pose_degrees: &[(String, f64)],
     source: &str,
@@ -451,7 +468,12 @@ pub fn hand_demo_toml(
     for line in comment.lines() {
         out += &format!("# {line}\n");
     }
-    out += &format!("\n[anchor]\nhand = {}\ntransform = {}\n\n[anchor.pose]\n", quote(hand), matrix(placement));
+    let side = if side == crate::hand::Side::Left { "left" } else { "right" };
+    out += &format!(
+        "\n[anchor]\nhand = {}\nside = \"{side}\"\ntransform = {}\n\n[anchor.pose]\n",
+        quote(hand),
+        matrix(placement)
+    );
     for (name, degrees) in pose_degrees {
         out += &format!("{name} = {degrees:.3}\n");
     }

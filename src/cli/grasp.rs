@@ -19,6 +19,9 @@ pub struct GraspArgs {
     /// The hand: `builtin` or a skinned-hand/1 .json file.
     #[arg(long, default_value = "builtin")]
     hand: String,
+    /// Which hand: right, or left (a right-hand model is mirrored).
+    #[arg(long, default_value = "right")]
+    side: String,
     /// The object grasped (the demo's source): a mesh file or builtin:NAME.
     #[arg(long, default_value = "builtin:can")]
     object: String,
@@ -78,7 +81,13 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         p if p.ends_with(".json") => HandSource::Skinned(PathBuf::from(p)),
         p => bail!("--hand: '{p}' is neither builtin nor a skinned-hand/1 .json file"),
     };
-    let anchor = HandAnchor { hand: hand_source.clone(), transform: Matrix4::identity(), pose_degrees: Vec::new() };
+    let side = match args.side.as_str() {
+        "right" => dina::hand::Side::Right,
+        "left" => dina::hand::Side::Left,
+        other => bail!("--side: '{other}'; use right or left"),
+    };
+    let anchor =
+        HandAnchor { hand: hand_source.clone(), side: Some(side), transform: Matrix4::identity(), pose_degrees: Vec::new() };
     let (model, warnings) = anchor.model()?;
     for w in warnings {
         eprintln!("warning: {}: {w}", args.hand);
@@ -145,7 +154,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         .filter(|(_, a)| a.abs() > 1e-9)
         .map(|(d, a)| (d.name.clone(), a.to_degrees()))
         .collect();
-    let text = hand_demo_toml(&comment, &name(&args.hand), &placement_m, &pose, &name(&args.object), &object.transform);
+    let text = hand_demo_toml(&comment, &name(&args.hand), side, &placement_m, &pose, &name(&args.object), &object.transform);
     std::fs::write(&args.output, text)
         .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
     if let Some(r) = recorder {
