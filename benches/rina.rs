@@ -4,7 +4,7 @@
 //! `cargo bench --bench rina`. Recording off is timed in-process (ITF extraction excluded, as it
 //! is done once per demo); recording is timed through the `dina` binary, which prints its RINA
 //! time: every iteration's snapshot recorded with no per-iteration IBS (`--ibs-every 0`), with
-//! the default (the IBS every 10th iteration), and with the IBS every iteration.
+//! the default (the IBS every 20th iteration), and with the IBS every iteration.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -116,7 +116,7 @@ fn main() {
     }
     for (name, demo, target) in &cases {
         in_process(name, demo, target);
-        for k in ["0", "10", "1"] {
+        for k in ["0", "20", "1"] {
             with_recording(name, demo, target, k);
         }
     }

@@ -32,6 +32,10 @@ pub struct AnalogySetup {
     itf_demo: Vec<f64>,
 }
 
+/// Cells along the longest side of the anchor's clearance grid (see
+/// [`SurfaceDistance::with_clearance_grid`]).
+const ANCHOR_GRID_CELLS: usize = 32;
+
 /// Random stream of the target samples used by L_PEN.
 const TARGET_STREAM: u64 = 3;
 
@@ -52,6 +56,36 @@ pub fn surface_centroid(mesh: &Mesh) -> Point3<f64> {
             .map(|(l, h)| nalgebra::center(&l, &h))
             .unwrap_or_else(Point3::origin)
     }
+}
+
+/// Morton (z-order) keys of points on a 2^10 grid over their bounding box.
+fn morton_keys(points: &[Point3<f64>]) -> Vec<u32> {
+    let Some((lo, hi)) = crate::geometry::bounding_box(points) else { return Vec::new() };
+    let spread = |mut x: u32| {
+        // Interleave 10 bits with two zeros between each.
+        x &= 0x3ff;
+        x = (x | (x << 16)) & 0x030000ff;
+        x = (x | (x << 8)) & 0x0300f00f;
+        x = (x | (x << 4)) & 0x030c30c3;
+        (x | (x << 2)) & 0x09249249
+    };
+    points
+        .iter()
+        .map(|p| {
+            let c = |k: usize| (((p[k] - lo[k]) / (hi[k] - lo[k]).max(1e-12)) * 1023.0) as u32;
+            spread(c(0)) | (spread(c(1)) << 1) | (spread(c(2)) << 2)
+        })
+        .collect()
+}
+
+/// Reorders points along a z-order curve: consecutive queries then walk nearby parts of a BVH,
+/// which keeps it in cache. Sums over the points are unchanged up to rounding, and the order is
+/// a pure function of the points (deterministic).
+fn spatial_order(points: &mut Vec<Point3<f64>>) {
+    let keys = morton_keys(points);
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by_key(|&k| (keys[k], k));
+    *points = order.iter().map(|&k| points[k]).collect();
 }
 
 /// At most `n` indices of a list of `len`, by an even stride (deterministic, spread over it).
@@ -76,18 +110,26 @@ impl AnalogySetup {
         objective: &ObjectiveConfig,
     ) -> Result<Self, IbsError> {
         let demo = Interaction::compute(&anchor, &source, interface)?;
-        let target_samples =
+        let mut target_samples =
             sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(interface.seed, TARGET_STREAM))
                 .points;
+        spatial_order(&mut target_samples);
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
-        let itf_used = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
+        let mut itf_used = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
+        let keys = morton_keys(&itf_used.iter().map(|&i| demo.itf.points[i]).collect::<Vec<_>>());
+        let mut order: Vec<usize> = (0..itf_used.len()).collect();
+        order.sort_by_key(|&k| (keys[k], k));
+        itf_used = order.iter().map(|&k| itf_used[k]).collect();
+        let mut anchor_points = evenly_strided(&anchor.vertices, objective.pen_anchor_points);
+        spatial_order(&mut anchor_points);
         Ok(Self {
             itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
             itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
             itf_used,
-            anchor_surface: SurfaceDistance::new(&anchor),
+            // The anchor is the same for every target of a demo: its clearance grid pays off.
+            anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
             target_surface: SurfaceDistance::new(&target),
-            anchor_points: evenly_strided(&anchor.vertices, objective.pen_anchor_points),
+            anchor_points,
             target_samples,
             frame,
             objective: objective.clone(),

@@ -372,9 +372,7 @@ impl Demo {
                     None => None,
                     Some("right") => Some(crate::hand::Side::Right),
                     Some("left") => Some(crate::hand::Side::Left),
-                    Some(other) => {
-                        return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\"")))
-                    }
+                    Some(other) => return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\""))),
                 };
                 Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees })
             }

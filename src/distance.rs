@@ -35,6 +35,36 @@ pub struct SurfaceDistance {
     origin: Vector3<f64>,
     bvh: TriMesh,
     normals: PseudoNormals,
+    grid: Option<ClearanceGrid>,
+}
+
+/// Exact distances to the surface at the nodes of a grid over its bounds, and which nodes are
+/// outside: a point within a node's distance of an outside node is outside too (the ball of
+/// that radius holds no surface), so most far points need no query at all.
+struct ClearanceGrid {
+    lo: Point3<f64>,
+    cell: f64,
+    dims: [usize; 3],
+    /// Per node: the distance when the node is outside, else 0.
+    clearance: Vec<f32>,
+}
+
+impl ClearanceGrid {
+    fn surely_outside(&self, p: &Point3<f64>) -> bool {
+        let mut idx = [0usize; 3];
+        let mut node = self.lo;
+        for k in 0..3 {
+            let i = ((p[k] - self.lo[k]) / self.cell).round();
+            if i < 0.0 || i >= self.dims[k] as f64 {
+                return false;
+            }
+            idx[k] = i as usize;
+            node[k] = self.lo[k] + i * self.cell;
+        }
+        let c = self.clearance[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]] as f64;
+        // f32 storage: keep a micrometre of margin.
+        (p - node).norm() < c - 1e-6
+    }
 }
 
 /// The closest point, whether the query point is inside, and the outward (pseudo-)normal there.
@@ -125,7 +155,40 @@ impl SurfaceDistance {
         let origin = (lo.coords + hi.coords) * 0.5;
         let vertices = mesh.vertices.iter().map(|p| to_parry(&(p.coords - origin))).collect();
         let bvh = TriMesh::new(vertices, mesh.triangles.clone()).expect("a mesh with at least one triangle");
-        Self { mesh: mesh.clone(), bounds: (lo, hi), origin, bvh, normals: PseudoNormals::new(mesh) }
+        Self { mesh: mesh.clone(), bounds: (lo, hi), origin, bvh, normals: PseudoNormals::new(mesh), grid: None }
+    }
+
+    /// Adds a clearance grid of about `cells` cells along the longest side of the bounds, built
+    /// in parallel (same result on any thread count), for [`Self::surely_outside`].
+    pub fn with_clearance_grid(mut self, cells: usize) -> Self {
+        use rayon::prelude::*;
+        let (lo, hi) = self.bounds;
+        let cell = (hi - lo).max() / cells.max(1) as f64;
+        if cell <= 0.0 {
+            return self;
+        }
+        let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / cell).ceil() as usize + 1);
+        let clearance = (0..dims[0] * dims[1] * dims[2])
+            .into_par_iter()
+            .map(|n| {
+                let (i, j, k) = (n / (dims[1] * dims[2]), (n / dims[2]) % dims[1], n % dims[2]);
+                let p = lo + Vector3::new(i as f64, j as f64, k as f64) * cell;
+                let s = self.signed(&p, self.closest(&p));
+                if s.inside {
+                    0.0
+                } else {
+                    s.closest.distance as f32
+                }
+            })
+            .collect();
+        self.grid = Some(ClearanceGrid { lo, cell, dims, clearance });
+        self
+    }
+
+    /// True when `p` is provably outside (by the clearance grid, if there is one). False means
+    /// "ask": the point may be outside or inside.
+    pub fn surely_outside(&self, p: &Point3<f64>) -> bool {
+        self.grid.as_ref().is_some_and(|g| g.surely_outside(p))
     }
 
     /// Moves the vertices (same triangles): the BVH is refitted, not rebuilt, and the normals
@@ -133,6 +196,7 @@ impl SurfaceDistance {
     pub fn set_vertices(&mut self, vertices: &[Point3<f64>]) {
         self.mesh.vertices.copy_from_slice(vertices);
         self.bounds = self.mesh.bounds().unwrap_or_default();
+        self.grid = None; // it described the old vertices
         let local: Vec<PVec> = vertices.iter().map(|p| to_parry(&(p.coords - self.origin))).collect();
         self.bvh.set_vertices(&local);
         self.normals.update(&self.mesh);

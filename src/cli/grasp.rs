@@ -86,8 +86,12 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         "left" => dina::hand::Side::Left,
         other => bail!("--side: '{other}'; use right or left"),
     };
-    let anchor =
-        HandAnchor { hand: hand_source.clone(), side: Some(side), transform: Matrix4::identity(), pose_degrees: Vec::new() };
+    let anchor = HandAnchor {
+        hand: hand_source.clone(),
+        side: Some(side),
+        transform: Matrix4::identity(),
+        pose_degrees: Vec::new(),
+    };
     let (model, warnings) = anchor.model()?;
     for w in warnings {
         eprintln!("warning: {}: {w}", args.hand);
@@ -154,7 +158,8 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         .filter(|(_, a)| a.abs() > 1e-9)
         .map(|(d, a)| (d.name.clone(), a.to_degrees()))
         .collect();
-    let text = hand_demo_toml(&comment, &name(&args.hand), side, &placement_m, &pose, &name(&args.object), &object.transform);
+    let text =
+        hand_demo_toml(&comment, &name(&args.hand), side, &placement_m, &pose, &name(&args.object), &object.transform);
     std::fs::write(&args.output, text)
         .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
     if let Some(r) = recorder {

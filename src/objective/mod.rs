@@ -107,8 +107,8 @@ fn inside_box(p: &Point3<f64>, lo: &Point3<f64>, hi: &Point3<f64>) -> bool {
 }
 
 /// The penetration query of point `x` against `surface`, skipped (None) when `x` is provably
-/// outside: outside the bounding box, or closer to where it was last seen outside than its
-/// clearance there.
+/// outside: outside the bounding box, closer to where it was last seen outside than its
+/// clearance there, or inside the clear ball of a grid node (when the surface has a grid).
 fn penetration(
     surface: &SurfaceDistance,
     bounds: &(Point3<f64>, Point3<f64>),
@@ -116,7 +116,7 @@ fn penetration(
     hint: &mut u32,
     clear: &mut (Point3<f64>, f64),
 ) -> Option<crate::distance::SignedClosest> {
-    if !inside_box(x, &bounds.0, &bounds.1) || (x - clear.0).norm() < clear.1 {
+    if !inside_box(x, &bounds.0, &bounds.1) || (x - clear.0).norm() < clear.1 || surface.surely_outside(x) {
         return None;
     }
     let s = surface.signed(x, nearest(surface, x, hint));

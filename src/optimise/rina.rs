@@ -55,6 +55,11 @@ pub struct RinaSettings {
     /// times the best restart's stops (0 disables pruning: every restart runs to the end).
     pub prune_ratio: f64,
     pub prune_after: usize,
+    /// After `prune_after` iterations, a restart within this distance (metres) and angle
+    /// (degrees) of a better running restart stops: they have converged to the same pose
+    /// (0 disables merging).
+    pub merge_translation: f64,
+    pub merge_rotation_deg: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -80,8 +85,10 @@ impl Default for RinaSettings {
             screen_points: 64,
             screen_iterations: 15,
             round: 10,
-            prune_ratio: 3.0,
+            prune_ratio: 2.0,
             prune_after: 20,
+            merge_translation: 0.001,
+            merge_rotation_deg: 1.0,
         }
     }
 }
@@ -262,6 +269,9 @@ pub fn run_rina(
                 }
             }
         }
+        if settings.merge_translation > 0.0 {
+            merge_converged(&mut states, settings);
+        }
     }
     let restarts: Vec<RestartResult> = states.into_iter().map(|s| s.result()).collect();
     for r in &restarts {
@@ -271,6 +281,27 @@ pub fn run_rina(
         .min_by(|&a, &b| restarts[a].terms.total.total_cmp(&restarts[b].terms.total).then(a.cmp(&b)))
         .unwrap_or(0);
     RinaResult { restarts, best }
+}
+
+/// Restarts that have reached the same pose are one: a running restart whose current pose is
+/// within `merge_translation` and `merge_rotation_deg` of a better running one's stops there
+/// (it would only repeat the better one's remaining iterations). Decided on losses and poses
+/// in restart order, so the same on any thread count.
+fn merge_converged(states: &mut [RestartState], settings: &RinaSettings) {
+    let mut order: Vec<usize> = (0..states.len()).filter(|&k| !states[k].done).collect();
+    order.sort_by(|&a, &b| states[a].best.0.total_cmp(&states[b].best.0).then(a.cmp(&b)));
+    let max_angle = settings.merge_rotation_deg.to_radians();
+    for (i, &k) in order.iter().enumerate() {
+        let same = order[..i].iter().any(|&better| {
+            let (p, q) = (&states[k].pose, &states[better].pose);
+            !states[better].done
+                && (p.translation - q.translation).norm() < settings.merge_translation
+                && p.rotation_error(q) < max_angle
+        });
+        if same && states[k].iteration >= settings.prune_after {
+            states[k].done = true;
+        }
+    }
 }
 
 /// One restart's optimiser state: Adam on (delta, t), the best pose visited, stopping.
