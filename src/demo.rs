@@ -113,7 +113,7 @@ pub enum Anchor {
     Hand(HandAnchor),
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InterfaceConfig {
     /// Surface samples per object for the IBS (paper authors' code: 5000).

@@ -301,3 +301,36 @@ fn interrupted_run_closes_its_recording() {
     let bytes = std::fs::read(&rec).unwrap();
     assert_eq!(&bytes[..4], b"RRF2");
 }
+
+/// `dina replay` runs a recording again from what it holds (settings, input files) and finds the
+/// same losses bit for bit, on a real-mesh hand demo (files embedded) and on the built-in one; a
+/// recording that is not a `dina run` says so.
+#[test]
+fn replay_reproduces_a_recorded_run() {
+    let d = scratch("replay");
+    let rec = d.join("run.rrd");
+    let data = std::path::Path::new("../shared/data");
+    let mut args = vec!["run", "--restarts", "3", "--iterations", "20", "--record", rec.to_str().unwrap()];
+    let target;
+    if data.is_dir() {
+        target = data.join("objects/ycb/010_potted_meat_can.obj").display().to_string();
+        args.extend(["tests/demos/cc0_hand_on_soup_can.toml", "--target", &target]);
+    }
+    let out = dina(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Replayed on another thread count, from another directory: the recording alone suffices.
+    let out = Command::new(env!("CARGO_BIN_EXE_dina"))
+        .args(["replay", "--threads", "1", rec.to_str().unwrap()])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("identical"), "{text}{}", String::from_utf8_lossy(&out.stderr));
+
+    let demo_rec = d.join("demo.rrd");
+    assert!(dina(&["demo", "--record", demo_rec.to_str().unwrap()]).status.success());
+    assert_fails(&["replay", demo_rec.to_str().unwrap()], &["demo.rrd", "no replay plan"]);
+    assert_fails(&["replay", d.join("none.rrd").to_str().unwrap()], &["none.rrd", "cannot open"]);
+    let junk = write(&d, "junk.rrd", "not a recording");
+    assert_fails(&["replay", &junk], &["junk.rrd", "not a readable Rerun recording"]);
+}

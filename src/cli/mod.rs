@@ -13,6 +13,7 @@ mod grasp;
 mod inputs;
 mod itf;
 mod provenance;
+mod replay;
 mod run;
 
 pub use run::Interrupted;
@@ -41,6 +42,9 @@ enum Command {
     Run(run::RunArgs),
     /// Author a hand demo: the hand approaches an object and closes its fingers on it.
     Grasp(grasp::GraspArgs),
+    /// Run a recorded `dina run` again from the recording alone, and say whether the losses are
+    /// identical bit for bit (and where they first differ).
+    Replay(replay::ReplayArgs),
 }
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
@@ -58,5 +62,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => itf::run(args.into_itf()),
         Command::Run(args) => run::run(args),
         Command::Grasp(args) => grasp::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }

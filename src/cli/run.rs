@@ -169,8 +169,44 @@ fn rows(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
     [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| m[(r, c)]))
 }
 
+impl RunArgs {
+    /// The flags of a replay: no demo file or target (they come from the recording), recording
+    /// to `record` when given, the IBS only when recording.
+    pub fn for_replay(record: Option<PathBuf>) -> Self {
+        Self {
+            demo: None,
+            target: None,
+            target_transform: None,
+            ibs_every: if record.is_some() { 20 } else { 0 },
+            record,
+            spawn: false,
+            output: None,
+            seed: None,
+            restarts: None,
+            iterations: None,
+            ibs_samples: 1200,
+        }
+    }
+}
+
+/// What a run works on: the demo with its overrides applied, and the target.
+pub struct Prepared {
+    pub demo: Demo,
+    pub target: Object,
+    pub target_name: String,
+}
+
+/// One loss value as recorded: entity, step, value.
+pub type LossSample = (String, i64, f64);
+
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    let t0 = Instant::now();
+    let prepared = prepare(&args)?;
+    execute(&args, prepared).map(|_| ())
+}
+
+/// The demo (a file or the built-in one, with `--seed`, `--restarts`, `--iterations` applied) and
+/// the target (`--target`, `--target-transform`).
+pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
     let mut demo = match &args.demo {
         Some(path) => Demo::load(path)?,
         None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
@@ -186,6 +222,31 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         anyhow::ensure!(i >= 1, "--iterations must be at least 1");
         demo.rina.iterations = i;
     }
+    let (target_name, target_transform) = match (&args.target, &args.demo) {
+        (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
+        (None, None) => (
+            "builtin:slim_can".to_string(),
+            match &args.target_transform {
+                Some(_) => inputs::transform("--target-transform", args.target_transform.as_deref())?,
+                None => default_target_transform(),
+            },
+        ),
+        (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
+    };
+    // The target is an object like the demo's, named on the command line.
+    let target = Object {
+        mesh: MeshSource::parse(&target_name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?,
+        transform: target_transform,
+    };
+    Ok(Prepared { demo, target, target_name })
+}
+
+/// Runs RINA (and DINA for a hand) on prepared inputs; returns every loss value in the order
+/// and with the entity paths and steps the recording uses.
+pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSample>> {
+    let t0 = Instant::now();
+    let Prepared { demo, target: target_object, target_name } = prepared;
+    let target_transform = target_object.transform;
     let (anchor, hand) = match &demo.anchor {
         Anchor::Rigid(o) => (mesh_of("anchor", o).with_context(|| format!("{}: anchor", demo.path.display()))?, None),
         Anchor::Hand(h) => {
@@ -199,22 +260,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     };
     let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
-    let (target_name, target_transform) = match (&args.target, &args.demo) {
-        (Some(t), _) => (t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?),
-        (None, None) => (
-            "builtin:slim_can".to_string(),
-            match &args.target_transform {
-                Some(_) => inputs::transform("--target-transform", args.target_transform.as_deref())?,
-                None => default_target_transform(),
-            },
-        ),
-        (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
-    };
-    // The target is an object like the demo's, named on the command line.
-    let target_object = Object {
-        mesh: MeshSource::parse(&target_name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?,
-        transform: target_transform,
-    };
     let target = mesh_of("target", &target_object)?;
     let load_time = t0.elapsed();
 
@@ -271,6 +316,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             entity: "provenance".into(),
             markdown: super::provenance::document(&inputs, &settings),
         });
+        // Everything `dina replay` needs to run this again: the resolved settings and the input
+        // files themselves.
+        r.send(dina::recorder::Message::Document {
+            entity: "inputs/replay".into(),
+            markdown: super::replay::plan(&demo, &target_object, &target_name)?,
+        });
     }
     eprintln!(
         "RINA: {} restarts x {} iterations; ITF {} points ({} used), demo IBS {:.0} ms",
@@ -286,6 +337,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let objective = setup.objective();
     let last_step = AtomicI64::new(0);
     let dina_started = std::sync::Mutex::new(None::<Instant>);
+    let mut losses = Vec::new();
     let (result, dina_result) = std::thread::scope(|s| -> anyhow::Result<(RinaResult, Option<DinaResult>)> {
         let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
             let (objective, setup, demo, hand, dina_started) = (&objective, &setup, &demo, &hand, &dina_started);
@@ -304,7 +356,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         })?;
         let total = demo.rina.restarts * demo.rina.iterations + hand.as_ref().map_or(0, |_| demo.dina.iterations);
         let scene = Scene { view: &view, setup: &setup, hand: hand.as_ref() };
-        bridge(rx, recorder.as_ref(), scene, &args, total, &last_step);
+        losses = bridge(rx, recorder.as_ref(), scene, args, total, &last_step);
         match worker.join() {
             Ok(r) => Ok(r),
             Err(panic) => {
@@ -358,7 +410,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let dina_out = match (&hand, &dina_result) {
         (Some(h), Some(d)) => {
             if let Some(r) = &recorder {
-                log_dina_result(r, &view, &setup, h, d, &demo, &args);
+                log_dina_result(r, &view, &setup, h, d, &demo, args);
             }
             let hand_transform = d.pose.rigid.matrix() * demo.anchor.transform();
             let pose_degrees = h
@@ -444,7 +496,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     match interrupted {
         Some(i) => Err(i.into()),
-        None => Ok(()),
+        None => Ok(losses),
     }
 }
 
@@ -535,6 +587,7 @@ fn log_dina_result(
 
 /// The main thread's loop while the optimiser runs: progress, and recorder messages (the
 /// per-iteration IBS computed on the rayon pool, off the optimiser's own work).
+///
 /// What the bridge shows the events against.
 struct Scene<'a> {
     view: &'a std::sync::Arc<RinaView>,
@@ -549,8 +602,14 @@ fn bridge(
     args: &RunArgs,
     total: usize,
     last_step: &AtomicI64,
-) {
+) -> Vec<LossSample> {
     let Scene { view, setup, hand } = scene;
+    let mut losses = Vec::new();
+    let mut keep = |prefix: String, step: i64, t: &dina::objective::LossTerms| {
+        for (name, v) in [("L_ITF", t.itf), ("L_PEN", t.pen), ("total", t.total)] {
+            losses.push((format!("/loss/{prefix}/{name}"), step, v));
+        }
+    };
     let progress = indicatif::ProgressBar::new(total as u64).with_style(
         indicatif::ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} iterations {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -581,6 +640,7 @@ fn bridge(
             Event::Iteration(s) => {
                 progress.inc(1);
                 last_step.fetch_max(view.step(s.restart, s.iteration), Ordering::Relaxed);
+                keep(format!("restart_{}", s.restart), view.step(s.restart, s.iteration), &s.terms);
                 let Some(r) = recorder else { continue };
                 r.send(view.iteration(&s));
                 if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
@@ -601,6 +661,7 @@ fn bridge(
                 progress.inc(1);
                 progress.set_prefix("DINA");
                 last_step.fetch_max(view.dina_step(s.iteration), Ordering::Relaxed);
+                keep("dina".into(), view.dina_step(s.iteration), &s.terms);
                 let (Some(r), Some(h)) = (recorder, hand) else { continue };
                 if !dina_begun {
                     dina_begun = true;
@@ -651,4 +712,5 @@ fn bridge(
     }
     pending.wait();
     progress.finish_and_clear();
+    losses
 }

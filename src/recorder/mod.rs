@@ -4,9 +4,10 @@
 //! the `RecordingStream` and turns them into Rerun archetypes. When the channel is full the sender
 //! waits (lossless back-pressure), so a recording never silently drops a step. The recording is
 //! flushed and closed when the [`Recorder`] is finished or dropped, on success, error or unwind,
-//! so the `.rrd` file is always complete and valid.
+//! so the `.rrd` file is always complete and valid. [`read`] reads a recording back.
 
 pub mod messages;
+pub mod read;
 pub mod scene;
 mod thread;
 
