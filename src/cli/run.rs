@@ -63,6 +63,10 @@ pub struct RunArgs {
     /// sample count).
     #[arg(long, default_value_t = 1200)]
     ibs_samples: usize,
+    /// Record every K-th iteration of each restart and of DINA (the pose, ITF, deformed hand
+    /// and losses), for long runs; 1 records every iteration.
+    #[arg(long, default_value_t = 1)]
+    record_every: usize,
 }
 
 /// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
@@ -101,29 +105,40 @@ pub struct Interrupted {
 
 /// Forwards the optimiser's progress to the main thread; the bounded channel makes the optimiser
 /// wait when the recorder is behind (nothing is dropped).
-struct Forward(Sender<Event>);
+struct Forward {
+    tx: Sender<Event>,
+    /// The recorder's failure (a full disk): the work stops rather than go on for nothing.
+    recorder_failure: Option<std::sync::Arc<std::sync::Mutex<Option<String>>>>,
+}
+
+impl Forward {
+    fn stop(&self) -> bool {
+        INTERRUPTED.load(Ordering::Relaxed)
+            || self.recorder_failure.as_ref().is_some_and(|f| f.lock().map(|f| f.is_some()).unwrap_or(true))
+    }
+}
 
 impl Observer for Forward {
     fn should_stop(&self) -> bool {
-        INTERRUPTED.load(Ordering::Relaxed)
+        self.stop()
     }
     fn restart_begins(&self, restart: usize, pose: &RigidPose) {
-        let _ = self.0.send(Event::Begin(restart, *pose));
+        let _ = self.tx.send(Event::Begin(restart, *pose));
     }
     fn iteration(&self, snapshot: Snapshot) {
-        let _ = self.0.send(Event::Iteration(snapshot));
+        let _ = self.tx.send(Event::Iteration(snapshot));
     }
     fn restart_ends(&self, result: &RestartResult) {
-        let _ = self.0.send(Event::End(result.clone()));
+        let _ = self.tx.send(Event::End(result.clone()));
     }
 }
 
 impl DinaObserver for Forward {
     fn should_stop(&self) -> bool {
-        INTERRUPTED.load(Ordering::Relaxed)
+        self.stop()
     }
     fn iteration(&self, snapshot: DinaSnapshot) {
-        let _ = self.0.send(Event::Dina(snapshot));
+        let _ = self.tx.send(Event::Dina(snapshot));
     }
 }
 
@@ -185,6 +200,7 @@ impl RunArgs {
             restarts: None,
             iterations: None,
             ibs_samples: 1200,
+            record_every: 1,
         }
     }
 }
@@ -207,6 +223,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 /// The demo (a file or the built-in one, with `--seed`, `--restarts`, `--iterations` applied) and
 /// the target (`--target`, `--target-transform`).
 pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
+    anyhow::ensure!(args.record_every >= 1, "--record-every must be at least 1");
     let mut demo = match &args.demo {
         Some(path) => Demo::load(path)?,
         None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
@@ -305,6 +322,7 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
             "target_transform": rows(&target_transform),
             "ibs_every": args.ibs_every,
             "ibs_samples": args.ibs_samples,
+            "record_every": args.record_every,
         });
         let inputs = [
             ("demo", demo.path.display().to_string()),
@@ -341,11 +359,12 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
     let (result, dina_result) = std::thread::scope(|s| -> anyhow::Result<(RinaResult, Option<DinaResult>)> {
         let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
             let (objective, setup, demo, hand, dina_started) = (&objective, &setup, &demo, &hand, &dina_started);
+            let recorder_failure = recorder.as_ref().map(|r| r.failure_handle());
             move || {
-                let observer = Forward(tx);
+                let observer = Forward { tx, recorder_failure };
                 let rina = run_rina(objective, &setup.frame, &demo.rina, demo.interface.seed, &observer);
                 // DINA: from RINA's best rigid pose and the demo's articulation.
-                let dina = hand.as_ref().filter(|_| !INTERRUPTED.load(Ordering::Relaxed)).map(|h| {
+                let dina = hand.as_ref().filter(|_| !observer.stop()).map(|h| {
                     *dina_started.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now());
                     let objective = setup.articulated_objective(h, demo.dina.regulariser);
                     let start = HandPose { rigid: rina.best().pose, articulation: h.demo_articulation.clone() };
@@ -375,6 +394,13 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
     let dina_start = dina_started.into_inner().unwrap_or_else(|e| e.into_inner());
     let rina_time = dina_start.map_or(t2.elapsed(), |d| d - t2);
     let dina_time = dina_start.map_or(Duration::ZERO, |d| d.elapsed());
+    if let Some(failure) = recorder.as_ref().and_then(|r| r.failure()) {
+        // Closing may fail too; the disk's state is the news.
+        if let Some(r) = recorder {
+            let _ = r.finish();
+        }
+        bail!("{failure}; the optimisation stopped at step {}", last_step.load(Ordering::Relaxed));
+    }
     let interrupted =
         INTERRUPTED.load(Ordering::Relaxed).then(|| Interrupted { step: last_step.load(Ordering::Relaxed) });
     if let (Some(i), Some(r)) = (&interrupted, &recorder) {
@@ -641,7 +667,7 @@ fn bridge(
                 progress.inc(1);
                 last_step.fetch_max(view.step(s.restart, s.iteration), Ordering::Relaxed);
                 keep(format!("restart_{}", s.restart), view.step(s.restart, s.iteration), &s.terms);
-                let Some(r) = recorder else { continue };
+                let Some(r) = recorder.filter(|_| s.iteration % args.record_every == 0) else { continue };
                 r.send(view.iteration(&s));
                 if args.ibs_every > 0 && s.iteration % args.ibs_every == 0 {
                     let (tx, view, done, clip) = (r.sender(), view.clone(), pending.clone(), ibs_clip(setup));
@@ -662,7 +688,9 @@ fn bridge(
                 progress.set_prefix("DINA");
                 last_step.fetch_max(view.dina_step(s.iteration), Ordering::Relaxed);
                 keep("dina".into(), view.dina_step(s.iteration), &s.terms);
-                let (Some(r), Some(h)) = (recorder, hand) else { continue };
+                let (Some(r), Some(h)) = (recorder.filter(|_| s.iteration % args.record_every == 0), hand) else {
+                    continue;
+                };
                 if !dina_begun {
                     dina_begun = true;
                     r.send(view.dina_event(

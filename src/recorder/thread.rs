@@ -3,6 +3,7 @@
 use super::messages::{Clock, Layout, Level, Message};
 use crossbeam::channel::{bounded, Receiver, Sender};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 /// Where a recording goes.
@@ -40,6 +41,33 @@ const CHANNEL_CAPACITY: usize = 64;
 pub struct Recorder {
     tx: Option<Sender<Message>>,
     thread: Option<JoinHandle<Result<RecordingSummary, RecorderError>>>,
+    failure: Arc<Mutex<Option<String>>>,
+}
+
+/// Free space below which a recording does not start (bytes): a default run records ~16 MB.
+const MIN_FREE_TO_START: u64 = 64 << 20;
+/// Free space below which a running recording is declared failed (the disk is as good as full).
+const MIN_FREE_WHILE_RUNNING: u64 = 4 << 20;
+/// How often (in messages) the recorder thread checks the free space.
+const DISK_CHECK_EVERY: usize = 128;
+
+/// Free bytes for unprivileged users on the file system holding `dir` (`None` if unknown).
+fn free_bytes(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut s: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a valid NUL-terminated path and `s` a properly sized, writable statvfs.
+    if unsafe { libc::statvfs(c.as_ptr(), &mut s) } != 0 {
+        return None;
+    }
+    Some(s.f_bavail as u64 * s.f_frsize as u64)
+}
+
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
 impl Recorder {
@@ -51,6 +79,15 @@ impl Recorder {
             match sink {
                 Sink::File(path) => {
                     check_writable(path)?;
+                    if let Some(free) = free_bytes(&folder_of(path)).filter(|&f| f < MIN_FREE_TO_START) {
+                        return Err(RecorderError::Unwritable {
+                            path: path.clone(),
+                            reason: format!(
+                                "only {:.1} MB free on its disk, and a run records up to 30 MB; free some space or record elsewhere",
+                                free as f64 / 1e6
+                            ),
+                        });
+                    }
                     let file = rerun::sink::FileSink::new(path)
                         .map_err(|e| RecorderError::Unwritable { path: path.clone(), reason: e.to_string() })?;
                     boxed.push(Box::new(file));
@@ -63,11 +100,33 @@ impl Recorder {
             .set_sinks(boxed)
             .map_err(|e| RecorderError::Logging(e.to_string()))?;
         let (tx, rx) = bounded(CHANNEL_CAPACITY);
+        let failure = Arc::new(Mutex::new(None));
+        let folders: Vec<PathBuf> = sinks
+            .iter()
+            .filter_map(|s| match s {
+                Sink::File(p) => Some(folder_of(p)),
+                Sink::Viewer => None,
+            })
+            .collect();
         let thread = std::thread::Builder::new()
             .name("dina-recorder".into())
-            .spawn(move || run(rec, rx))
+            .spawn({
+                let failure = failure.clone();
+                move || run(rec, rx, &folders, &failure)
+            })
             .map_err(|e| RecorderError::Logging(e.to_string()))?;
-        Ok(Self { tx: Some(tx), thread: Some(thread) })
+        Ok(Self { tx: Some(tx), thread: Some(thread), failure })
+    }
+
+    /// Why the recording has failed while running (its disk filled up), as soon as it is known;
+    /// `None` while it is fine. The computation can stop early instead of working for nothing.
+    pub fn failure(&self) -> Option<String> {
+        self.failure.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    /// A handle on [`Self::failure`] for other threads.
+    pub fn failure_handle(&self) -> Arc<Mutex<Option<String>>> {
+        self.failure.clone()
     }
 
     /// A sender for the computation (clone it into worker threads).
@@ -179,12 +238,31 @@ fn check_writable(path: &Path) -> Result<(), RecorderError> {
     Ok(())
 }
 
-fn run(rec: rerun::RecordingStream, rx: Receiver<Message>) -> Result<RecordingSummary, RecorderError> {
+fn run(
+    rec: rerun::RecordingStream,
+    rx: Receiver<Message>,
+    folders: &[PathBuf],
+    failure: &Mutex<Option<String>>,
+) -> Result<RecordingSummary, RecorderError> {
     let mut summary = RecordingSummary::default();
     let mut is_static = true;
     let mut first_error = None;
     for message in rx {
         summary.messages += 1;
+        if summary.messages % DISK_CHECK_EVERY == 0 {
+            for folder in folders {
+                if let Some(free) = free_bytes(folder).filter(|&f| f < MIN_FREE_WHILE_RUNNING) {
+                    let mut f = failure.lock().unwrap_or_else(|e| e.into_inner());
+                    f.get_or_insert_with(|| {
+                        format!(
+                            "the disk holding {} is full ({:.1} MB left): the recording cannot be completed",
+                            folder.display(),
+                            free as f64 / 1e6
+                        )
+                    });
+                }
+            }
+        }
         if let Err(e) = log_one(&rec, &mut is_static, message) {
             first_error.get_or_insert(e);
         }
