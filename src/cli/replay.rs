@@ -185,7 +185,7 @@ fn materialise(plan: &Plan, dir: &Path, recording: &Path) -> anyhow::Result<Prep
         rina: plan.rina.clone(),
         dina: plan.dina.clone(),
     };
-    Ok(Prepared { demo, target: object(&plan.target)?, target_name: plan.target_name.clone() })
+    Ok(Prepared { demo, target: Some(object(&plan.target)?), target_name: plan.target_name.clone() })
 }
 
 /// A recorded loss value the replay does not reproduce: step, entity, recorded, replayed.

@@ -208,7 +208,9 @@ impl RunArgs {
 /// What a run works on: the demo with its overrides applied, and the target.
 pub struct Prepared {
     pub demo: Demo,
-    pub target: Object,
+    /// `None` when a demo file was given without `--target` (an error once the demo's own
+    /// meshes have been checked).
+    pub target: Option<Object>,
     pub target_name: String,
 }
 
@@ -248,14 +250,14 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
                 None => default_target_transform(),
             },
         ),
-        (None, Some(_)) => bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo"),
+        (None, Some(_)) => return Ok(Prepared { demo, target: None, target_name: String::new() }),
     };
     // The target is an object like the demo's, named on the command line.
     let target = Object {
         mesh: MeshSource::parse(&target_name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?,
         transform: target_transform,
     };
-    Ok(Prepared { demo, target, target_name })
+    Ok(Prepared { demo, target: Some(target), target_name })
 }
 
 /// Runs RINA (and DINA for a hand) on prepared inputs; returns every loss value in the order
@@ -263,7 +265,6 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
 pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSample>> {
     let t0 = Instant::now();
     let Prepared { demo, target: target_object, target_name } = prepared;
-    let target_transform = target_object.transform;
     let (anchor, hand) = match &demo.anchor {
         Anchor::Rigid(o) => (mesh_of("anchor", o).with_context(|| format!("{}: anchor", demo.path.display()))?, None),
         Anchor::Hand(h) => {
@@ -277,6 +278,10 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         }
     };
     let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
+    let Some(target_object) = target_object else {
+        bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo")
+    };
+    let target_transform = target_object.transform;
     let target = mesh_of("target", &target_object)?;
     let load_time = t0.elapsed();
 
