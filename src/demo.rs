@@ -93,6 +93,12 @@ pub enum HandSource {
     Builtin,
     /// A `skinned-hand/1` JSON file.
     Skinned(PathBuf),
+    /// A MANO model file (`MANO_RIGHT.pkl`), with its shape and PCA pose space's size.
+    Mano {
+        path: PathBuf,
+        betas: Vec<f64>,
+        components: usize,
+    },
 }
 
 /// A hand anchor: the model, its world placement (rigid) and the demo's joint angles.
@@ -172,6 +178,8 @@ struct RawAnchor {
     mesh: Option<String>,
     hand: Option<String>,
     side: Option<String>,
+    betas: Option<Vec<f64>>,
+    pca_components: Option<usize>,
     transform: Option<Vec<Vec<f64>>>,
     pose: Option<std::collections::BTreeMap<String, f64>>,
 }
@@ -231,6 +239,12 @@ impl HandAnchor {
         let (model, warnings) = match &self.hand {
             HandSource::Builtin => (crate::hand::builtin::builtin_hand(), Vec::new()),
             HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings))?,
+            HandSource::Mano { path, betas, components } => {
+                let m =
+                    crate::hand::mano::load_mano(path).map_err(|message| HandError { path: path.clone(), message })?;
+                let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                (crate::hand::mano::hand_model(&m, betas, *components, name), Vec::new())
+            }
         };
         match self.side {
             Some(side) if side != model.side => Ok((model.mirrored(), warnings)),
@@ -247,7 +261,7 @@ impl HandAnchor {
                 format!("anchor.pose.{name}: no such joint angle; the hand has {}", names.join(", "))
             })?;
             let d = &model.dofs[k];
-            let r = degrees.to_radians();
+            let r = if d.angular { degrees.to_radians() } else { *degrees };
             if !(d.lower - 1e-9..=d.upper + 1e-9).contains(&r) {
                 return Err(format!(
                     "anchor.pose.{name} = {degrees} degrees is outside its limits [{:.0}, {:.0}]",
@@ -284,6 +298,7 @@ impl Anchor {
             Anchor::Hand(h) => match &h.hand {
                 HandSource::Builtin => "hand:builtin".into(),
                 HandSource::Skinned(p) => format!("hand:{}", p.display()),
+                HandSource::Mano { path, .. } => format!("hand:{}", path.display()),
             },
         }
     }
@@ -334,9 +349,14 @@ impl Demo {
         };
         let anchor = match (raw.anchor.mesh, raw.anchor.hand) {
             (Some(mesh), None) => {
-                if raw.anchor.pose.is_some() {
+                if raw.anchor.pose.is_some()
+                    || raw.anchor.side.is_some()
+                    || raw.anchor.betas.is_some()
+                    || raw.anchor.pca_components.is_some()
+                {
                     return Err(invalid(
-                        "anchor.pose: only a hand anchor has a pose; remove it or use hand = ...".into(),
+                        "anchor.pose, side, betas, pca_components: only a hand anchor has them; remove them or use hand = ..."
+                            .into(),
                     ));
                 }
                 Anchor::Rigid(object("anchor", RawObject { mesh, transform: raw.anchor.transform })?)
@@ -347,14 +367,25 @@ impl Demo {
                 } else if hand.ends_with(".json") {
                     HandSource::Skinned(base.join(&hand))
                 } else if hand.ends_with(".pkl") {
-                    return Err(invalid(format!(
-                        "anchor.hand: '{hand}' is a MANO file; dina does not read MANO files yet (a skinned-hand/1 .json or \"builtin\" works)"
-                    )));
+                    let components = raw.anchor.pca_components.unwrap_or(crate::hand::mano::DEFAULT_COMPONENTS);
+                    if !(1..=45).contains(&components) {
+                        return Err(invalid(format!("anchor.pca_components: {components}; MANO has 1 to 45")));
+                    }
+                    let betas = raw.anchor.betas.clone().unwrap_or_default();
+                    if betas.len() > 10 || betas.iter().any(|b| !b.is_finite()) {
+                        return Err(invalid("anchor.betas: at most 10 finite numbers (MANO's shape)".into()));
+                    }
+                    HandSource::Mano { path: base.join(&hand), betas, components }
                 } else {
                     return Err(invalid(format!(
                         "anchor.hand: '{hand}' is neither \"builtin\" nor a skinned-hand/1 .json file"
                     )));
                 };
+                if !matches!(source, HandSource::Mano { .. })
+                    && (raw.anchor.betas.is_some() || raw.anchor.pca_components.is_some())
+                {
+                    return Err(invalid("anchor.betas, anchor.pca_components: only for MANO (.pkl) hands".into()));
+                }
                 let transform = match raw.anchor.transform {
                     None => Matrix4::identity(),
                     Some(rows) => matrix(&rows).map_err(|e| invalid(format!("anchor.transform: {e}")))?,
@@ -540,8 +571,9 @@ mod tests {
         assert!(e.contains("lr_rotaton"), "{e}");
         let e = parse("[source]\nmesh = \"b.obj\"\n").unwrap_err();
         assert!(e.contains("anchor"), "{e}");
-        let e = parse("[anchor]\nhand = \"MANO_RIGHT.pkl\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
-        assert!(e.contains("anchor.hand") && e.contains("MANO"), "{e}");
+        let e = parse("[anchor]\nhand = \"MANO_RIGHT.pkl\"\npca_components = 50\n[source]\nmesh = \"b.obj\"\n")
+            .unwrap_err();
+        assert!(e.contains("anchor.pca_components"), "{e}");
         let e = parse("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
         assert!(e.contains("not both"), "{e}");
         let e = parse(

@@ -79,6 +79,9 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     let hand_source = match args.hand.as_str() {
         "builtin" => HandSource::Builtin,
         p if p.ends_with(".json") => HandSource::Skinned(PathBuf::from(p)),
+        p if p.ends_with(".pkl") => bail!(
+            "--hand: '{p}' is a MANO model; dina grasp closes the fingers joint by joint, which needs joint angles (the built-in hand or a skinned-hand/1 file), while a MANO hand's pose space is its PCA"
+        ),
         p => bail!("--hand: '{p}' is neither builtin nor a skinned-hand/1 .json file"),
     };
     let side = match args.side.as_str() {

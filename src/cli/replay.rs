@@ -51,6 +51,9 @@ enum PlanAnchor {
     Hand {
         /// `hand.json` in `files`, or none for the built-in hand.
         skinned: Option<String>,
+        /// A MANO model: `hand.pkl` in `files`, its betas and PCA components.
+        #[serde(default)]
+        mano: Option<(String, Vec<f64>, usize)>,
         left: Option<bool>,
         transform: [[f64; 4]; 4],
         pose_degrees: Vec<(String, f64)>,
@@ -99,8 +102,13 @@ pub fn plan(demo: &Demo, target: &Object, target_name: &str) -> anyhow::Result<S
     let anchor = match &demo.anchor {
         Anchor::Rigid(o) => PlanAnchor::Rigid { object: plan_object(&mut files, "anchor", o)? },
         Anchor::Hand(h) => {
+            let mut mano = None;
             let skinned = match &h.hand {
                 HandSource::Builtin => None,
+                HandSource::Mano { path, betas, components } => {
+                    mano = Some((encode(&mut files, "hand.pkl".into(), path)?, betas.clone(), *components));
+                    None
+                }
                 HandSource::Skinned(path) => {
                     // The JSON names its mesh relative to itself: store both.
                     let text =
@@ -114,6 +122,7 @@ pub fn plan(demo: &Demo, target: &Object, target_name: &str) -> anyhow::Result<S
             };
             PlanAnchor::Hand {
                 skinned,
+                mano,
                 left: h.side.map(|s| s == dina::hand::Side::Left),
                 transform: rows(&h.transform),
                 pose_degrees: h.pose_degrees.clone(),
@@ -161,10 +170,15 @@ fn materialise(plan: &Plan, dir: &Path, recording: &Path) -> anyhow::Result<Prep
     };
     let anchor = match &plan.anchor {
         PlanAnchor::Rigid { object: o } => Anchor::Rigid(object(o)?),
-        PlanAnchor::Hand { skinned, left, transform, pose_degrees } => {
-            let hand = match skinned {
-                None => HandSource::Builtin,
-                Some(key) => {
+        PlanAnchor::Hand { skinned, mano, left, transform, pose_degrees } => {
+            let hand = match (skinned, mano) {
+                (None, Some((key, betas, components))) => HandSource::Mano {
+                    path: paths.get(key).cloned().ok_or_else(|| anyhow!("the recording lacks {key}"))?,
+                    betas: betas.clone(),
+                    components: *components,
+                },
+                (None, None) => HandSource::Builtin,
+                (Some(key), _) => {
                     let path = paths.get(key).cloned().ok_or_else(|| anyhow!("the recording lacks {key}"))?;
                     let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?)?;
                     json["mesh"] = "hand_mesh.obj".into();

@@ -167,7 +167,7 @@ struct DinaOutput {
     result: DinaResult,
     /// The hand model's final world placement (row-major 4x4): T composed with the demo's.
     hand_transform: [[f64; 4]; 4],
-    /// Final joint angles, degrees, by dof name.
+    /// Final joint angles, degrees, by dof name (a MANO hand's PCA coefficients as they are).
     pose_degrees: std::collections::BTreeMap<String, f64>,
 }
 
@@ -449,7 +449,7 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
                 .dofs
                 .iter()
                 .zip(&d.pose.articulation)
-                .map(|(dof, a)| (dof.name.clone(), a.to_degrees()))
+                .map(|(dof, a)| (dof.name.clone(), if dof.angular { a.to_degrees() } else { *a }))
                 .collect();
             Some(DinaOutput { result: d.clone(), hand_transform: rows(&hand_transform), pose_degrees })
         }

@@ -6,11 +6,14 @@
 //! weights, and a pose space of limited joint angles ([`skeleton`]): flexion and abduction at the
 //! finger roots, flexion at the other finger joints, three limited rotations at the thumb's root.
 //! The articulation is a vector of those angles (zero is the rest pose); forward kinematics,
-//! skinning and exact gradients through both are in [`kinematics`].
+//! skinning and exact gradients through both are in [`kinematics`]. A MANO model ([`mano`])
+//! is the same type with MANO's own PCA pose space and pose blend shapes instead.
 
 pub mod builtin;
 pub mod file;
 pub mod kinematics;
+pub mod mano;
+pub mod pickle;
 pub mod skeleton;
 
 use crate::geometry::{Point3, Vector3};
@@ -93,6 +96,8 @@ pub struct Dof {
     pub axis: Vector3<f64>,
     pub lower: f64,
     pub upper: f64,
+    /// An angle (radians; demo files give degrees), or a plain coefficient (MANO's PCA).
+    pub angular: bool,
 }
 
 /// A hand in its rest pose, in its own model coordinates (metres).
@@ -108,6 +113,9 @@ pub struct HandModel {
     pub skin: Skin,
     /// The pose space, in order: the articulation vector has one angle per entry.
     pub dofs: Vec<Dof>,
+    /// For a MANO model: its PCA pose space and pose blend shapes, which replace the joint
+    /// angles in [`kinematics`].
+    pub mano: Option<std::sync::Arc<mano::ManoRig>>,
 }
 
 impl HandModel {
@@ -121,7 +129,7 @@ impl HandModel {
         skin: Skin,
     ) -> Result<Self, String> {
         let dofs = skeleton::dofs(&joints, &tails, side)?;
-        Ok(Self { name, side, rest, joints, tails, skin, dofs })
+        Ok(Self { name, side, rest, joints, tails, skin, dofs, mano: None })
     }
 
     /// The rest pose: every angle zero.
@@ -151,8 +159,21 @@ impl HandModel {
         };
         let joints = self.joints.map(|p| flip(&p));
         let tails = self.tails.map(|p| flip(&p));
-        let dofs = skeleton::dofs(&joints, &tails, side).unwrap_or_else(|_| self.dofs.clone());
-        Self { name: format!("{} (mirrored)", self.name), side, rest, joints, tails, skin: self.skin.clone(), dofs }
+        let dofs = match &self.mano {
+            Some(_) => self.dofs.clone(),
+            None => skeleton::dofs(&joints, &tails, side).unwrap_or_else(|_| self.dofs.clone()),
+        };
+        let mano = self.mano.as_ref().map(|m| std::sync::Arc::new(m.mirrored()));
+        Self {
+            name: format!("{} (mirrored)", self.name),
+            side,
+            rest,
+            joints,
+            tails,
+            skin: self.skin.clone(),
+            dofs,
+            mano,
+        }
     }
 
     /// Index of the dof called `name`.

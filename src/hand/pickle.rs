@@ -20,7 +20,11 @@ pub enum Value {
     /// A class or function named by module and name.
     Global(String, String),
     /// The result of calling a global, or of `__new__`, with the state BUILD gave it.
-    Object { class: Box<Value>, args: Vec<Value>, state: Option<Box<Value>> },
+    Object {
+        class: Box<Value>,
+        args: Vec<Value>,
+        state: Option<Box<Value>>,
+    },
 }
 
 impl Value {
@@ -156,7 +160,9 @@ pub fn parse(data: &[u8]) -> Result<Value, String> {
             }
             b'L' => {
                 let s = line(&mut i)?;
-                stack.push(Item::Value(Value::Int(s.trim().trim_end_matches('L').parse().map_err(|_| err(at, "bad LONG"))?)))
+                stack.push(Item::Value(Value::Int(
+                    s.trim().trim_end_matches('L').parse().map_err(|_| err(at, "bad LONG"))?,
+                )))
             }
             b'G' => {
                 let b = take(&mut i, 8)?;
@@ -336,11 +342,9 @@ fn call(class: Value, args: Vec<Value>) -> Value {
                 return Value::Object { class: Box::new(cls.clone()), args: Vec::new(), state: None };
             }
         }
-        if m == "__builtin__" || m == "builtins" {
-            if n == "bytearray" || n == "bytes" {
-                if let Some(Value::Bytes(b)) = args.first() {
-                    return Value::Bytes(b.clone());
-                }
+        if (m == "__builtin__" || m == "builtins") && (n == "bytearray" || n == "bytes") {
+            if let Some(Value::Bytes(b)) = args.first() {
+                return Value::Bytes(b.clone());
             }
         }
     }

@@ -45,6 +45,7 @@ fn dof(joint: usize, kind: &str, axis: Vector3<f64>, lower_deg: f64, upper_deg: 
         axis,
         lower: lower_deg.to_radians(),
         upper: upper_deg.to_radians(),
+        angular: true,
     }
 }
 

@@ -1,0 +1,448 @@
+//! MANO model files (`MANO_RIGHT.pkl`, `MANO_LEFT.pkl`, as the MANO authors distribute them): a
+//! Python 2 pickle of a dict holding numpy arrays, chumpy `Ch` objects (`shapedirs`) and a scipy
+//! sparse `J_regressor`, read here with no Python ([`super::pickle`]).
+//!
+//! The MANO formulas (Romero et al. 2017), with 778 vertices and 16 joints:
+//! - shape: v_shaped = v_template + shapedirs . betas; joints J = J_regressor . v_shaped;
+//! - pose: 16 axis-angle rotations (the wrist's is the global one; dina keeps it at zero and
+//!   moves the hand rigidly instead); the 15 finger joints' 45 values are
+//!   hands_mean + sum_k c_k hands_components[k] in the PCA pose space;
+//! - pose blend shapes: v_posed = v_shaped + posedirs . [R_1 - I, ..., R_15 - I] (flattened);
+//! - skinning: G_j = G_parent [R_j | J_j - J_parent], and v = sum_j w_j (G_j - G_j [J_j; 0]) v_posed.
+//!
+//! The wrist opening is closed as ContactOpt does, so the mesh is watertight: a vertex at the
+//! centre of the boundary loop (its template, blend shapes and weights the loop's mean) and a
+//! fan of triangles.
+
+use super::pickle::{parse, Value};
+use super::Side;
+use std::path::Path;
+
+/// An n-dimensional array of f64 (row-major).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Array {
+    pub shape: Vec<usize>,
+    pub data: Vec<f64>,
+}
+
+/// A MANO model as read from its file (wrist closed).
+#[derive(Clone, Debug)]
+pub struct ManoModel {
+    pub side: Side,
+    /// 778 (+1 closing) vertices.
+    pub v_template: Vec<[f64; 3]>,
+    pub faces: Vec<[u32; 3]>,
+    /// [vertex][coordinate][beta], 10 betas.
+    pub shapedirs: Vec<f64>,
+    pub betas: usize,
+    /// [vertex][coordinate][135].
+    pub posedirs: Vec<f64>,
+    /// Per joint: (vertex, weight) of the joint regressor.
+    pub j_regressor: Vec<Vec<(usize, f64)>>,
+    /// [vertex][16].
+    pub weights: Vec<[f64; 16]>,
+    pub parents: [Option<usize>; 16],
+    /// 45 x 45: row k is the k-th principal component of the 45 finger pose values.
+    pub hands_components: Vec<Vec<f64>>,
+    pub hands_mean: Vec<f64>,
+}
+
+fn array(v: &Value, what: &str) -> Result<Array, String> {
+    match v.class_name().as_deref() {
+        Some("chumpy.ch.Ch") | Some("chumpy.Ch") => {
+            // A chumpy value keeps its array in the state's `x`.
+            let Value::Object { state: Some(state), .. } = v else {
+                return Err(format!("{what}: an empty chumpy object"));
+            };
+            return array(state.get("x").ok_or_else(|| format!("{what}: a chumpy object without 'x'"))?, what);
+        }
+        Some(c) if c.ends_with("multiarray._reconstruct") => {}
+        Some(c) => return Err(format!("{what}: a {c}, not a numpy array")),
+        None => return Err(format!("{what}: not a numpy array")),
+    }
+    let Value::Object { state: Some(state), .. } = v else { return Err(format!("{what}: an array without data")) };
+    let Value::Tuple(s) = state.as_ref() else { return Err(format!("{what}: unexpected array state")) };
+    if s.len() < 5 {
+        return Err(format!("{what}: unexpected array state"));
+    }
+    let shape: Vec<usize> = match &s[1] {
+        Value::Tuple(d) => d.iter().map(|x| if let Value::Int(n) = x { *n as usize } else { 0 }).collect(),
+        _ => return Err(format!("{what}: no shape")),
+    };
+    let (kind, order) = match &s[2] {
+        Value::Object { args, state, .. } => {
+            let kind = args.first().and_then(|a| a.as_str()).unwrap_or("").to_string();
+            let order = match state.as_deref() {
+                Some(Value::Tuple(t)) => t.get(1).and_then(|o| o.as_str()).unwrap_or("<").to_string(),
+                _ => "<".into(),
+            };
+            (kind, order)
+        }
+        _ => return Err(format!("{what}: no dtype")),
+    };
+    if order == ">" {
+        return Err(format!("{what}: big-endian arrays are not supported"));
+    }
+    let fortran = matches!(s[3], Value::Bool(true) | Value::Int(1));
+    let Value::Bytes(raw) = &s[4] else { return Err(format!("{what}: array data is not raw bytes")) };
+    let size = match kind.as_str() {
+        "f8" | "i8" | "u8" => 8,
+        "f4" | "i4" | "u4" => 4,
+        k => return Err(format!("{what}: arrays of '{k}' are not supported")),
+    };
+    let n: usize = shape.iter().product();
+    if raw.len() != n * size {
+        return Err(format!("{what}: {} bytes of data for shape {shape:?}", raw.len()));
+    }
+    let mut data: Vec<f64> = raw
+        .chunks_exact(size)
+        .map(|c| match kind.as_str() {
+            "f8" => f64::from_le_bytes(c.try_into().unwrap_or([0; 8])),
+            "i8" => i64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
+            "u8" => u64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
+            "f4" => f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+            "i4" => i32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+            _ => u32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+        })
+        .collect();
+    if fortran && shape.len() > 1 {
+        // Column-major to row-major.
+        let mut out = vec![0.0; n];
+        let mut idx = vec![0usize; shape.len()];
+        for (k, x) in data.iter().enumerate() {
+            let mut rest = k;
+            for (d, i) in idx.iter_mut().enumerate() {
+                *i = rest % shape[d];
+                rest /= shape[d];
+            }
+            let mut r = 0;
+            for (d, i) in idx.iter().enumerate() {
+                r = r * shape[d] + i;
+            }
+            out[r] = *x;
+        }
+        data = out;
+    }
+    Ok(Array { shape, data })
+}
+
+/// A scipy sparse matrix (CSC or CSR) as rows of (column, value).
+fn sparse(v: &Value, what: &str) -> Result<Vec<Vec<(usize, f64)>>, String> {
+    let class = v.class_name().unwrap_or_default();
+    let Value::Object { state: Some(state), .. } = v else { return Err(format!("{what}: not a sparse matrix")) };
+    let field = |k: &str| state.get(k).ok_or_else(|| format!("{what}: a {class} without '{k}'"));
+    let shape = field("_shape").or_else(|_| field("shape"))?;
+    let (rows, cols) = match shape {
+        Value::Tuple(t) if t.len() == 2 => match (&t[0], &t[1]) {
+            (Value::Int(r), Value::Int(c)) => (*r as usize, *c as usize),
+            _ => return Err(format!("{what}: bad shape")),
+        },
+        _ => return Err(format!("{what}: bad shape")),
+    };
+    let data = array(field("data")?, what)?.data;
+    let indices = array(field("indices")?, what)?.data;
+    let indptr = array(field("indptr")?, what)?.data;
+    let csc = class.contains("csc");
+    let major = if csc { cols } else { rows };
+    if indptr.len() != major + 1 || indices.len() != data.len() {
+        return Err(format!("{what}: inconsistent sparse arrays"));
+    }
+    let mut out = vec![Vec::new(); rows];
+    for m in 0..major {
+        let span = indptr[m] as usize..indptr[m + 1] as usize;
+        let (idx, vals) = (indices.get(span.clone()), data.get(span));
+        let (Some(idx), Some(vals)) = (idx, vals) else { return Err(format!("{what}: index out of range")) };
+        for (&minor, &value) in idx.iter().zip(vals) {
+            let minor = minor as usize;
+            let (r, c) = if csc { (minor, m) } else { (m, minor) };
+            if r >= rows || c >= cols {
+                return Err(format!("{what}: index out of range"));
+            }
+            out[r].push((c, value));
+        }
+    }
+    Ok(out)
+}
+
+/// Reads a MANO model file. Errors say what is missing or wrong.
+pub fn load_mano(path: &Path) -> Result<ManoModel, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read the file ({e})"))?;
+    let root = parse(&bytes)
+        .map_err(|e| format!("not a Python pickle ({e}); a MANO model is a .pkl file from the MANO website"))?;
+    if !matches!(root, Value::Dict(_)) {
+        return Err("not a MANO model: the pickle does not hold a dict".into());
+    }
+    let key = |k: &str| root.get(k).ok_or_else(|| format!("not a MANO model: no '{k}' entry"));
+    let v_template = array(key("v_template")?, "v_template")?;
+    let nv = v_template.data.len() / 3;
+    if v_template.shape != [nv, 3] || nv == 0 {
+        return Err(format!("not a MANO model: v_template has shape {:?}", v_template.shape));
+    }
+    let f = array(key("f")?, "f")?;
+    let shapedirs = array(key("shapedirs")?, "shapedirs")?;
+    let posedirs = array(key("posedirs")?, "posedirs")?;
+    let weights = array(key("weights")?, "weights")?;
+    let kintree = array(key("kintree_table")?, "kintree_table")?;
+    let components = array(key("hands_components")?, "hands_components")?;
+    let mean = array(key("hands_mean")?, "hands_mean")?;
+    let regressor = sparse(key("J_regressor")?, "J_regressor")?;
+    let betas = *shapedirs.shape.get(2).unwrap_or(&0);
+    if shapedirs.shape.len() != 3 || shapedirs.shape[..2] != [nv, 3] {
+        return Err(format!("not a MANO model: shapedirs has shape {:?}", shapedirs.shape));
+    }
+    if posedirs.shape != [nv, 3, 135] || weights.shape != [nv, 16] || kintree.shape != [2, 16] {
+        return Err(format!(
+            "not a MANO model: posedirs {:?}, weights {:?}, kintree_table {:?} (expected [{nv}, 3, 135], [{nv}, 16], [2, 16])",
+            posedirs.shape, weights.shape, kintree.shape
+        ));
+    }
+    if components.shape != [45, 45] || mean.shape != [45] || regressor.len() != 16 {
+        return Err("not a MANO model: hands_components must be 45 x 45, hands_mean 45, J_regressor 16 rows".into());
+    }
+    let mut parents = [None; 16];
+    for (j, p) in parents.iter_mut().enumerate().skip(1) {
+        let v = kintree.data[j];
+        if v < 0.0 || v as usize >= j {
+            return Err("not a MANO model: kintree_table is not a tree in joint order".into());
+        }
+        *p = Some(v as usize);
+    }
+    if parents != super::PARENTS {
+        return Err("kintree_table differs from MANO's joint order".into());
+    }
+    let faces: Vec<[u32; 3]> = f.data.chunks_exact(3).map(|c| [c[0] as u32, c[1] as u32, c[2] as u32]).collect();
+    if faces.iter().flatten().any(|&i| i as usize >= nv) {
+        return Err("not a MANO model: a face refers to a missing vertex".into());
+    }
+    let side = if path.file_name().map(|n| n.to_string_lossy().to_lowercase().contains("left")).unwrap_or(false) {
+        Side::Left
+    } else {
+        Side::Right
+    };
+    let mut m = ManoModel {
+        side,
+        v_template: v_template.data.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        faces,
+        shapedirs: shapedirs.data,
+        betas,
+        posedirs: posedirs.data,
+        j_regressor: regressor,
+        weights: weights.data.chunks_exact(16).map(|c| std::array::from_fn(|k| c[k])).collect(),
+        parents,
+        hands_components: components.data.chunks_exact(45).map(|c| c.to_vec()).collect(),
+        hands_mean: mean.data,
+    };
+    close_wrist(&mut m);
+    Ok(m)
+}
+
+/// Closes every boundary loop with a centre vertex (the loop's mean template, blend shapes and
+/// weights) and a fan of triangles that continues the surface's orientation.
+fn close_wrist(m: &mut ManoModel) {
+    use std::collections::HashMap;
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &m.faces {
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    // Boundary edges: used once, never in reverse. The loop runs opposite to them.
+    let mut next: HashMap<u32, u32> = HashMap::new();
+    for &(a, b) in directed.keys() {
+        if !directed.contains_key(&(b, a)) {
+            next.insert(b, a);
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    let mut starts: Vec<u32> = next.keys().copied().collect();
+    starts.sort();
+    for start in starts {
+        if seen.contains(&start) {
+            continue;
+        }
+        let mut lp = vec![start];
+        seen.insert(start);
+        let mut v = start;
+        while let Some(&w) = next.get(&v) {
+            if w == start || seen.contains(&w) {
+                break;
+            }
+            lp.push(w);
+            seen.insert(w);
+            v = w;
+        }
+        if lp.len() < 3 {
+            continue;
+        }
+        let n = lp.len() as f64;
+        let c = m.v_template.len() as u32;
+        let mean3 = |f: &dyn Fn(usize) -> [f64; 3]| {
+            let mut s = [0.0; 3];
+            for &i in &lp {
+                let x = f(i as usize);
+                for k in 0..3 {
+                    s[k] += x[k] / n;
+                }
+            }
+            s
+        };
+        m.v_template.push(mean3(&|i| m.v_template[i]));
+        let per = |data: &[f64], width: usize| -> Vec<f64> {
+            let mut s = vec![0.0; width];
+            for &i in &lp {
+                for k in 0..width {
+                    s[k] += data[i as usize * width + k] / n;
+                }
+            }
+            s
+        };
+        let sd = per(&m.shapedirs, 3 * m.betas);
+        m.shapedirs.extend(sd);
+        let pd = per(&m.posedirs, 3 * 135);
+        m.posedirs.extend(pd);
+        let mut w = [0.0; 16];
+        for &i in &lp {
+            for (acc, x) in w.iter_mut().zip(&m.weights[i as usize]) {
+                *acc += x / n;
+            }
+        }
+        m.weights.push(w);
+        for k in 0..lp.len() {
+            m.faces.push([lp[k], lp[(k + 1) % lp.len()], c]);
+        }
+    }
+}
+
+/// Rodrigues: the rotation matrix of an axis-angle vector (row-major 3 x 3).
+pub fn rodrigues(r: &[f64; 3]) -> nalgebra::Matrix3<f64> {
+    nalgebra::Rotation3::from_scaled_axis(nalgebra::Vector3::new(r[0], r[1], r[2])).into_inner()
+}
+
+impl ManoModel {
+    /// v_shaped = v_template + shapedirs . betas (missing betas are 0).
+    pub fn shaped(&self, betas: &[f64]) -> Vec<[f64; 3]> {
+        let b = self.betas;
+        self.v_template
+            .iter()
+            .enumerate()
+            .map(|(v, t)| {
+                std::array::from_fn(|c| {
+                    t[c] + betas
+                        .iter()
+                        .take(b)
+                        .enumerate()
+                        .map(|(k, x)| self.shapedirs[(v * 3 + c) * b + k] * x)
+                        .sum::<f64>()
+                })
+            })
+            .collect()
+    }
+
+    /// J = J_regressor . v_shaped.
+    pub fn joints(&self, shaped: &[[f64; 3]]) -> [[f64; 3]; 16] {
+        std::array::from_fn(|j| {
+            let mut s = [0.0; 3];
+            for &(v, w) in &self.j_regressor[j] {
+                for c in 0..3 {
+                    s[c] += w * shaped[v][c];
+                }
+            }
+            s
+        })
+    }
+
+    /// The 45 finger pose values for PCA coefficients `c` (the first c.len() components).
+    pub fn finger_pose(&self, c: &[f64]) -> Vec<f64> {
+        let mut p = self.hands_mean.clone();
+        for (k, ck) in c.iter().enumerate().take(45) {
+            for (i, x) in p.iter_mut().enumerate() {
+                *x += ck * self.hands_components[k][i];
+            }
+        }
+        p
+    }
+}
+
+/// What kinematics needs of a MANO hand at fixed betas: the shaped template and joints, the
+/// blend shapes, and the PCA basis of the pose space.
+#[derive(Clone, Debug)]
+pub struct ManoRig {
+    pub shaped: Vec<[f64; 3]>,
+    pub joints: [[f64; 3]; 16],
+    pub posedirs: Vec<f64>,
+    pub components: Vec<Vec<f64>>,
+    pub mean: Vec<f64>,
+    /// x -> -x for a mirrored rig.
+    pub mirrored: bool,
+}
+
+/// Limits of the PCA coefficients (the components carry the pose variance).
+pub const PCA_LIMIT: f64 = 4.0;
+
+/// Default number of PCA components in the pose space (the paper and ContactOpt use 6 to 45).
+pub const DEFAULT_COMPONENTS: usize = 15;
+
+impl ManoRig {
+    pub fn mirrored(&self) -> Self {
+        Self { mirrored: !self.mirrored, ..self.clone() }
+    }
+}
+
+/// A [`super::HandModel`] for a MANO model with shape `betas` and the first `components` PCA
+/// components as its pose space. Its rest mesh is the pose at zero coefficients (MANO's mean
+/// pose, a relaxed hand).
+pub fn hand_model(m: &ManoModel, betas: &[f64], components: usize, name: String) -> super::HandModel {
+    use crate::geometry::Point3;
+    let shaped = m.shaped(betas);
+    let joints = m.joints(&shaped);
+    let components = components.clamp(1, 45);
+    let rig = ManoRig {
+        shaped,
+        joints,
+        posedirs: m.posedirs.clone(),
+        components: m.hands_components[..components].to_vec(),
+        mean: m.hands_mean.clone(),
+        mirrored: false,
+    };
+    let lists: Vec<Vec<(usize, f64)>> = m
+        .weights
+        .iter()
+        .map(|w| w.iter().enumerate().filter(|(_, x)| **x != 0.0).map(|(j, x)| (j, *x)).collect())
+        .collect();
+    let joints_p: [Point3<f64>; 16] = std::array::from_fn(|j| Point3::from(joints[j]));
+    let tails = joints_p;
+    let dofs = (0..components)
+        .map(|k| super::Dof {
+            name: format!("pca_{k}"),
+            joint: 0,
+            axis: crate::geometry::Vector3::zeros(),
+            lower: -PCA_LIMIT,
+            upper: PCA_LIMIT,
+            angular: false,
+        })
+        .collect();
+    let mut model = super::HandModel {
+        name,
+        side: m.side,
+        rest: crate::mesh::Mesh::new(Vec::new(), m.faces.clone()),
+        joints: joints_p,
+        tails,
+        skin: super::Skin::from_lists(&lists),
+        dofs,
+        mano: Some(std::sync::Arc::new(rig)),
+    };
+    // The rest pose is the mean pose: its mesh, and its joints for the palm's frame.
+    let zero = model.rest_articulation();
+    let frames = super::kinematics::frames(&model, &zero);
+    model.rest.vertices = super::kinematics::skin(&model, &frames);
+    model.joints = frames.pivot;
+    for j in 1..16 {
+        let child = (j + 1..16).find(|&c| super::PARENTS[c] == Some(j));
+        model.tails[j] = match child {
+            Some(c) => model.joints[c],
+            None => model.joints[j] + (model.joints[j] - model.joints[super::PARENTS[j].unwrap_or(0)]) * 0.8,
+        };
+    }
+    model.tails[0] = model.joints[4];
+    model
+}
