@@ -12,6 +12,7 @@ pub mod builtin;
 pub mod colormap;
 pub mod demo;
 pub mod distance;
+pub mod evaluate;
 pub mod export;
 pub mod geometry;
 pub mod grasp;

@@ -158,7 +158,16 @@ struct Output {
     /// The deformable step (hand anchors): its loss terms before and after, the joint angles.
     #[serde(skip_serializing_if = "Option::is_none")]
     dina: Option<DinaOutput>,
+    /// The paper's metrics (section 4.1) of RINA's result and of DINA's, against the demo.
+    scores: ScoresOutput,
     timings_ms: Timings,
+}
+
+#[derive(Serialize)]
+struct ScoresOutput {
+    rina: dina::evaluate::Scores,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dina: Option<dina::evaluate::Scores>,
 }
 
 #[derive(Serialize)]
@@ -177,6 +186,8 @@ struct Timings {
     itf: f64,
     rina: f64,
     dina: f64,
+    /// The metrics of `scores`.
+    score: f64,
     total: f64,
 }
 
@@ -455,7 +466,11 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         }
         _ => None,
     };
+    let t3 = Instant::now();
+    let scores = score_results(&setup, hand.as_ref(), &best.pose, dina_result.as_ref(), &demo);
+    let score_time = t3.elapsed();
     let timings = Timings {
+        score: ms(score_time),
         load: ms(load_time),
         itf: ms(itf_time),
         rina: ms(rina_time),
@@ -488,6 +503,21 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         );
         say!("- hand world transform (row-major): {:?}", d.hand_transform);
     }
+    let show = |name: &str, s: &dina::evaluate::Scores| {
+        say!(
+            "- {name} vs the demo: contact F1 {:.3} (precision {:.3}, recall {:.3}), penetration {:.2} cm^3 (|dV| {:.2}), IBS difference {:.4}",
+            s.f1,
+            s.precision,
+            s.recall,
+            s.penetration_cm3,
+            s.dv_cm3,
+            s.ibs_difference
+        )
+    };
+    show("RINA", &scores.rina);
+    if let Some(d) = &scores.dina {
+        show("DINA", d);
+    }
     say!(
         "- timings: load {:.0} ms, ITF {:.0} ms, RINA {:.0} ms, DINA {:.0} ms, total {:.0} ms",
         timings.load,
@@ -506,6 +536,7 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         chosen_restart: result.best,
         restarts: result.restarts.clone(),
         dina: dina_out,
+        scores,
         timings_ms: timings,
     };
     let json = serde_json::to_string_pretty(&out)?;
@@ -550,6 +581,51 @@ fn ibs_inputs(
     let a = evenly_strided(&setup.demo.anchor_samples.points, n).iter().map(|p| pose.apply(p)).collect();
     (a, evenly_strided(&setup.target_samples, n))
 }
+
+/// The paper's metrics for RINA's result and DINA's: anchors placed (and deformed) as found,
+/// their surface samples, the target sampled as densely as the demo.
+fn score_results(
+    setup: &AnalogySetup,
+    hand: Option<&HandSetup>,
+    rina: &RigidPose,
+    dina_result: Option<&DinaResult>,
+    demo: &Demo,
+) -> ScoresOutput {
+    use dina::evaluate::{score, DemoReference};
+    let up = demo.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
+    let reference = DemoReference::new(&setup.anchor, &setup.source, &setup.demo, &up);
+    let target = dina::distance::SurfaceDistance::new(&setup.target);
+    let n = demo.interface.samples;
+    let target_samples =
+        dina::sampling::sample_surface(&setup.target, n, &mut dina::sampling::rng(demo.interface.seed, SCORE_STREAM))
+            .points;
+    let anchor = setup.anchor.transformed(&rina.matrix());
+    let samples: Vec<_> = setup.demo.anchor_samples.points.iter().map(|p| rina.apply(p)).collect();
+    let rina_scores = score(&reference, &anchor, &samples, &target, &target_samples, &(rina.rotation * up));
+    let dina_scores = match (hand, dina_result) {
+        (Some(h), Some(d)) => {
+            let objective = setup.articulated_objective(h, demo.dina.regulariser);
+            let vertices = objective.vertices(&d.pose);
+            let s = &setup.demo.anchor_samples;
+            let samples: Vec<_> = (0..s.points.len())
+                .map(|i| {
+                    let p = dina::objective::articulated::SurfacePoint {
+                        triangle: s.triangle[i],
+                        barycentric: s.barycentric[i],
+                    };
+                    on_surface(&h.model.rest, &vertices, &p)
+                })
+                .collect();
+            let mesh = Mesh::new(vertices, h.model.rest.triangles.clone());
+            Some(score(&reference, &mesh, &samples, &target, &target_samples, &(d.pose.rigid.rotation * up)))
+        }
+        _ => None,
+    };
+    ScoresOutput { rina: rina_scores, dina: dina_scores }
+}
+
+/// Random stream of the target samples the scores' IBS uses.
+const SCORE_STREAM: u64 = 7;
 
 /// The anchor's samples on the deformed hand (`vertices`, world), and the target's samples.
 fn dina_ibs_inputs(

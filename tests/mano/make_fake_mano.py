@@ -82,7 +82,8 @@ hands_components = q.T * rng.uniform(0.2, 0.8, (45, 1))
 hands_mean = rng.normal(0, 0.1, 45)
 
 model = {
-    "v_template": v, "f": f, "shapedirs": Ch(shapedirs), "posedirs": posedirs, "weights": weights,
+    # posedirs Fortran-ordered, as some numpy arrays in the real files are.
+    "v_template": v, "f": f, "shapedirs": Ch(shapedirs), "posedirs": np.asfortranarray(posedirs), "weights": weights,
     "J_regressor": csc_matrix(dense), "J_regressor_prior": csc_matrix(dense),
     "kintree_table": np.array([[4294967295] + parents[1:], list(range(16))], dtype=np.int64),
     "J": dense @ v, "hands_components": hands_components, "hands_mean": hands_mean,
