@@ -30,11 +30,30 @@ pub struct AnalogySetup {
     pub itf_used: Vec<usize>,
     itf_points: Vec<Point3<f64>>,
     itf_demo: Vec<f64>,
+    /// For each point of L_ITF, the anchor sample it is (None for points off the surface, BPS).
+    point_samples: Vec<Option<usize>>,
+}
+
+/// Which anchor points carry the distance features (the paper's Table 2): the ITF (ours), all
+/// anchor samples, the anchor samples within 2 mm of the source (Contact), or a basis point set
+/// around the anchor (BPS, Prokudin et al. 2019: fixed random points in the ball around the
+/// anchor's bounding box, moving rigidly with it). Each is an even stride down to
+/// `objective.max_itf_points` points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointSelection {
+    Itf,
+    Anchor,
+    Contact,
+    Bps,
 }
 
 /// Cells along the longest side of the anchor's clearance grid (see
 /// [`SurfaceDistance::with_clearance_grid`]).
 const ANCHOR_GRID_CELLS: usize = 32;
+
+/// Random stream of the BPS points.
+const BPS_STREAM: u64 = 11;
 
 /// Random stream of the target samples used by L_PEN.
 const TARGET_STREAM: u64 = 3;
@@ -125,6 +144,7 @@ impl AnalogySetup {
         Ok(Self {
             itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
             itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
+            point_samples: itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
             itf_used,
             // The anchor is the same for every target of a demo: its clearance grid pays off.
             anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
@@ -165,15 +185,60 @@ pub struct HandSetup {
 }
 
 impl AnalogySetup {
+    /// Replaces the ITF points of L_ITF by another selection (for the evaluation's variants).
+    /// Points keep their demo distance to the source. BPS points are not on the anchor's
+    /// surface: a hand's deformation does not move them ([`Self::hand`] leaves them out).
+    pub fn select_points(&mut self, selection: PointSelection, seed: u64) {
+        let source = SurfaceDistance::new(&self.source);
+        let samples = &self.demo.anchor_samples.points;
+        let n = self.objective.max_itf_points;
+        let (points, owners): (Vec<Point3<f64>>, Vec<Option<usize>>) = match selection {
+            PointSelection::Itf => return,
+            PointSelection::Anchor => {
+                evenly_strided_indices(samples.len(), n).into_iter().map(|i| (samples[i], Some(i))).unzip()
+            }
+            PointSelection::Contact => {
+                let near: Vec<usize> = (0..samples.len())
+                    .filter(|&i| source.closest(&samples[i]).distance <= crate::metrics::CONTACT_THRESHOLD)
+                    .collect();
+                evenly_strided_indices(near.len(), n).into_iter().map(|k| (samples[near[k]], Some(near[k]))).unzip()
+            }
+            PointSelection::Bps => {
+                let (lo, hi) = self.anchor.bounds().unwrap_or_default();
+                let centre = nalgebra::center(&lo, &hi);
+                let radius = 0.5 * (hi - lo).norm() * 1.2;
+                let mut rng = sampling::rng(seed, BPS_STREAM);
+                (0..n)
+                    .map(|_| {
+                        // Uniform in the ball: a direction and the cube root of a uniform radius.
+                        let d = nalgebra::Vector3::from_fn(|_, _| crate::geometry::pose::standard_normal(&mut rng));
+                        let r: f64 = rand::Rng::random(&mut rng);
+                        (centre + d.normalize() * radius * r.cbrt(), None)
+                    })
+                    .unzip()
+            }
+        };
+        self.itf_demo = points.iter().map(|p| source.closest(p).distance).collect();
+        self.itf_points = points;
+        self.point_samples = owners;
+        self.itf_used = Vec::new();
+    }
+
     /// Attaches the hand whose demo-pose mesh is `self.anchor`.
     pub fn hand(&self, model: HandModel, placement: Placement, demo_articulation: Vec<f64>) -> HandSetup {
         let samples = &self.demo.anchor_samples;
         let itf = self
-            .itf_used
+            .point_samples
             .iter()
-            .map(|&i| {
-                let s = self.demo.itf.indices[i] as usize;
-                SurfacePoint { triangle: samples.triangle[s], barycentric: samples.barycentric[s] }
+            .zip(&self.itf_points)
+            .map(|(owner, p)| match owner {
+                Some(s) => SurfacePoint { triangle: samples.triangle[*s], barycentric: samples.barycentric[*s] },
+                // An off-surface point (BPS) can only follow the deformation through the nearest
+                // surface point; the evaluation keeps BPS rigid instead.
+                None => {
+                    let c = self.anchor_surface.closest(p);
+                    SurfacePoint { triangle: c.triangle, barycentric: c.barycentric }
+                }
             })
             .collect();
         let pen_vertices = evenly_strided_indices(model.rest.vertices.len(), self.objective.pen_anchor_points)

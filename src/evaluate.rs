@@ -2,7 +2,9 @@
 //! precision / recall / F1 (the demo's contact vertices are the truth: same anchor, same vertex
 //! indices), the penetration volume V and |dV| against the demo's own, and the IBS difference.
 
+use crate::analogy::{AnalogySetup, HandSetup};
 use crate::distance::SurfaceDistance;
+use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 use crate::interface::{compute_ibs, Interaction};
 use crate::mesh::Mesh;
@@ -10,6 +12,7 @@ use crate::metrics::{
     contact_score, contact_vertices, ibs_descriptor, ibs_difference, ContactScore, CONTACT_THRESHOLD, IBS_CLIP,
     PENETRATION_VOXEL,
 };
+use crate::objective::articulated::{on_surface, HandPose, SurfacePoint};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scores {
@@ -69,5 +72,145 @@ pub fn score(
         penetration_cm3,
         dv_cm3: (penetration_cm3 - reference.penetration_cm3).abs(),
         ibs_difference,
+    }
+}
+
+/// Random stream of the target samples the scores' IBS uses.
+const SCORE_STREAM: u64 = 7;
+
+/// The scores of RINA's result (`rina`) and, for a hand, DINA's (`dina`): the anchors placed
+/// (and deformed) as found, with their surface samples, against the target sampled as densely
+/// as the demo. `up` is the anchor's up axis in the demo.
+pub fn score_results(
+    setup: &AnalogySetup,
+    hand: Option<&HandSetup>,
+    rina: &RigidPose,
+    dina: Option<&HandPose>,
+    up: &Vector3<f64>,
+    seed: u64,
+) -> (Scores, Option<Scores>) {
+    let reference = DemoReference::new(&setup.anchor, &setup.source, &setup.demo, up);
+    let target = SurfaceDistance::new(&setup.target);
+    let n = setup.demo.anchor_samples.points.len().max(1);
+    let target_samples =
+        crate::sampling::sample_surface(&setup.target, n, &mut crate::sampling::rng(seed, SCORE_STREAM)).points;
+    let anchor = setup.anchor.transformed(&rina.matrix());
+    let samples: Vec<_> = setup.demo.anchor_samples.points.iter().map(|p| rina.apply(p)).collect();
+    let rina_scores = score(&reference, &anchor, &samples, &target, &target_samples, &(rina.rotation * up));
+    let dina_scores = match (hand, dina) {
+        (Some(h), Some(pose)) => {
+            let objective = setup.articulated_objective(h, 0.0);
+            let vertices = objective.vertices(pose);
+            let s = &setup.demo.anchor_samples;
+            let samples: Vec<_> = (0..s.points.len())
+                .map(|i| {
+                    let p = SurfacePoint { triangle: s.triangle[i], barycentric: s.barycentric[i] };
+                    on_surface(&h.model.rest, &vertices, &p)
+                })
+                .collect();
+            let mesh = Mesh::new(vertices, h.model.rest.triangles.clone());
+            Some(score(&reference, &mesh, &samples, &target, &target_samples, &(pose.rigid.rotation * up)))
+        }
+        _ => None,
+    };
+    (rina_scores, dina_scores)
+}
+
+/// One setting of the pipeline, as the paper's Table 2 compares them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Variant {
+    pub name: &'static str,
+    pub points: crate::analogy::PointSelection,
+    pub itf: bool,
+    pub pen: bool,
+    /// DINA after RINA (hand anchors; rigid anchors stop after RINA whatever this says).
+    pub deform: bool,
+    pub about: &'static str,
+}
+
+pub const VARIANTS: [Variant; 7] = {
+    use crate::analogy::PointSelection::*;
+    [
+        Variant {
+            name: "dina",
+            points: Itf,
+            itf: true,
+            pen: true,
+            deform: true,
+            about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
+        },
+        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, about: "RINA alone" },
+        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, about: "only L_ITF" },
+        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, about: "only L_PEN" },
+        Variant {
+            name: "anchor",
+            points: Anchor,
+            itf: true,
+            pen: true,
+            deform: true,
+            about: "all anchor samples instead of the ITF",
+        },
+        Variant {
+            name: "contact",
+            points: Contact,
+            itf: true,
+            pen: true,
+            deform: true,
+            about: "anchor samples within 2 mm of the source",
+        },
+        Variant {
+            name: "bps",
+            points: Bps,
+            itf: true,
+            pen: true,
+            deform: false,
+            about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
+        },
+    ]
+};
+
+pub fn variant(name: &str) -> Option<Variant> {
+    VARIANTS.iter().copied().find(|v| v.name == name)
+}
+
+/// A demo and a target, loaded.
+pub struct PairInputs {
+    pub demo: crate::demo::Demo,
+    pub anchor: Mesh,
+    pub hand: Option<(crate::hand::HandModel, crate::objective::articulated::Placement, Vec<f64>)>,
+    pub source: Mesh,
+    pub target: Mesh,
+}
+
+/// Runs one variant on one pair with one seed (the demo's sampling and RINA's restarts); the
+/// scores of the variant's final result (DINA's when it deforms, else RINA's).
+pub fn run_variant(pair: &PairInputs, v: &Variant, seed: u64) -> Result<Scores, crate::interface::IbsError> {
+    let d = &pair.demo;
+    let mut objective = d.objective.clone();
+    objective.weights.itf = if v.itf { d.objective.weights.itf } else { 0.0 };
+    objective.weights.pen = if v.pen { d.objective.weights.pen } else { 0.0 };
+    let interface = crate::interface::InterfaceSettings {
+        anchor_samples: d.interface.samples,
+        source_samples: d.interface.samples,
+        seed,
+    };
+    let mut setup =
+        AnalogySetup::new(pair.anchor.clone(), pair.source.clone(), pair.target.clone(), &interface, &objective)?;
+    setup.select_points(v.points, seed);
+    let silent = crate::optimise::rina::Silent;
+    let rina = crate::optimise::rina::run_rina(&setup.objective(), &setup.frame, &d.rina, seed, &silent);
+    let pose = rina.best().pose;
+    let up = d.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
+    let deform = v.deform && v.points != crate::analogy::PointSelection::Bps;
+    match (&pair.hand, deform) {
+        (Some((model, placement, theta)), true) => {
+            let hand = setup.hand(model.clone(), *placement, theta.clone());
+            let obj = setup.articulated_objective(&hand, d.dina.regulariser);
+            let start = HandPose { rigid: pose, articulation: theta.clone() };
+            let result = crate::optimise::dina::run_dina(&obj, start, &d.dina, &silent);
+            let (_, dina) = score_results(&setup, Some(&hand), &pose, Some(&result.pose), &up, seed);
+            Ok(dina.unwrap_or_else(|| score_results(&setup, None, &pose, None, &up, seed).0))
+        }
+        _ => Ok(score_results(&setup, None, &pose, None, &up, seed).0),
     }
 }

@@ -334,3 +334,44 @@ fn replay_reproduces_a_recorded_run() {
     let junk = write(&d, "junk.rrd", "not a recording");
     assert_fails(&["replay", &junk], &["junk.rrd", "not a readable Rerun recording"]);
 }
+
+/// `dina eval`: a manifest of pairs and variants gives a table; results are kept per job, so a
+/// rerun does nothing new; shards split the jobs and `merge` joins them; bad manifests say why.
+#[test]
+fn eval_runs_resumes_shards_and_merges() {
+    let d = scratch("eval");
+    let demo = std::env::current_dir().unwrap().join("tests/demos/builtin_mug_on_rack.toml");
+    let manifest = write(
+        &d,
+        "m.toml",
+        &format!(
+            "seeds = [0]\nvariants = [\"rina\", \"only_pen\"]\n[[pair]]\ndemo = \"{0}\"\ntarget = \"builtin:tall_mug\"\n[[pair]]\ndemo = \"{0}\"\ntarget = \"builtin:mug\"\nscale = 0.9\n",
+            demo.display()
+        ),
+    );
+    let out = |name: &str| d.join(name).display().to_string();
+    let run = |args: &[&str]| {
+        let o = dina(args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (table, _) = run(&["eval", &manifest, "--out", &out("all")]);
+    assert!(table.contains("| rina | 2 | 0 |") && table.contains("| only_pen | 2 | 0 |"), "{table}");
+    let lines = std::fs::read_to_string(d.join("all/results.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 4);
+    // A rerun finds everything done.
+    let (_, err) = run(&["eval", &manifest, "--out", &out("all")]);
+    assert!(err.contains("0 jobs to run"), "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("all/results.jsonl")).unwrap().lines().count(), 4);
+    // Two shards, merged, give the same results as one run.
+    run(&["eval", &manifest, "--out", &out("s0"), "--shard", "0/2"]);
+    run(&["eval", &manifest, "--out", &out("s1"), "--shard", "1/2"]);
+    let (merged, _) =
+        run(&["eval", "merge", &out("s0/results.jsonl"), &out("s1/results.jsonl"), "--out", &out("merged")]);
+    assert!(merged.contains("| rina | 2 | 0 |"), "{merged}");
+    let f1 = |text: &str| text.lines().find(|l| l.starts_with("| rina")).map(|l| l.to_string());
+    assert_eq!(f1(&merged), f1(&table), "same scores from shards as from one run");
+    let bad = write(&d, "bad.toml", "variants = [\"nope\"]\n[[pair]]\ndemo = \"x.toml\"\ntarget = \"builtin:mug\"\n");
+    assert_fails(&["eval", &bad, "--out", &out("bad")], &["bad.toml", "nope", "dina"]);
+    assert_fails(&["eval", &out("absent.toml")], &["absent.toml", "cannot read"]);
+}

@@ -9,6 +9,7 @@ macro_rules! say {
     }};
 }
 
+mod eval;
 mod grasp;
 mod inputs;
 mod itf;
@@ -42,6 +43,9 @@ enum Command {
     Run(run::RunArgs),
     /// Author a hand demo: the hand approaches an object and closes its fingers on it.
     Grasp(grasp::GraspArgs),
+    /// The paper's evaluation over a manifest of demo x target pairs and variants: a table of
+    /// contact precision/recall/F1, penetration volume and IBS difference per variant.
+    Eval(eval::EvalArgs),
     /// Run a recorded `dina run` again from the recording alone, and say whether the losses are
     /// identical bit for bit (and where they first differ).
     Replay(replay::ReplayArgs),
@@ -63,5 +67,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run::run(args),
         Command::Grasp(args) => grasp::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Eval(args) => eval::run(args),
     }
 }

@@ -252,7 +252,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     }
     let dir = std::env::temp_dir().join(format!("dina-replay-{}", std::process::id()));
     let prepared = materialise(&plan, &dir, &args.recording);
-    let result = prepared.and_then(|p| execute(&RunArgs::for_replay(args.record.clone()), p));
+    let result = prepared.and_then(|p| execute(&RunArgs::defaults(args.record.clone()), p));
     let _ = std::fs::remove_dir_all(&dir);
     let replayed = result?;
     let (compared, first, differing) = first_difference(&contents.scalars, &replayed);

@@ -196,9 +196,9 @@ fn rows(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
 }
 
 impl RunArgs {
-    /// The flags of a replay: no demo file or target (they come from the recording), recording
-    /// to `record` when given, the IBS only when recording.
-    pub fn for_replay(record: Option<PathBuf>) -> Self {
+    /// The default flags for runs made by other commands (replay, eval): no demo file or target
+    /// (the caller prepares them), recording to `record` when given, the IBS only when recording.
+    pub fn defaults(record: Option<PathBuf>) -> Self {
         Self {
             demo: None,
             target: None,
@@ -467,7 +467,16 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         _ => None,
     };
     let t3 = Instant::now();
-    let scores = score_results(&setup, hand.as_ref(), &best.pose, dina_result.as_ref(), &demo);
+    let up = demo.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
+    let (rina_scores, dina_scores) = dina::evaluate::score_results(
+        &setup,
+        hand.as_ref(),
+        &best.pose,
+        dina_result.as_ref().map(|d| &d.pose),
+        &up,
+        demo.interface.seed,
+    );
+    let scores = ScoresOutput { rina: rina_scores, dina: dina_scores };
     let score_time = t3.elapsed();
     let timings = Timings {
         score: ms(score_time),
@@ -581,51 +590,6 @@ fn ibs_inputs(
     let a = evenly_strided(&setup.demo.anchor_samples.points, n).iter().map(|p| pose.apply(p)).collect();
     (a, evenly_strided(&setup.target_samples, n))
 }
-
-/// The paper's metrics for RINA's result and DINA's: anchors placed (and deformed) as found,
-/// their surface samples, the target sampled as densely as the demo.
-fn score_results(
-    setup: &AnalogySetup,
-    hand: Option<&HandSetup>,
-    rina: &RigidPose,
-    dina_result: Option<&DinaResult>,
-    demo: &Demo,
-) -> ScoresOutput {
-    use dina::evaluate::{score, DemoReference};
-    let up = demo.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
-    let reference = DemoReference::new(&setup.anchor, &setup.source, &setup.demo, &up);
-    let target = dina::distance::SurfaceDistance::new(&setup.target);
-    let n = demo.interface.samples;
-    let target_samples =
-        dina::sampling::sample_surface(&setup.target, n, &mut dina::sampling::rng(demo.interface.seed, SCORE_STREAM))
-            .points;
-    let anchor = setup.anchor.transformed(&rina.matrix());
-    let samples: Vec<_> = setup.demo.anchor_samples.points.iter().map(|p| rina.apply(p)).collect();
-    let rina_scores = score(&reference, &anchor, &samples, &target, &target_samples, &(rina.rotation * up));
-    let dina_scores = match (hand, dina_result) {
-        (Some(h), Some(d)) => {
-            let objective = setup.articulated_objective(h, demo.dina.regulariser);
-            let vertices = objective.vertices(&d.pose);
-            let s = &setup.demo.anchor_samples;
-            let samples: Vec<_> = (0..s.points.len())
-                .map(|i| {
-                    let p = dina::objective::articulated::SurfacePoint {
-                        triangle: s.triangle[i],
-                        barycentric: s.barycentric[i],
-                    };
-                    on_surface(&h.model.rest, &vertices, &p)
-                })
-                .collect();
-            let mesh = Mesh::new(vertices, h.model.rest.triangles.clone());
-            Some(score(&reference, &mesh, &samples, &target, &target_samples, &(d.pose.rigid.rotation * up)))
-        }
-        _ => None,
-    };
-    ScoresOutput { rina: rina_scores, dina: dina_scores }
-}
-
-/// Random stream of the target samples the scores' IBS uses.
-const SCORE_STREAM: u64 = 7;
 
 /// The anchor's samples on the deformed hand (`vertices`, world), and the target's samples.
 fn dina_ibs_inputs(

@@ -1,0 +1,337 @@
+//! `dina eval MANIFEST`: the paper's evaluation (section 4.1, Table 2) over demo x target pairs
+//! and variants of the pipeline. Jobs (pair x seed x variant) run in parallel; each result is
+//! appended to `results.jsonl` as it finishes, and a rerun skips the jobs already there, so an
+//! interrupted evaluation loses nothing. `--shard K/N` runs every N-th job (cluster arrays);
+//! `dina eval merge` joins the parts. The table (markdown and CSV) averages every variant.
+
+use super::INTERRUPTED;
+use anyhow::{anyhow, bail, Context};
+use clap::{Args, Subcommand};
+use dina::demo::{posed_hand_mesh, Anchor, Demo, MeshSource, Object};
+use dina::evaluate::{run_variant, variant, PairInputs, Scores, VARIANTS};
+use dina::geometry::Matrix4;
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::sync::Mutex;
+
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct EvalArgs {
+    /// The manifest (TOML): `seeds`, `variants` and `[[pair]]` entries with `demo`, `target`
+    /// and an optional `scale` (see the README).
+    manifest: Option<PathBuf>,
+    /// Output folder: results.jsonl, table.md, table.csv.
+    #[arg(long, default_value = "eval-out")]
+    out: PathBuf,
+    /// Run only the jobs with index = K mod N (K/N, from 0).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Also record these pairs (indices in the manifest, from 0, comma-separated): `dina run`
+    /// on the pair with the demo's settings, per seed, to OUT/pair-K-seed-S.rrd.
+    #[arg(long, value_delimiter = ',')]
+    record_pairs: Vec<usize>,
+    #[command(subcommand)]
+    command: Option<EvalCommand>,
+}
+
+#[derive(Subcommand, Debug)]
+enum EvalCommand {
+    /// Join the results.jsonl of several shards and write the table.
+    Merge {
+        /// The parts (results.jsonl files).
+        parts: Vec<PathBuf>,
+        #[arg(long, default_value = "eval-out")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    #[serde(default = "default_seeds")]
+    seeds: Vec<u64>,
+    #[serde(default)]
+    variants: Option<Vec<String>>,
+    pair: Vec<PairEntry>,
+}
+
+fn default_seeds() -> Vec<u64> {
+    vec![0]
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+struct PairEntry {
+    demo: String,
+    target: String,
+    #[serde(default)]
+    scale: Option<f64>,
+}
+
+#[derive(Serialize, Deserialize, Clone)]
+struct Record {
+    key: String,
+    pair: usize,
+    demo: String,
+    target: String,
+    seed: u64,
+    variant: String,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    scores: Option<Scores>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    error: Option<String>,
+    seconds: f64,
+}
+
+/// The target's random pose for a pair and seed: uniform rotation, up to 20 cm away.
+fn target_pose(pair: usize, seed: u64) -> Matrix4<f64> {
+    let mut rng = dina::sampling::rng(seed, 5000 + pair as u64);
+    let r = dina::geometry::pose::uniform_rotation(&mut rng);
+    let t = nalgebra::Vector3::from_fn(|_, _| 0.2 * (rand::Rng::random::<f64>(&mut rng) - 0.5));
+    nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
+}
+
+fn load_pair(base: &Path, k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<PairInputs> {
+    let demo = Demo::load(&base.join(&e.demo))?;
+    let (anchor, hand) = match &demo.anchor {
+        Anchor::Rigid(o) => (o.mesh(DEFAULT_WELD_TOLERANCE)?.0, None),
+        Anchor::Hand(h) => {
+            let (model, _) = h.model()?;
+            let theta = h.articulation(&model).map_err(|e| anyhow!("{}: {e}", demo.path.display()))?;
+            let placement = h.placement();
+            (posed_hand_mesh(&model, &placement, &theta), Some((model, placement, theta)))
+        }
+    };
+    let source = demo.source.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    let mut transform = target_pose(k, seed);
+    if let Some(s) = e.scale {
+        anyhow::ensure!(s > 0.0 && s.is_finite(), "pair {k}: scale must be a positive number");
+        transform *= Matrix4::new_scaling(s);
+    }
+    let mesh = MeshSource::parse(&e.target, base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
+    let target = Object { mesh, transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    Ok(PairInputs { demo, anchor, hand, source, target })
+}
+
+fn read_records(path: &Path) -> Vec<Record> {
+    std::fs::read_to_string(path)
+        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+        .unwrap_or_default()
+}
+
+pub fn run(args: EvalArgs) -> anyhow::Result<()> {
+    if let Some(EvalCommand::Merge { parts, out }) = args.command {
+        let mut all: BTreeMap<String, Record> = BTreeMap::new();
+        for p in &parts {
+            anyhow::ensure!(p.is_file(), "{}: no such results file", p.display());
+            for r in read_records(p) {
+                all.insert(r.key.clone(), r);
+            }
+        }
+        std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
+        let mut f = std::fs::File::create(out.join("results.jsonl"))?;
+        for r in all.values() {
+            writeln!(f, "{}", serde_json::to_string(r)?)?;
+        }
+        let records: Vec<Record> = all.into_values().collect();
+        return write_tables(&out, &records, None, "merged");
+    }
+    let manifest_path = args.manifest.ok_or_else(|| anyhow!("give a manifest: dina eval MANIFEST.toml"))?;
+    let text = std::fs::read_to_string(&manifest_path)
+        .with_context(|| format!("{}: cannot read the manifest", manifest_path.display()))?;
+    let manifest: Manifest =
+        toml::from_str(&text).map_err(|e| anyhow!("{}: {}", manifest_path.display(), e.to_string().trim_end()))?;
+    let names: Vec<String> =
+        manifest.variants.clone().unwrap_or_else(|| VARIANTS.iter().map(|v| v.name.to_string()).collect());
+    for n in &names {
+        if variant(n).is_none() {
+            let known: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+            bail!("{}: variant '{n}' unknown; the variants are {}", manifest_path.display(), known.join(", "));
+        }
+    }
+    anyhow::ensure!(!manifest.pair.is_empty(), "{}: no [[pair]] entries", manifest_path.display());
+    let (shard, shards) = match &args.shard {
+        None => (0, 1),
+        Some(s) => {
+            let (k, n) = s.split_once('/').ok_or_else(|| anyhow!("--shard K/N, e.g. 0/4"))?;
+            let (k, n): (usize, usize) = (k.parse()?, n.parse()?);
+            anyhow::ensure!(n >= 1 && k < n, "--shard K/N needs 0 <= K < N");
+            (k, n)
+        }
+    };
+    let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output folder", args.out.display()))?;
+    let results = args.out.join("results.jsonl");
+    let done: std::collections::HashSet<String> = read_records(&results).into_iter().map(|r| r.key).collect();
+    let mut jobs = Vec::new();
+    for (k, p) in manifest.pair.iter().enumerate() {
+        for &seed in &manifest.seeds {
+            for n in &names {
+                jobs.push((k, p.clone(), seed, n.clone()));
+            }
+        }
+    }
+    let key = |k: usize, p: &PairEntry, seed: u64, v: &str| {
+        format!("{k}|{}|{}|{}|{seed}|{v}", p.demo, p.target, p.scale.unwrap_or(1.0))
+    };
+    let todo: Vec<_> = jobs
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| i % shards == shard)
+        .map(|(_, j)| j)
+        .filter(|(k, p, seed, v)| !done.contains(&key(*k, p, *seed, v)))
+        .collect();
+    eprintln!(
+        "dina eval: {} pairs x {} seeds x {} variants; {} jobs to run in this shard ({} already done)",
+        manifest.pair.len(),
+        manifest.seeds.len(),
+        names.len(),
+        todo.len(),
+        done.len()
+    );
+    let file = Mutex::new(
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&results)
+            .with_context(|| format!("{}: cannot write", results.display()))?,
+    );
+    let progress = indicatif::ProgressBar::new(todo.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("eval {bar:40} {pos}/{len} jobs, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let write_error = Mutex::new(None::<String>);
+    todo.par_iter().for_each(|(k, p, seed, v)| {
+        if INTERRUPTED.load(Ordering::Relaxed) {
+            return;
+        }
+        let t0 = std::time::Instant::now();
+        let outcome = load_pair(&base, *k, p, *seed).and_then(|inputs| {
+            let spec = variant(v).ok_or_else(|| anyhow!("unknown variant"))?;
+            run_variant(&inputs, &spec, *seed).map_err(|e| anyhow!("{e}"))
+        });
+        let (scores, error) = match outcome {
+            Ok(s) => (Some(s), None),
+            Err(e) => (None, Some(format!("{e:#}"))),
+        };
+        let record = Record {
+            key: key(*k, p, *seed, v),
+            pair: *k,
+            demo: p.demo.clone(),
+            target: p.target.clone(),
+            seed: *seed,
+            variant: v.clone(),
+            scores,
+            error,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        let line = serde_json::to_string(&record).unwrap_or_default();
+        let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+        if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
+            write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
+        }
+        progress.inc(1);
+    });
+    progress.finish_and_clear();
+    if let Some(e) = write_error.into_inner().unwrap_or(None) {
+        bail!("{}: writing results failed ({e})", results.display());
+    }
+    for &k in &args.record_pairs {
+        let Some(p) = manifest.pair.get(k) else {
+            bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", manifest.pair.len())
+        };
+        for &seed in &manifest.seeds {
+            if INTERRUPTED.load(Ordering::Relaxed) {
+                break;
+            }
+            let path = args.out.join(format!("pair-{k}-seed-{seed}.rrd"));
+            let mut demo = Demo::load(&base.join(&p.demo))?;
+            demo.interface.seed = seed;
+            let mut transform = target_pose(k, seed);
+            if let Some(s) = p.scale {
+                transform *= Matrix4::new_scaling(s);
+            }
+            let mesh = MeshSource::parse(&p.target, &base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
+            let prepared =
+                super::run::Prepared { demo, target: Some(Object { mesh, transform }), target_name: p.target.clone() };
+            super::run::execute(&super::run::RunArgs::defaults(Some(path.clone())), prepared)?;
+            say!("recording: {}", path.display());
+        }
+    }
+    let records: Vec<Record> = read_records(&results);
+    write_tables(&args.out, &records, Some(&names), &manifest_path.display().to_string())?;
+    if INTERRUPTED.load(Ordering::Relaxed) {
+        return Err(super::run::Interrupted { step: 0 }.into());
+    }
+    Ok(())
+}
+
+/// Means per variant, in the paper's layout (markdown and CSV).
+fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source: &str) -> anyhow::Result<()> {
+    let mut by: BTreeMap<String, Vec<&Scores>> = BTreeMap::new();
+    let mut failed: BTreeMap<String, usize> = BTreeMap::new();
+    for r in records {
+        match &r.scores {
+            Some(s) => by.entry(r.variant.clone()).or_default().push(s),
+            None => *failed.entry(r.variant.clone()).or_default() += 1,
+        }
+    }
+    let pairs = records.iter().map(|r| r.pair).collect::<std::collections::BTreeSet<_>>().len();
+    let seeds = records.iter().map(|r| r.seed).collect::<std::collections::BTreeSet<_>>().len();
+    let names: Vec<String> = match order {
+        Some(o) => o.to_vec(),
+        None => VARIANTS.iter().map(|v| v.name.to_string()).filter(|n| by.contains_key(n)).collect(),
+    };
+    let mean = |v: &[&Scores], f: fn(&Scores) -> f64| {
+        let xs: Vec<f64> = v.iter().map(|s| f(s)).filter(|x| x.is_finite()).collect();
+        if xs.is_empty() {
+            f64::NAN
+        } else {
+            xs.iter().sum::<f64>() / xs.len() as f64
+        }
+    };
+    let mut md = format!(
+        "Evaluation of {source}: {pairs} pairs, {seeds} seed(s); means over the runs of each variant.\n\n\
+         | variant | runs | failed | precision | recall | F1 | V (cm^3) | abs dV (cm^3) | IBS difference |\n\
+         |---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut csv = String::from("variant,runs,failed,precision,recall,f1,penetration_cm3,dv_cm3,ibs_difference\n");
+    for n in &names {
+        let v = by.get(n).cloned().unwrap_or_default();
+        let f = failed.get(n).copied().unwrap_or(0);
+        let cols = [
+            mean(&v, |s| s.precision),
+            mean(&v, |s| s.recall),
+            mean(&v, |s| s.f1),
+            mean(&v, |s| s.penetration_cm3),
+            mean(&v, |s| s.dv_cm3),
+            mean(&v, |s| s.ibs_difference),
+        ];
+        md += &format!(
+            "| {n} | {} | {f} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.4} |\n",
+            v.len(),
+            cols[0],
+            cols[1],
+            cols[2],
+            cols[3],
+            cols[4],
+            cols[5]
+        );
+        csv +=
+            &format!("{n},{},{f},{}\n", v.len(), cols.iter().map(|c| format!("{c:.6}")).collect::<Vec<_>>().join(","));
+    }
+    md += "\nVariants: ";
+    md += &VARIANTS.iter().map(|v| format!("`{}` {}", v.name, v.about)).collect::<Vec<_>>().join("; ");
+    md += ".\n";
+    std::fs::write(out.join("table.md"), &md)?;
+    std::fs::write(out.join("table.csv"), &csv)?;
+    say!("{md}");
+    say!("results: {}, table: {}", out.join("results.jsonl").display(), out.join("table.md").display());
+    Ok(())
+}
