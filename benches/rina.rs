@@ -9,6 +9,7 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use common::{bench_target, median, BENCH_TARGET_TRANSFORM};
 use dina::analogy::AnalogySetup;
 use dina::demo::Demo;
 use dina::interface::InterfaceSettings;
@@ -17,23 +18,11 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-const TARGET_TRANSFORM: &str = "0.36 -0.48 0.8 0.3  0.8 0.6 0.0 -0.1  -0.48 0.64 0.6 0.2  0 0 0 1";
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn in_process(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
     let anchor = d.anchor.mesh(1e-6).expect("anchor").0;
     let source = d.source.mesh(1e-6).expect("source").0;
-    let t = dina::geometry::transform::parse_matrix4(TARGET_TRANSFORM).expect("transform");
-    let target_mesh = match target.strip_prefix("builtin:") {
-        Some(n) => dina::builtin::by_name(n).expect("builtin"),
-        None => dina::mesh::load::load_mesh(Path::new(target), 1e-6).expect("target").mesh,
-    }
-    .transformed(&t);
+    let target_mesh = bench_target(target);
     let interface =
         InterfaceSettings { anchor_samples: d.interface.samples, source_samples: d.interface.samples, seed: 0 };
     let setup = AnalogySetup::new(anchor, source, target_mesh, &interface, &d.objective).expect("setup");
@@ -64,7 +53,7 @@ fn with_recording(name: &str, demo: &Path, target: &str, ibs_every: &str) {
                     "--target",
                     target,
                     "--target-transform",
-                    TARGET_TRANSFORM,
+                    BENCH_TARGET_TRANSFORM,
                     "--seed",
                     &seed.to_string(),
                 ])

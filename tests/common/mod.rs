@@ -22,3 +22,22 @@ pub fn shared_data() -> Option<PathBuf> {
     eprintln!("SKIPPED: {} is absent; this test needs the shared data beside the repository", dir.display());
     None
 }
+
+/// The benchmarks' target pose (a turn and a 30 cm move), row-major.
+pub const BENCH_TARGET_TRANSFORM: &str = "0.36 -0.48 0.8 0.3  0.8 0.6 0.0 -0.1  -0.48 0.64 0.6 0.2  0 0 0 1";
+
+/// The median of some timings.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// A benchmark target (`builtin:NAME` or a mesh file) in [`BENCH_TARGET_TRANSFORM`]'s pose.
+pub fn bench_target(target: &str) -> dina::mesh::Mesh {
+    let t = dina::geometry::transform::parse_matrix4(BENCH_TARGET_TRANSFORM).expect("transform");
+    match target.strip_prefix("builtin:") {
+        Some(n) => dina::builtin::by_name(n).expect("builtin"),
+        None => dina::mesh::load::load_mesh(std::path::Path::new(target), 1e-6).expect("target").mesh,
+    }
+    .transformed(&t)
+}
