@@ -118,10 +118,17 @@ fn load_pair(base: &Path, k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<
     Ok(PairInputs { demo, anchor, hand, source, target })
 }
 
+/// The records of a results file, one per job: a job run again (it had failed) counts by its
+/// last record.
 fn read_records(path: &Path) -> Vec<Record> {
-    std::fs::read_to_string(path)
+    let all: Vec<Record> = std::fs::read_to_string(path)
         .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
-        .unwrap_or_default()
+        .unwrap_or_default();
+    let mut last: BTreeMap<String, Record> = BTreeMap::new();
+    for r in all {
+        last.insert(r.key.clone(), r);
+    }
+    last.into_values().collect()
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
@@ -168,7 +175,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output folder", args.out.display()))?;
     let results = args.out.join("results.jsonl");
-    let done: std::collections::HashSet<String> = read_records(&results).into_iter().map(|r| r.key).collect();
+    // Jobs that failed are run again (their input may have been fixed since).
+    let done: std::collections::HashSet<String> =
+        read_records(&results).into_iter().filter(|r| r.scores.is_some()).map(|r| r.key).collect();
     let mut jobs = Vec::new();
     for (k, p) in manifest.pair.iter().enumerate() {
         for &seed in &manifest.seeds {
