@@ -310,7 +310,8 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
          | variant | runs | failed | precision | recall | F1 | V (cm^3) | abs dV (cm^3) | IBS difference |\n\
          |---|---|---|---|---|---|---|---|---|\n"
     );
-    let mut csv = String::from("variant,runs,failed,precision,recall,f1,penetration_cm3,dv_cm3,ibs_difference\n");
+    let mut csv =
+        String::from("variant,pairs,seeds,runs,failed,precision,recall,f1,penetration_cm3,dv_cm3,ibs_difference\n");
     for n in &names {
         let v = by.get(n).cloned().unwrap_or_default();
         let f = failed.get(n).copied().unwrap_or(0);
@@ -332,8 +333,11 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
             cols[4],
             cols[5]
         );
-        csv +=
-            &format!("{n},{},{f},{}\n", v.len(), cols.iter().map(|c| format!("{c:.6}")).collect::<Vec<_>>().join(","));
+        csv += &format!(
+            "{n},{pairs},{seeds},{},{f},{}\n",
+            v.len(),
+            cols.iter().map(|c| format!("{c:.6}")).collect::<Vec<_>>().join(",")
+        );
     }
     md += "\nVariants: ";
     md += &VARIANTS.iter().map(|v| format!("`{}` {}", v.name, v.about)).collect::<Vec<_>>().join("; ");
