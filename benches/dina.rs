@@ -11,7 +11,7 @@ mod common;
 
 use common::{bench_target, median};
 use dina::analogy::AnalogySetup;
-use dina::demo::{posed_hand_mesh, Anchor, Demo};
+use dina::demo::Demo;
 use dina::interface::InterfaceSettings;
 use dina::objective::articulated::HandPose;
 use dina::optimise::dina::run_dina;
@@ -22,17 +22,14 @@ use std::time::Instant;
 
 fn bench(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
-    let Anchor::Hand(h) = &d.anchor else { panic!("{}: not a hand demo", demo.display()) };
-    let (model, _) = h.model().expect("hand");
-    let theta = h.articulation(&model).expect("pose");
-    let placement = h.placement();
-    let anchor = posed_hand_mesh(&model, &placement, &theta);
+    let loaded = d.anchor.load(1e-6).expect("anchor");
+    let anchor = loaded.mesh;
     let source = d.source.mesh(1e-6).expect("source").0;
     let target_mesh = bench_target(target);
     let interface =
         InterfaceSettings { anchor_samples: d.interface.samples, source_samples: d.interface.samples, seed: 0 };
     let setup = AnalogySetup::new(anchor, source, target_mesh, &interface, &d.objective).expect("setup");
-    let hand = setup.hand(model, placement, theta);
+    let hand = setup.hand(loaded.hand.unwrap_or_else(|| panic!("{}: not a hand demo", demo.display())));
     let (mut rina_ms, mut dina_ms, mut both_ms) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..7 {
         let t0 = Instant::now();

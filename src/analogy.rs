@@ -225,7 +225,8 @@ impl AnalogySetup {
     }
 
     /// Attaches the hand whose demo-pose mesh is `self.anchor`.
-    pub fn hand(&self, model: HandModel, placement: Placement, demo_articulation: Vec<f64>) -> HandSetup {
+    pub fn hand(&self, hand: crate::demo::DemoHand) -> HandSetup {
+        let crate::demo::DemoHand { model, placement, articulation: demo_articulation } = hand;
         let samples = &self.demo.anchor_samples;
         let itf = self
             .point_samples

@@ -305,19 +305,46 @@ impl Anchor {
 
     /// The anchor's mesh in the demo's world (a hand in the demo's pose), with warnings.
     pub fn mesh(&self, weld_tolerance: f64) -> Result<(Mesh, Vec<String>), AnchorError> {
+        self.load(weld_tolerance).map(|l| (l.mesh, l.warnings))
+    }
+
+    /// The anchor loaded: its mesh in the demo's world and, for a hand, the model, placement
+    /// and the demo's articulation.
+    pub fn load(&self, weld_tolerance: f64) -> Result<LoadedAnchor, AnchorError> {
         match self {
             Anchor::Rigid(o) => {
                 let (mesh, warnings) = o.mesh(weld_tolerance)?;
-                Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+                Ok(LoadedAnchor { mesh, hand: None, warnings: warnings.iter().map(|w| w.to_string()).collect() })
             }
             Anchor::Hand(h) => {
                 let (model, warnings) = h.model()?;
-                let theta = h.articulation(&model).map_err(AnchorError::Pose)?;
-                let mesh = posed_hand_mesh(&model, &h.placement(), &theta);
-                Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+                let articulation = h.articulation(&model).map_err(AnchorError::Pose)?;
+                let placement = h.placement();
+                let mesh = posed_hand_mesh(&model, &placement, &articulation);
+                Ok(LoadedAnchor {
+                    mesh,
+                    hand: Some(DemoHand { model, placement, articulation }),
+                    warnings: warnings.iter().map(|w| w.to_string()).collect(),
+                })
             }
         }
     }
+}
+
+/// A demo's hand: the model, its world placement and the demo's articulation.
+#[derive(Clone, Debug)]
+pub struct DemoHand {
+    pub model: HandModel,
+    pub placement: Placement,
+    pub articulation: Vec<f64>,
+}
+
+/// An anchor as loaded (see [`Anchor::load`]).
+#[derive(Clone, Debug)]
+pub struct LoadedAnchor {
+    pub mesh: Mesh,
+    pub hand: Option<DemoHand>,
+    pub warnings: Vec<String>,
 }
 
 /// A hand's mesh at an articulation, placed in the world.

@@ -177,7 +177,7 @@ pub fn variant(name: &str) -> Option<Variant> {
 pub struct PairInputs {
     pub demo: crate::demo::Demo,
     pub anchor: Mesh,
-    pub hand: Option<(crate::hand::HandModel, crate::objective::articulated::Placement, Vec<f64>)>,
+    pub hand: Option<crate::demo::DemoHand>,
     pub source: Mesh,
     pub target: Mesh,
 }
@@ -203,10 +203,10 @@ pub fn run_variant(pair: &PairInputs, v: &Variant, seed: u64) -> Result<Scores, 
     let up = d.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
     let deform = v.deform && v.points != crate::analogy::PointSelection::Bps;
     match (&pair.hand, deform) {
-        (Some((model, placement, theta)), true) => {
-            let hand = setup.hand(model.clone(), *placement, theta.clone());
+        (Some(demo_hand), true) => {
+            let hand = setup.hand(demo_hand.clone());
             let obj = setup.articulated_objective(&hand, d.dina.regulariser);
-            let start = HandPose { rigid: pose, articulation: theta.clone() };
+            let start = HandPose { rigid: pose, articulation: hand.demo_articulation.clone() };
             let result = crate::optimise::dina::run_dina(&obj, start, &d.dina, &silent);
             let (_, dina) = score_results(&setup, Some(&hand), &pose, Some(&result.pose), &up, seed);
             Ok(dina.unwrap_or_else(|| score_results(&setup, None, &pose, None, &up, seed).0))

@@ -6,7 +6,7 @@
 mod common;
 
 use dina::analogy::{AnalogySetup, HandSetup};
-use dina::demo::{posed_hand_mesh, Anchor, Demo};
+use dina::demo::Demo;
 use dina::distance::SurfaceDistance;
 use dina::geometry::pose::{uniform_rotation, RigidPose};
 use dina::geometry::{Matrix4, Vector3};
@@ -37,16 +37,13 @@ struct Case {
 /// The demo against `target_of(source)`.
 fn case(target_of: impl Fn(&dina::mesh::Mesh) -> dina::mesh::Mesh, seed: u64) -> Case {
     let demo = demo();
-    let Anchor::Hand(h) = &demo.anchor else { panic!("a hand demo") };
-    let (model, _) = h.model().unwrap();
-    let theta = h.articulation(&model).unwrap();
-    let placement = h.placement();
-    let anchor = posed_hand_mesh(&model, &placement, &theta);
+    let loaded = demo.anchor.load(1e-6).unwrap();
+    let anchor = loaded.mesh;
     let source = demo.source.mesh(1e-6).unwrap().0;
     let target = target_of(&source);
     let interface = InterfaceSettings { anchor_samples: 5000, source_samples: 5000, seed };
     let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective).unwrap();
-    let hand = setup.hand(model, placement, theta);
+    let hand = setup.hand(loaded.hand.expect("a hand demo"));
     Case { setup, hand, demo }
 }
 

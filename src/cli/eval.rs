@@ -7,7 +7,7 @@
 use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand};
-use dina::demo::{posed_hand_mesh, Anchor, Demo, MeshSource, Object};
+use dina::demo::{Demo, MeshSource, Object};
 use dina::evaluate::{run_variant, variant, PairInputs, Scores, VARIANTS};
 use dina::geometry::Matrix4;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
@@ -98,15 +98,9 @@ fn target_pose(pair: usize, seed: u64) -> Matrix4<f64> {
 
 fn load_pair(base: &Path, k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<PairInputs> {
     let demo = Demo::load(&base.join(&e.demo))?;
-    let (anchor, hand) = match &demo.anchor {
-        Anchor::Rigid(o) => (o.mesh(DEFAULT_WELD_TOLERANCE)?.0, None),
-        Anchor::Hand(h) => {
-            let (model, _) = h.model()?;
-            let theta = h.articulation(&model).map_err(|e| anyhow!("{}: {e}", demo.path.display()))?;
-            let placement = h.placement();
-            (posed_hand_mesh(&model, &placement, &theta), Some((model, placement, theta)))
-        }
-    };
+    let loaded =
+        demo.anchor.load(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    let (anchor, hand) = (loaded.mesh, loaded.hand);
     let source = demo.source.mesh(DEFAULT_WELD_TOLERANCE)?.0;
     let mut transform = target_pose(k, seed);
     if let Some(s) = e.scale {

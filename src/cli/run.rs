@@ -7,7 +7,7 @@ use clap::Args;
 use crossbeam::channel::{bounded, Receiver, Sender};
 use dina::analogy::{evenly_strided, evenly_strided_indices, AnalogySetup, HandSetup};
 use dina::builtin;
-use dina::demo::{posed_hand_mesh, Anchor, Demo, MeshSource, Object, BUILTIN_DEMO};
+use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
 use dina::geometry::pose::RigidPose;
 use dina::geometry::{Matrix4, Vector3};
 use dina::interface::{compute_ibs, InterfaceSettings};
@@ -276,18 +276,12 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
 pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSample>> {
     let t0 = Instant::now();
     let Prepared { demo, target: target_object, target_name } = prepared;
-    let (anchor, hand) = match &demo.anchor {
-        Anchor::Rigid(o) => (mesh_of("anchor", o).with_context(|| format!("{}: anchor", demo.path.display()))?, None),
-        Anchor::Hand(h) => {
-            let (model, warnings) = h.model()?;
-            for w in warnings {
-                eprintln!("warning: {}: {w}", demo.anchor.name());
-            }
-            let theta = h.articulation(&model).map_err(|e| anyhow!("{}: {e}", demo.path.display()))?;
-            let placement = h.placement();
-            (posed_hand_mesh(&model, &placement, &theta), Some((model, placement, theta)))
-        }
-    };
+    let loaded =
+        demo.anchor.load(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {}: {w}", demo.anchor.name());
+    }
+    let (anchor, hand) = (loaded.mesh, loaded.hand);
     let source = mesh_of("source", &demo.source).with_context(|| format!("{}: source", demo.path.display()))?;
     let Some(target_object) = target_object else {
         bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo")
@@ -313,7 +307,7 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
         seed: demo.interface.seed,
     };
     let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective)?;
-    let hand: Option<HandSetup> = hand.map(|(model, placement, theta)| setup.hand(model, placement, theta));
+    let hand: Option<HandSetup> = hand.map(|h| setup.hand(h));
     let itf_time = t1.elapsed();
     let view = std::sync::Arc::new(RinaView {
         itf_points: setup.itf_used.iter().map(|&i| setup.demo.itf.points[i]).collect(),
