@@ -313,11 +313,6 @@ fn close_wrist(m: &mut ManoModel) {
     }
 }
 
-/// Rodrigues: the rotation matrix of an axis-angle vector (row-major 3 x 3).
-pub fn rodrigues(r: &[f64; 3]) -> nalgebra::Matrix3<f64> {
-    nalgebra::Rotation3::from_scaled_axis(nalgebra::Vector3::new(r[0], r[1], r[2])).into_inner()
-}
-
 impl ManoModel {
     /// v_shaped = v_template + shapedirs . betas (missing betas are 0).
     pub fn shaped(&self, betas: &[f64]) -> Vec<[f64; 3]> {
@@ -349,17 +344,6 @@ impl ManoModel {
             }
             s
         })
-    }
-
-    /// The 45 finger pose values for PCA coefficients `c` (the first c.len() components).
-    pub fn finger_pose(&self, c: &[f64]) -> Vec<f64> {
-        let mut p = self.hands_mean.clone();
-        for (k, ck) in c.iter().enumerate().take(45) {
-            for (i, x) in p.iter_mut().enumerate() {
-                *x += ck * self.hands_components[k][i];
-            }
-        }
-        p
     }
 }
 
