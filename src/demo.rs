@@ -483,6 +483,8 @@ impl Demo {
         positive("rina.lr_final_fraction", r.lr_final_fraction)?;
         non_negative("rina.translation_std", r.translation_std)?;
         non_negative("rina.min_improvement", r.min_improvement)?;
+        non_negative("rina.merge_translation", r.merge_translation)?;
+        non_negative("rina.merge_rotation_deg", r.merge_rotation_deg)?;
         let d = &self.dina;
         if d.iterations == 0 {
             return Err("dina.iterations must be at least 1".into());

@@ -78,42 +78,54 @@ pub fn score(
 /// Random stream of the target samples the scores' IBS uses.
 const SCORE_STREAM: u64 = 7;
 
-/// The scores of RINA's result (`rina`) and, for a hand, DINA's (`dina`): the anchors placed
-/// (and deformed) as found, with their surface samples, against the target sampled as densely
-/// as the demo. `up` is the anchor's up axis in the demo.
-pub fn score_results(
-    setup: &AnalogySetup,
-    hand: Option<&HandSetup>,
-    rina: &RigidPose,
-    dina: Option<&HandPose>,
-    up: &Vector3<f64>,
-    seed: u64,
-) -> (Scores, Option<Scores>) {
-    let reference = DemoReference::new(&setup.anchor, &setup.source, &setup.demo, up);
-    let target = SurfaceDistance::new(&setup.target);
-    let n = setup.demo.anchor_samples.points.len().max(1);
-    let target_samples =
-        crate::sampling::sample_surface(&setup.target, n, &mut crate::sampling::rng(seed, SCORE_STREAM)).points;
-    let anchor = setup.anchor.transformed(&rina.matrix());
-    let samples: Vec<_> = setup.demo.anchor_samples.points.iter().map(|p| rina.apply(p)).collect();
-    let rina_scores = score(&reference, &anchor, &samples, &target, &target_samples, &(rina.rotation * up));
-    let dina_scores = match (hand, dina) {
-        (Some(h), Some(pose)) => {
-            let objective = setup.articulated_objective(h, 0.0);
-            let vertices = objective.vertices(pose);
-            let s = &setup.demo.anchor_samples;
-            let samples: Vec<_> = (0..s.points.len())
-                .map(|i| {
-                    let p = SurfacePoint { triangle: s.triangle[i], barycentric: s.barycentric[i] };
-                    on_surface(&h.model.rest, &vertices, &p)
-                })
-                .collect();
-            let mesh = Mesh::new(vertices, h.model.rest.triangles.clone());
-            Some(score(&reference, &mesh, &samples, &target, &target_samples, &(pose.rigid.rotation * up)))
+/// Scores the results of one analogy: the demo's reference and the target (sampled as densely
+/// as the demo, for the IBS), prepared once.
+pub struct Scorer<'a> {
+    setup: &'a AnalogySetup,
+    reference: DemoReference,
+    target: SurfaceDistance,
+    target_samples: Vec<Point3<f64>>,
+    up: Vector3<f64>,
+}
+
+impl<'a> Scorer<'a> {
+    /// `up` is the anchor's up axis in the demo.
+    pub fn new(setup: &'a AnalogySetup, up: &Vector3<f64>, seed: u64) -> Self {
+        let n = setup.demo.anchor_samples.points.len().max(1);
+        Self {
+            setup,
+            reference: DemoReference::new(&setup.anchor, &setup.source, &setup.demo, up),
+            target: SurfaceDistance::new(&setup.target),
+            target_samples: crate::sampling::sample_surface(
+                &setup.target,
+                n,
+                &mut crate::sampling::rng(seed, SCORE_STREAM),
+            )
+            .points,
+            up: *up,
         }
-        _ => None,
-    };
-    (rina_scores, dina_scores)
+    }
+
+    /// The anchor moved rigidly by `pose` (RINA's result).
+    pub fn rigid(&self, pose: &RigidPose) -> Scores {
+        let anchor = self.setup.anchor.transformed(&pose.matrix());
+        let samples: Vec<_> = self.setup.demo.anchor_samples.points.iter().map(|p| pose.apply(p)).collect();
+        score(&self.reference, &anchor, &samples, &self.target, &self.target_samples, &(pose.rotation * self.up))
+    }
+
+    /// The hand deformed and placed by `pose` (DINA's result), its samples riding on the skin.
+    pub fn deformed(&self, hand: &HandSetup, pose: &HandPose) -> Scores {
+        let vertices = self.setup.articulated_objective(hand, 0.0).vertices(pose);
+        let s = &self.setup.demo.anchor_samples;
+        let samples: Vec<_> = (0..s.points.len())
+            .map(|i| {
+                let p = SurfacePoint { triangle: s.triangle[i], barycentric: s.barycentric[i] };
+                on_surface(&hand.model.rest, &vertices, &p)
+            })
+            .collect();
+        let mesh = Mesh::new(vertices, hand.model.rest.triangles.clone());
+        score(&self.reference, &mesh, &samples, &self.target, &self.target_samples, &(pose.rigid.rotation * self.up))
+    }
 }
 
 /// One setting of the pipeline, as the paper's Table 2 compares them.
@@ -208,9 +220,8 @@ pub fn run_variant(pair: &PairInputs, v: &Variant, seed: u64) -> Result<Scores, 
             let obj = setup.articulated_objective(&hand, d.dina.regulariser);
             let start = HandPose { rigid: pose, articulation: hand.demo_articulation.clone() };
             let result = crate::optimise::dina::run_dina(&obj, start, &d.dina, &silent);
-            let (_, dina) = score_results(&setup, Some(&hand), &pose, Some(&result.pose), &up, seed);
-            Ok(dina.unwrap_or_else(|| score_results(&setup, None, &pose, None, &up, seed).0))
+            Ok(Scorer::new(&setup, &up, seed).deformed(&hand, &result.pose))
         }
-        _ => Ok(score_results(&setup, None, &pose, None, &up, seed).0),
+        _ => Ok(Scorer::new(&setup, &up, seed).rigid(&pose)),
     }
 }

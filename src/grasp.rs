@@ -155,12 +155,7 @@ pub fn close_hand(
             let mut inside = false;
             let mut contact = None;
             for &(v, p) in &verts {
-                let x = &model.rest.vertices[v];
-                let mut s = Vector3::zeros();
-                for (i, w) in model.skin.influences(v) {
-                    s += w * f.apply(i, x).coords;
-                }
-                let y = placement.apply(&Point3::from(s));
+                let y = placement.apply(&kinematics::skin_vertex(model, &f, v));
                 let c = object.closest(&y);
                 if c.distance > 0.02 {
                     continue;

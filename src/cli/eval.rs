@@ -96,20 +96,32 @@ fn target_pose(pair: usize, seed: u64) -> Matrix4<f64> {
     nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
 }
 
-fn load_pair(base: &Path, k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<PairInputs> {
+/// A pair's files, read once for all its seeds and variants (the target in its own frame).
+struct PairFiles {
+    demo: Demo,
+    anchor: dina::demo::LoadedAnchor,
+    source: dina::mesh::Mesh,
+    target: dina::mesh::Mesh,
+}
+
+fn read_pair(base: &Path, k: usize, e: &PairEntry) -> anyhow::Result<PairFiles> {
     let demo = Demo::load(&base.join(&e.demo))?;
-    let loaded =
+    let anchor =
         demo.anchor.load(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: anchor", demo.path.display()))?;
-    let (anchor, hand) = (loaded.mesh, loaded.hand);
     let source = demo.source.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    let mesh = MeshSource::parse(&e.target, base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
+    let target = Object { mesh, transform: Matrix4::identity() }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    Ok(PairFiles { demo, anchor, source, target })
+}
+
+/// The target's pose in pair `k` for a seed: random, then scaled when the pair says so.
+fn target_transform(k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<Matrix4<f64>> {
     let mut transform = target_pose(k, seed);
     if let Some(s) = e.scale {
         anyhow::ensure!(s > 0.0 && s.is_finite(), "pair {k}: scale must be a positive number");
         transform *= Matrix4::new_scaling(s);
     }
-    let mesh = MeshSource::parse(&e.target, base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
-    let target = Object { mesh, transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
-    Ok(PairInputs { demo, anchor, hand, source, target })
+    Ok(transform)
 }
 
 /// The records of a results file, one per job: a job run again (it had failed) counts by its
@@ -210,12 +222,22 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let write_error = Mutex::new(None::<String>);
+    let files: Vec<std::sync::OnceLock<Result<PairFiles, String>>> =
+        manifest.pair.iter().map(|_| std::sync::OnceLock::new()).collect();
     todo.par_iter().for_each(|(k, p, seed, v)| {
         if INTERRUPTED.load(Ordering::Relaxed) {
             return;
         }
         let t0 = std::time::Instant::now();
-        let outcome = load_pair(&base, *k, p, *seed).and_then(|inputs| {
+        let files = files[*k].get_or_init(|| read_pair(&base, *k, p).map_err(|e| format!("{e:#}")));
+        let outcome = files.as_ref().map_err(|e| anyhow!("{e}")).and_then(|f| {
+            let inputs = PairInputs {
+                demo: f.demo.clone(),
+                anchor: f.anchor.mesh.clone(),
+                hand: f.anchor.hand.clone(),
+                source: f.source.clone(),
+                target: f.target.transformed(&target_transform(*k, p, *seed)?),
+            };
             let spec = variant(v).ok_or_else(|| anyhow!("unknown variant"))?;
             run_variant(&inputs, &spec, *seed).map_err(|e| anyhow!("{e}"))
         });
@@ -256,10 +278,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let path = args.out.join(format!("pair-{k}-seed-{seed}.rrd"));
             let mut demo = Demo::load(&base.join(&p.demo))?;
             demo.interface.seed = seed;
-            let mut transform = target_pose(k, seed);
-            if let Some(s) = p.scale {
-                transform *= Matrix4::new_scaling(s);
-            }
+            let transform = target_transform(k, p, seed)?;
             let mesh = MeshSource::parse(&p.target, &base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
             let prepared =
                 super::run::Prepared { demo, target: Some(Object { mesh, transform }), target_name: p.target.clone() };

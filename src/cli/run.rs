@@ -462,14 +462,9 @@ pub fn execute(args: &RunArgs, prepared: Prepared) -> anyhow::Result<Vec<LossSam
     };
     let t3 = Instant::now();
     let up = demo.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
-    let (rina_scores, dina_scores) = dina::evaluate::score_results(
-        &setup,
-        hand.as_ref(),
-        &best.pose,
-        dina_result.as_ref().map(|d| &d.pose),
-        &up,
-        demo.interface.seed,
-    );
+    let scorer = dina::evaluate::Scorer::new(&setup, &up, demo.interface.seed);
+    let rina_scores = scorer.rigid(&best.pose);
+    let dina_scores = hand.as_ref().zip(dina_result.as_ref()).map(|(h, d)| scorer.deformed(h, &d.pose));
     let scores = ScoresOutput { rina: rina_scores, dina: dina_scores };
     let score_time = t3.elapsed();
     let timings = Timings {

@@ -77,21 +77,24 @@ pub fn frames(model: &HandModel, articulation: &[f64]) -> Frames {
 
 /// The skinned vertices, v = sum_i w_i G_i(x).
 pub fn skin(model: &HandModel, frames: &Frames) -> Vec<Point3<f64>> {
-    let base = frames.mano.as_ref().map_or(&model.rest.vertices, |m| &m.base);
-    let flip = model.mano.as_ref().is_some_and(|m| m.mirrored);
-    (0..base.len())
-        .map(|v| {
-            let x = &base[v];
-            let mut p = Vector3::zeros();
-            for (i, w) in model.skin.influences(v) {
-                p += w * frames.apply(i, x).coords;
-            }
-            if flip {
-                p.x = -p.x;
-            }
-            Point3::from(p)
-        })
-        .collect()
+    let n = frames.mano.as_ref().map_or(model.rest.vertices.len(), |m| m.base.len());
+    (0..n).map(|v| skin_vertex(model, frames, v)).collect()
+}
+
+/// Skinned vertex `v` alone.
+pub fn skin_vertex(model: &HandModel, frames: &Frames, v: usize) -> Point3<f64> {
+    let x = match &frames.mano {
+        Some(m) => &m.base[v],
+        None => &model.rest.vertices[v],
+    };
+    let mut p = Vector3::zeros();
+    for (i, w) in model.skin.influences(v) {
+        p += w * frames.apply(i, x).coords;
+    }
+    if model.mano.as_ref().is_some_and(|m| m.mirrored) {
+        p.x = -p.x;
+    }
+    Point3::from(p)
 }
 /// MANO's frames: finger axis-angles from the PCA coefficients, rotations, the kinematic chain
 /// about the shaped joints, and the pose blend shapes.

@@ -223,13 +223,7 @@ impl RinaView {
         anchor_samples: &[Point3<f64>],
         clip: f64,
     ) -> Message {
-        match self.ibs(0, 0, ibs, anchor_samples, clip) {
-            Message::Batch(mut b) => {
-                b[0] = self.dina_clock(iteration);
-                Message::Batch(b)
-            }
-            other => other,
-        }
+        Message::Batch(vec![self.dina_clock(iteration), ibs_mesh(ibs, anchor_samples, clip)])
     }
 
     /// Timeless context: the demo and the target, the anchor's mesh, legends.
@@ -313,41 +307,44 @@ impl RinaView {
         anchor_samples: &[Point3<f64>],
         clip: f64,
     ) -> Message {
-        let mut dist = vec![0.0; ibs.vertices.len()];
-        for (t, tri) in ibs.triangles.iter().enumerate() {
-            let a = anchor_samples[ibs.pairs[t][0] as usize];
-            for &v in tri {
-                dist[v as usize] = (ibs.vertices[v as usize] - a).norm();
-            }
-        }
-        // Keep the triangles within the clip, and only the vertices they use (the rest of the
-        // IBS runs out to the shell and would only make the recording larger).
-        let mut index = vec![u32::MAX; ibs.vertices.len()];
-        let mut kept = Vec::new();
-        let mut triangles = Vec::new();
-        for t in ibs.triangles.iter().filter(|t| t.iter().all(|&v| dist[v as usize] <= clip)) {
-            triangles.push(t.map(|v| {
-                if index[v as usize] == u32::MAX {
-                    index[v as usize] = kept.len() as u32;
-                    kept.push(v as usize);
-                }
-                index[v as usize]
-            }));
-        }
-        let scale = ColorScale::new("IBS distance", "mm", 0.0, clip * 1000.0);
-        Message::Batch(vec![
-            self.clock(restart, iteration),
-            Message::Mesh {
-                entity: "world/ibs".into(),
-                vertices: kept.iter().map(|&v| ibs.vertices[v]).map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
-                triangles,
-                color: [255, 255, 255, 110],
-                vertex_colors: Some(kept.iter().map(|&v| scale.color(dist[v] * 1000.0)).collect()),
-            },
-        ])
+        Message::Batch(vec![self.clock(restart, iteration), ibs_mesh(ibs, anchor_samples, clip)])
     }
 
     pub fn event(&self, restart: usize, iteration: usize, level: super::Level, text: String) -> Message {
         Message::Batch(vec![self.clock(restart, iteration), Message::Event { entity: "log".into(), level, text }])
+    }
+}
+
+/// The IBS as a see-through mesh at `world/ibs`, coloured by the distance of each vertex to its
+/// generating samples, clipped to `clip` of the objects (see [`RinaView::ibs`]).
+fn ibs_mesh(ibs: &crate::interface::Ibs, anchor_samples: &[Point3<f64>], clip: f64) -> Message {
+    let mut dist = vec![0.0; ibs.vertices.len()];
+    for (t, tri) in ibs.triangles.iter().enumerate() {
+        let a = anchor_samples[ibs.pairs[t][0] as usize];
+        for &v in tri {
+            dist[v as usize] = (ibs.vertices[v as usize] - a).norm();
+        }
+    }
+    // Keep the triangles within the clip, and only the vertices they use (the rest of the
+    // IBS runs out to the shell and would only make the recording larger).
+    let mut index = vec![u32::MAX; ibs.vertices.len()];
+    let mut kept = Vec::new();
+    let mut triangles = Vec::new();
+    for t in ibs.triangles.iter().filter(|t| t.iter().all(|&v| dist[v as usize] <= clip)) {
+        triangles.push(t.map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = kept.len() as u32;
+                kept.push(v as usize);
+            }
+            index[v as usize]
+        }));
+    }
+    let scale = ColorScale::new("IBS distance", "mm", 0.0, clip * 1000.0);
+    Message::Mesh {
+        entity: "world/ibs".into(),
+        vertices: kept.iter().map(|&v| ibs.vertices[v]).map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+        triangles,
+        color: [255, 255, 255, 110],
+        vertex_colors: Some(kept.iter().map(|&v| scale.color(dist[v] * 1000.0)).collect()),
     }
 }
