@@ -10,34 +10,28 @@
 mod common;
 
 use common::{bench_target, median};
-use dina::analogy::AnalogySetup;
 use dina::demo::Demo;
-use dina::interface::InterfaceSettings;
-use dina::objective::articulated::HandPose;
-use dina::optimise::dina::run_dina;
-use dina::optimise::rina::{run_rina, Silent};
+use dina::interface::cache::InterfaceCache;
+use dina::optimise::Silent;
+use dina::pipeline::{Analogy, Options};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
 fn bench(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
-    let loaded = d.anchor.load(1e-6).expect("anchor");
-    let anchor = loaded.mesh;
+    let anchor = d.anchor.load(1e-6).expect("anchor");
     let source = d.source.mesh(1e-6).expect("source").0;
-    let target_mesh = bench_target(target);
-    let interface =
-        InterfaceSettings { anchor_samples: d.interface.samples, source_samples: d.interface.samples, seed: 0 };
-    let setup = AnalogySetup::new(anchor, source, target_mesh, &interface, &d.objective).expect("setup");
-    let hand = setup.hand(loaded.hand.unwrap_or_else(|| panic!("{}: not a hand demo", demo.display())));
+    let analogy =
+        Analogy::from_loaded(&d, anchor, source, bench_target(target), &Options::default(), &InterfaceCache::default())
+            .expect("analogy");
+    let hand = analogy.hand.as_ref().unwrap_or_else(|| panic!("{}: not a hand demo", demo.display()));
     let (mut rina_ms, mut dina_ms, mut both_ms) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..7 {
         let t0 = Instant::now();
-        let rina = run_rina(&setup.objective(), &setup.frame, &d.rina, seed, &Silent);
+        let rina = analogy.rina(seed, &Silent);
         let t1 = Instant::now();
-        let objective = setup.articulated_objective(&hand, d.dina.regulariser);
-        let start = HandPose { rigid: rina.best().pose, articulation: hand.demo_articulation.clone() };
-        let result = run_dina(&objective, start, &d.dina, &Silent);
+        let result = analogy.dina(&rina.best().pose, &Silent).expect("DINA");
         std::hint::black_box(result.terms);
         let t2 = Instant::now();
         rina_ms.push((t1 - t0).as_secs_f64() * 1e3);

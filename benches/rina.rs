@@ -10,26 +10,25 @@
 mod common;
 
 use common::{bench_target, median, BENCH_TARGET_TRANSFORM};
-use dina::analogy::AnalogySetup;
 use dina::demo::Demo;
-use dina::interface::InterfaceSettings;
-use dina::optimise::rina::{run_rina, Silent};
+use dina::interface::cache::InterfaceCache;
+use dina::optimise::Silent;
+use dina::pipeline::{Analogy, Options};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
 fn in_process(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
-    let anchor = d.anchor.mesh(1e-6).expect("anchor").0;
+    let anchor = d.anchor.load(1e-6).expect("anchor");
     let source = d.source.mesh(1e-6).expect("source").0;
-    let target_mesh = bench_target(target);
-    let interface =
-        InterfaceSettings { anchor_samples: d.interface.samples, source_samples: d.interface.samples, seed: 0 };
-    let setup = AnalogySetup::new(anchor, source, target_mesh, &interface, &d.objective).expect("setup");
+    let analogy =
+        Analogy::from_loaded(&d, anchor, source, bench_target(target), &Options::default(), &InterfaceCache::default())
+            .expect("analogy");
     let times: Vec<f64> = (0..7)
         .map(|seed| {
             let t0 = Instant::now();
-            let r = run_rina(&setup.objective(), &setup.frame, &d.rina, seed, &Silent);
+            let r = analogy.rina(seed, &Silent);
             std::hint::black_box(r.best);
             t0.elapsed().as_secs_f64() * 1000.0
         })

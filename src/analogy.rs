@@ -2,23 +2,24 @@
 //! object, prepared for the objective of [`crate::objective`]. Everything is in world
 //! coordinates: the anchor and source as placed in the demo, the target as the user gave it.
 
-use crate::demo::ObjectiveConfig;
 use crate::distance::SurfaceDistance;
+use crate::geometry::order::{evenly_strided, evenly_strided_indices, spatially_ordered, z_order};
+use crate::geometry::pose::{CentroidFrame, Placement};
 use crate::geometry::Point3;
 use crate::hand::HandModel;
-use crate::interface::{IbsError, Interaction, InterfaceSettings};
+use crate::interface::Interaction;
 use crate::mesh::Mesh;
-use crate::objective::articulated::{ArticulatedObjective, Placement, SurfacePoint};
-use crate::objective::RigidObjective;
-use crate::optimise::rina::CentroidFrame;
+use crate::objective::articulated::{ArticulatedObjective, SurfacePoint};
+use crate::objective::{ObjectiveConfig, RigidObjective};
 use crate::sampling::{self, sample_surface};
+use std::sync::Arc;
 
 pub struct AnalogySetup {
     pub anchor: Mesh,
     pub source: Mesh,
     pub target: Mesh,
-    /// The demo's IBS and ITF (section 3.1).
-    pub demo: Interaction,
+    /// The demo's IBS and ITF (section 3.1), shared by every analogy of the same demo.
+    pub demo: Arc<Interaction>,
     pub anchor_surface: SurfaceDistance,
     pub target_surface: SurfaceDistance,
     pub anchor_points: Vec<Point3<f64>>,
@@ -77,71 +78,26 @@ pub fn surface_centroid(mesh: &Mesh) -> Point3<f64> {
     }
 }
 
-/// Morton (z-order) keys of points on a 2^10 grid over their bounding box.
-fn morton_keys(points: &[Point3<f64>]) -> Vec<u32> {
-    let Some((lo, hi)) = crate::geometry::bounding_box(points) else { return Vec::new() };
-    let spread = |mut x: u32| {
-        // Interleave 10 bits with two zeros between each.
-        x &= 0x3ff;
-        x = (x | (x << 16)) & 0x030000ff;
-        x = (x | (x << 8)) & 0x0300f00f;
-        x = (x | (x << 4)) & 0x030c30c3;
-        (x | (x << 2)) & 0x09249249
-    };
-    points
-        .iter()
-        .map(|p| {
-            let c = |k: usize| (((p[k] - lo[k]) / (hi[k] - lo[k]).max(1e-12)) * 1023.0) as u32;
-            spread(c(0)) | (spread(c(1)) << 1) | (spread(c(2)) << 2)
-        })
-        .collect()
-}
-
-/// Reorders points along a z-order curve: consecutive queries then walk nearby parts of a BVH,
-/// which keeps it in cache. Sums over the points are unchanged up to rounding, and the order is
-/// a pure function of the points (deterministic).
-fn spatial_order(points: &mut Vec<Point3<f64>>) {
-    let keys = morton_keys(points);
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by_key(|&k| (keys[k], k));
-    *points = order.iter().map(|&k| points[k]).collect();
-}
-
-/// At most `n` indices of a list of `len`, by an even stride (deterministic, spread over it).
-pub fn evenly_strided_indices(len: usize, n: usize) -> Vec<usize> {
-    if len <= n {
-        return (0..len).collect();
-    }
-    (0..n).map(|k| k * len / n).collect()
-}
-
-/// At most `n` points from `points`, by an even stride.
-pub fn evenly_strided(points: &[Point3<f64>], n: usize) -> Vec<Point3<f64>> {
-    evenly_strided_indices(points.len(), n).into_iter().map(|i| points[i]).collect()
-}
-
 impl AnalogySetup {
+    /// Prepares the demo (`anchor`, `source`, described by `demo`, their interaction) against
+    /// `target`; `seed` draws the target's samples for L_PEN.
     pub fn new(
         anchor: Mesh,
         source: Mesh,
         target: Mesh,
-        interface: &InterfaceSettings,
+        demo: Arc<Interaction>,
+        seed: u64,
         objective: &ObjectiveConfig,
-    ) -> Result<Self, IbsError> {
-        let demo = Interaction::compute(&anchor, &source, interface)?;
-        let mut target_samples =
-            sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(interface.seed, TARGET_STREAM))
-                .points;
-        spatial_order(&mut target_samples);
+    ) -> Self {
+        let target_samples = spatially_ordered(
+            &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, TARGET_STREAM)).points,
+        );
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
-        let mut itf_used = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
-        let keys = morton_keys(&itf_used.iter().map(|&i| demo.itf.points[i]).collect::<Vec<_>>());
-        let mut order: Vec<usize> = (0..itf_used.len()).collect();
-        order.sort_by_key(|&k| (keys[k], k));
-        itf_used = order.iter().map(|&k| itf_used[k]).collect();
-        let mut anchor_points = evenly_strided(&anchor.vertices, objective.pen_anchor_points);
-        spatial_order(&mut anchor_points);
-        Ok(Self {
+        let strided = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
+        let points: Vec<Point3<f64>> = strided.iter().map(|&i| demo.itf.points[i]).collect();
+        let itf_used: Vec<usize> = z_order(&points).into_iter().map(|k| strided[k]).collect();
+        let anchor_points = spatially_ordered(&evenly_strided(&anchor.vertices, objective.pen_anchor_points));
+        Self {
             itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
             itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
             point_samples: itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
@@ -157,7 +113,12 @@ impl AnalogySetup {
             anchor,
             source,
             target,
-        })
+        }
+    }
+
+    /// The ITF points L_ITF uses, as placed in the demo, and their demo distances to the source.
+    pub fn itf_points(&self) -> (&[Point3<f64>], &[f64]) {
+        (&self.itf_points, &self.itf_demo)
     }
 
     pub fn objective(&self) -> RigidObjective<'_> {
@@ -189,6 +150,9 @@ impl AnalogySetup {
     /// Points keep their demo distance to the source. BPS points are not on the anchor's
     /// surface: a hand's deformation does not move them ([`Self::hand`] leaves them out).
     pub fn select_points(&mut self, selection: PointSelection, seed: u64) {
+        if selection == PointSelection::Itf {
+            return;
+        }
         let source = SurfaceDistance::new(&self.source);
         let samples = &self.demo.anchor_samples.points;
         let n = self.objective.max_itf_points;

@@ -22,8 +22,32 @@ pub struct Scores {
     /// Penetration volume, cm^3, and its difference from the demo's.
     pub penetration_cm3: f64,
     pub dv_cm3: f64,
-    /// Chi-squared distance of the IBS descriptors (0: the same interaction).
-    pub ibs_difference: f64,
+    /// Chi-squared distance of the IBS descriptors (0: the same interaction); `None` when not
+    /// computed (`--score fast`) or when no IBS could be built.
+    pub ibs_difference: Option<f64>,
+}
+
+/// How much of the scoring to do: nothing, the contact and penetration scores (a few ms), or
+/// those and the IBS difference (an IBS of the result: tens of ms).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScoreLevel {
+    None,
+    Fast,
+    #[default]
+    All,
+}
+
+impl std::str::FromStr for ScoreLevel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Self::None),
+            "fast" => Ok(Self::Fast),
+            "all" => Ok(Self::All),
+            _ => Err(format!("'{s}': the score levels are none, fast and all")),
+        }
+    }
 }
 
 /// What the scores compare against, computed once per demo.
@@ -47,8 +71,8 @@ impl DemoReference {
 }
 
 /// Scores a result: the anchor's vertices where the analogy put them (same indices as the
-/// demo's), its surface samples there (for the IBS), the target, its samples, and the anchor's
-/// up axis in the result.
+/// demo's), its surface samples there (for the IBS, when `with_ibs`), the target, its samples,
+/// and the anchor's up axis in the result.
 pub fn score(
     reference: &DemoReference,
     anchor: &Mesh,
@@ -56,15 +80,23 @@ pub fn score(
     target: &SurfaceDistance,
     target_samples: &[Point3<f64>],
     up: &Vector3<f64>,
+    with_ibs: bool,
 ) -> Scores {
-    let contact: ContactScore =
-        contact_score(&contact_vertices(&anchor.vertices, target, CONTACT_THRESHOLD), &reference.contact);
-    let penetration_cm3 =
-        crate::metrics::penetration_volume(target, &SurfaceDistance::new(anchor), PENETRATION_VOXEL) * 1e6;
-    let ibs_difference = match compute_ibs(anchor_samples, target_samples) {
-        Ok(ibs) => ibs_difference(&reference.descriptor, &ibs_descriptor(&ibs, anchor_samples, up, IBS_CLIP)),
-        Err(_) => f64::NAN,
-    };
+    // The IBS (a sequential Delaunay) beside the contact and penetration queries.
+    let ((contact, penetration_cm3), ibs_difference) = rayon::join(
+        || {
+            let contact: ContactScore =
+                contact_score(&contact_vertices(&anchor.vertices, target, CONTACT_THRESHOLD), &reference.contact);
+            let v = crate::metrics::penetration_volume(target, &SurfaceDistance::new(anchor), PENETRATION_VOXEL);
+            (contact, v * 1e6)
+        },
+        || {
+            with_ibs
+                .then(|| compute_ibs(anchor_samples, target_samples).ok())
+                .flatten()
+                .map(|ibs| ibs_difference(&reference.descriptor, &ibs_descriptor(&ibs, anchor_samples, up, IBS_CLIP)))
+        },
+    );
     Scores {
         precision: contact.precision,
         recall: contact.recall,
@@ -83,145 +115,56 @@ const SCORE_STREAM: u64 = 7;
 pub struct Scorer<'a> {
     setup: &'a AnalogySetup,
     reference: DemoReference,
-    target: SurfaceDistance,
     target_samples: Vec<Point3<f64>>,
     up: Vector3<f64>,
+    with_ibs: bool,
 }
 
 impl<'a> Scorer<'a> {
-    /// `up` is the anchor's up axis in the demo.
-    pub fn new(setup: &'a AnalogySetup, up: &Vector3<f64>, seed: u64) -> Self {
+    /// `up` is the anchor's up axis in the demo; `with_ibs` adds the IBS difference.
+    pub fn new(setup: &'a AnalogySetup, up: &Vector3<f64>, seed: u64, with_ibs: bool) -> Self {
         let n = setup.demo.anchor_samples.points.len().max(1);
         Self {
             setup,
             reference: DemoReference::new(&setup.anchor, &setup.source, &setup.demo, up),
-            target: SurfaceDistance::new(&setup.target),
-            target_samples: crate::sampling::sample_surface(
-                &setup.target,
-                n,
-                &mut crate::sampling::rng(seed, SCORE_STREAM),
-            )
-            .points,
+            target_samples: if with_ibs {
+                crate::sampling::sample_surface(&setup.target, n, &mut crate::sampling::rng(seed, SCORE_STREAM)).points
+            } else {
+                Vec::new()
+            },
             up: *up,
+            with_ibs,
         }
+    }
+
+    fn score(&self, anchor: &Mesh, samples: &[Point3<f64>], up: &Vector3<f64>) -> Scores {
+        let target = &self.setup.target_surface;
+        score(&self.reference, anchor, samples, target, &self.target_samples, up, self.with_ibs)
     }
 
     /// The anchor moved rigidly by `pose` (RINA's result).
     pub fn rigid(&self, pose: &RigidPose) -> Scores {
         let anchor = self.setup.anchor.transformed(&pose.matrix());
-        let samples: Vec<_> = self.setup.demo.anchor_samples.points.iter().map(|p| pose.apply(p)).collect();
-        score(&self.reference, &anchor, &samples, &self.target, &self.target_samples, &(pose.rotation * self.up))
+        let samples: Vec<_> = if self.with_ibs {
+            self.setup.demo.anchor_samples.points.iter().map(|p| pose.apply(p)).collect()
+        } else {
+            Vec::new()
+        };
+        self.score(&anchor, &samples, &(pose.rotation * self.up))
     }
 
     /// The hand deformed and placed by `pose` (DINA's result), its samples riding on the skin.
     pub fn deformed(&self, hand: &HandSetup, pose: &HandPose) -> Scores {
         let vertices = self.setup.articulated_objective(hand, 0.0).vertices(pose);
         let s = &self.setup.demo.anchor_samples;
-        let samples: Vec<_> = (0..s.points.len())
+        let n = if self.with_ibs { s.points.len() } else { 0 };
+        let samples: Vec<_> = (0..n)
             .map(|i| {
                 let p = SurfacePoint { triangle: s.triangle[i], barycentric: s.barycentric[i] };
                 on_surface(&hand.model.rest, &vertices, &p)
             })
             .collect();
         let mesh = Mesh::new(vertices, hand.model.rest.triangles.clone());
-        score(&self.reference, &mesh, &samples, &self.target, &self.target_samples, &(pose.rigid.rotation * self.up))
-    }
-}
-
-/// One setting of the pipeline, as the paper's Table 2 compares them.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Variant {
-    pub name: &'static str,
-    pub points: crate::analogy::PointSelection,
-    pub itf: bool,
-    pub pen: bool,
-    /// DINA after RINA (hand anchors; rigid anchors stop after RINA whatever this says).
-    pub deform: bool,
-    pub about: &'static str,
-}
-
-pub const VARIANTS: [Variant; 7] = {
-    use crate::analogy::PointSelection::*;
-    [
-        Variant {
-            name: "dina",
-            points: Itf,
-            itf: true,
-            pen: true,
-            deform: true,
-            about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
-        },
-        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, about: "RINA alone" },
-        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, about: "only L_ITF" },
-        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, about: "only L_PEN" },
-        Variant {
-            name: "anchor",
-            points: Anchor,
-            itf: true,
-            pen: true,
-            deform: true,
-            about: "all anchor samples instead of the ITF",
-        },
-        Variant {
-            name: "contact",
-            points: Contact,
-            itf: true,
-            pen: true,
-            deform: true,
-            about: "anchor samples within 2 mm of the source",
-        },
-        Variant {
-            name: "bps",
-            points: Bps,
-            itf: true,
-            pen: true,
-            deform: false,
-            about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
-        },
-    ]
-};
-
-pub fn variant(name: &str) -> Option<Variant> {
-    VARIANTS.iter().copied().find(|v| v.name == name)
-}
-
-/// A demo and a target, loaded.
-pub struct PairInputs {
-    pub demo: crate::demo::Demo,
-    pub anchor: Mesh,
-    pub hand: Option<crate::demo::DemoHand>,
-    pub source: Mesh,
-    pub target: Mesh,
-}
-
-/// Runs one variant on one pair with one seed (the demo's sampling and RINA's restarts); the
-/// scores of the variant's final result (DINA's when it deforms, else RINA's).
-pub fn run_variant(pair: &PairInputs, v: &Variant, seed: u64) -> Result<Scores, crate::interface::IbsError> {
-    let d = &pair.demo;
-    let mut objective = d.objective.clone();
-    objective.weights.itf = if v.itf { d.objective.weights.itf } else { 0.0 };
-    objective.weights.pen = if v.pen { d.objective.weights.pen } else { 0.0 };
-    let interface = crate::interface::InterfaceSettings {
-        anchor_samples: d.interface.samples,
-        source_samples: d.interface.samples,
-        seed,
-    };
-    let mut setup =
-        AnalogySetup::new(pair.anchor.clone(), pair.source.clone(), pair.target.clone(), &interface, &objective)?;
-    setup.select_points(v.points, seed);
-    let silent = crate::optimise::rina::Silent;
-    let rina = crate::optimise::rina::run_rina(&setup.objective(), &setup.frame, &d.rina, seed, &silent);
-    let pose = rina.best().pose;
-    let up = d.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
-    let deform = v.deform && v.points != crate::analogy::PointSelection::Bps;
-    match (&pair.hand, deform) {
-        (Some(demo_hand), true) => {
-            let hand = setup.hand(demo_hand.clone());
-            let obj = setup.articulated_objective(&hand, d.dina.regulariser);
-            let start = HandPose { rigid: pose, articulation: hand.demo_articulation.clone() };
-            let result = crate::optimise::dina::run_dina(&obj, start, &d.dina, &silent);
-            Ok(Scorer::new(&setup, &up, seed).deformed(&hand, &result.pose))
-        }
-        _ => Ok(Scorer::new(&setup, &up, seed).rigid(&pose)),
+        self.score(&mesh, &samples, &(pose.rigid.rotation * self.up))
     }
 }

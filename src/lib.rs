@@ -1,11 +1,17 @@
 //! `dina`: Deformable INteraction Analogy (DINA) with a Rerun visual debugger.
 //!
 //! Data flows one way, and the modules follow it:
-//! [`mesh`] (load and check meshes) → [`sampling`] (surface samples) → [`interface`] (the IBS and
-//! the ITF of the paper, section 3.1, using [`distance`] for d(p, O)) → [`recorder`] (the only
-//! code that talks to Rerun, in its own thread) and [`export`] (JSON). [`geometry`] and
-//! [`colormap`] are small pure helpers; [`builtin`] makes the objects of the embedded demo.
-//! Names follow the paper: IBS, ITF, O_a (anchor), O_s (source), O_t (target).
+//! [`mesh`] (load, check, write meshes) and [`hand`] (hand models) → [`demo`] (demo files) →
+//! [`sampling`] (surface samples) → [`interface`] (the IBS and the ITF of the paper, section
+//! 3.1, using [`distance`] for d(p, O)) → [`analogy`] (a demo and a target, prepared) →
+//! [`objective`] (L_ITF and L_PEN, Eqs. 2-4) → [`optimise`] (RINA and DINA, section 3.2) →
+//! [`evaluate`] and [`metrics`] (section 4.1) → [`pipeline`] (all of it, written once) →
+//! `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature) and
+//! [`export`] (JSON). [`geometry`] and [`colormap`] are small pure helpers; [`builtin`] makes
+//! the objects of the embedded demo; [`grasp`] authors hand demos. Names follow the paper: IBS,
+//! ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t (target).
+//!
+//! Without the default `viewer` feature the library builds without the `rerun` crate.
 
 pub mod analogy;
 pub mod builtin;
@@ -22,5 +28,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod objective;
 pub mod optimise;
+pub mod pipeline;
+#[cfg(feature = "viewer")]
 pub mod recorder;
 pub mod sampling;

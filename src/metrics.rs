@@ -10,8 +10,9 @@ pub const CONTACT_THRESHOLD: f64 = 0.002;
 
 /// Which vertices are in contact with the object: within `threshold` of its surface, or inside.
 pub fn contact_vertices(vertices: &[Point3<f64>], object: &SurfaceDistance, threshold: f64) -> Vec<bool> {
+    use rayon::prelude::*;
     vertices
-        .iter()
+        .par_iter()
         .map(|v| {
             let c = object.closest(v);
             c.distance <= threshold || object.signed(v, c).inside
@@ -54,21 +55,27 @@ pub fn penetration_volume(target: &SurfaceDistance, anchor: &SurfaceDistance, vo
     let (lo, hi) = *target.bounds();
     let n = [0, 1, 2].map(|k| (((hi[k] - lo[k]) / voxel).ceil() as usize).max(1));
     let (alo, ahi) = *anchor.bounds();
-    let mut count = 0usize;
-    for i in 0..n[0] {
-        for j in 0..n[1] {
-            for k in 0..n[2] {
-                let c = lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * voxel;
-                // Cheap rejections first: outside the anchor's box cannot be inside it.
-                if (0..3).any(|a| c[a] < alo[a] || c[a] > ahi[a]) {
-                    continue;
-                }
-                if anchor.contains(&c) && target.contains(&c) {
-                    count += 1;
+    // Slabs in parallel; a count is a sum of integers, the same in any order.
+    use rayon::prelude::*;
+    let count: usize = (0..n[0])
+        .into_par_iter()
+        .map(|i| {
+            let mut count = 0usize;
+            for j in 0..n[1] {
+                for k in 0..n[2] {
+                    let c = lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * voxel;
+                    // Cheap rejections first: outside the anchor's box cannot be inside it.
+                    if (0..3).any(|a| c[a] < alo[a] || c[a] > ahi[a]) {
+                        continue;
+                    }
+                    if anchor.contains(&c) && target.contains(&c) {
+                        count += 1;
+                    }
                 }
             }
-        }
-    }
+            count
+        })
+        .sum();
     count as f64 * voxel.powi(3)
 }
 

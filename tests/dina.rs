@@ -5,16 +5,14 @@
 
 mod common;
 
-use dina::analogy::{AnalogySetup, HandSetup};
 use dina::demo::Demo;
-use dina::distance::SurfaceDistance;
+use dina::evaluate::ScoreLevel;
 use dina::geometry::pose::{uniform_rotation, RigidPose};
 use dina::geometry::{Matrix4, Vector3};
-use dina::interface::InterfaceSettings;
-use dina::metrics::{contact_score, contact_vertices, CONTACT_THRESHOLD};
+use dina::interface::cache::InterfaceCache;
 use dina::objective::articulated::{ArticulatedHints, HandPose};
-use dina::optimise::dina::run_dina;
-use dina::optimise::rina::{run_rina, Silent};
+use dina::optimise::Silent;
+use dina::pipeline::{Analogy, Options};
 use dina::sampling;
 
 fn demo() -> Demo {
@@ -28,51 +26,42 @@ fn random_rigid(seed: u64) -> Matrix4<f64> {
     nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
 }
 
-struct Case {
-    setup: AnalogySetup,
-    hand: HandSetup,
-    demo: Demo,
-}
-
-/// The demo against `target_of(source)`.
-fn case(target_of: impl Fn(&dina::mesh::Mesh) -> dina::mesh::Mesh, seed: u64) -> Case {
-    let demo = demo();
+/// The demo against `target_of(source)`, prepared by the library pipeline with the interface
+/// drawn with `seed`.
+fn case(target_of: impl Fn(&dina::mesh::Mesh) -> dina::mesh::Mesh, seed: u64, cache: &InterfaceCache) -> Analogy {
+    let mut demo = demo();
+    demo.interface.seed = seed;
     let loaded = demo.anchor.load(1e-6).unwrap();
-    let anchor = loaded.mesh;
     let source = demo.source.mesh(1e-6).unwrap().0;
     let target = target_of(&source);
-    let interface = InterfaceSettings { anchor_samples: 5000, source_samples: 5000, seed };
-    let setup = AnalogySetup::new(anchor, source, target, &interface, &demo.objective).unwrap();
-    let hand = setup.hand(loaded.hand.expect("a hand demo"));
-    Case { setup, hand, demo }
+    Analogy::from_loaded(&demo, loaded, source, target, &Options::default(), cache).unwrap()
 }
 
-/// RINA from scratch, then DINA: the contact F1 of RINA's and DINA's hands on the target against
-/// the demo's contact on the source.
-fn f1s(c: &Case, seed: u64) -> (f64, f64, Vec<f64>) {
-    let truth = contact_vertices(&c.setup.anchor.vertices, &SurfaceDistance::new(&c.setup.source), CONTACT_THRESHOLD);
-    let rina = run_rina(&c.setup.objective(), &c.setup.frame, &c.demo.rina, seed, &Silent);
-    let objective = c.setup.articulated_objective(&c.hand, 0.0);
-    let start = HandPose { rigid: rina.best().pose, articulation: c.hand.demo_articulation.clone() };
-    let target = SurfaceDistance::new(&c.setup.target);
-    let rina_f1 = contact_score(&contact_vertices(&objective.vertices(&start), &target, CONTACT_THRESHOLD), &truth).f1;
-    let dina = run_dina(&objective, start, &c.demo.dina, &Silent);
-    let dina_f1 =
-        contact_score(&contact_vertices(&objective.vertices(&dina.pose), &target, CONTACT_THRESHOLD), &truth).f1;
-    (rina_f1, dina_f1, dina.pose.articulation)
+/// RINA from scratch, then DINA (the pipeline's steps): the contact F1 of RINA's and DINA's hands
+/// on the target against the demo's contact on the source, and DINA's articulation.
+fn f1s(c: &Analogy, seed: u64) -> (f64, f64, Vec<f64>) {
+    let rina = c.rina(seed, &Silent);
+    let dina = c.dina(&rina.best().pose, &Silent).expect("a hand demo");
+    let scorer = c.scorer(ScoreLevel::Fast).unwrap();
+    (
+        scorer.rigid(&rina.best().pose).f1,
+        scorer.deformed(c.hand.as_ref().unwrap(), &dina.pose).f1,
+        dina.pose.articulation,
+    )
 }
 
 #[test]
 fn gradients_through_the_skinning_match_finite_differences() {
     // The demo's hand on the can, moved 3 mm into it and with the fingers turned a little, so
     // that L_ITF and both penetration terms are active.
-    let c = case(|s| s.clone(), 0);
-    let objective = c.setup.articulated_objective(&c.hand, 0.3);
-    let mut articulation = c.hand.demo_articulation.clone();
+    let c = case(|s| s.clone(), 0, &InterfaceCache::default());
+    let hand = c.hand.as_ref().unwrap();
+    let objective = c.setup.articulated_objective(hand, 0.3);
+    let mut articulation = hand.demo_articulation.clone();
     for (k, a) in articulation.iter_mut().enumerate() {
         *a += 0.05 * ((k as f64) * 1.3).sin();
     }
-    c.hand.model.clamp(&mut articulation);
+    hand.model.clamp(&mut articulation);
     let identity = RigidPose::identity_about(c.setup.frame.source);
     let pose = HandPose {
         rigid: identity.retract(&Vector3::new(0.02, -0.01, 0.015), &Vector3::new(-0.003, 0.001, 0.0)),
@@ -109,9 +98,9 @@ fn self_analogy_with_articulation_recovers_the_contacts() {
     let mut good = 0;
     let mut scores = Vec::new();
     for seed in 0..10 {
-        let c = case(|s| s.transformed(&random_rigid(seed)), seed);
+        let c = case(|s| s.transformed(&random_rigid(seed)), seed, &InterfaceCache::default());
         let (rina, dina, articulation) = f1s(&c, seed);
-        for (a, d) in articulation.iter().zip(&c.hand.model.dofs) {
+        for (a, d) in articulation.iter().zip(&c.hand.as_ref().unwrap().model.dofs) {
             assert!(*a >= d.lower && *a <= d.upper, "{} outside its limits", d.name);
         }
         scores.push((rina, dina));
@@ -129,7 +118,7 @@ fn on_a_smaller_target_dina_beats_rina() {
     let mut scores = Vec::new();
     for seed in 0..10 {
         let scale = Matrix4::new_scaling(0.8);
-        let c = case(|s| s.transformed(&(random_rigid(seed) * scale)), seed);
+        let c = case(|s| s.transformed(&(random_rigid(seed) * scale)), seed, &InterfaceCache::default());
         let (rina, dina, _) = f1s(&c, seed);
         scores.push((rina, dina));
         rina_sum += rina;

@@ -13,19 +13,26 @@ use dina::mesh::validate::edge_counts;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// A Python with numpy: the Rerun environment's (which has it), else python3.
+/// A Python with numpy: the Rerun environment's (which has it), else python3. Looked up once
+/// per test binary (the tests run in parallel, and the environment's setup is not made for
+/// several at a time).
 fn python() -> Option<PathBuf> {
-    let mut candidates = Vec::new();
-    if let Ok(out) = Command::new(common::root().join("../shared/tools/rerun-env")).output() {
-        let dir = String::from_utf8_lossy(&out.stdout).trim().to_string();
-        if !dir.is_empty() {
-            candidates.push(PathBuf::from(dir).join("python"));
-        }
-    }
-    candidates.push(PathBuf::from("python3"));
-    candidates
-        .into_iter()
-        .find(|p| Command::new(p).args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success()))
+    static PYTHON: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let mut candidates = Vec::new();
+            if let Ok(out) = Command::new(common::root().join("../shared/tools/rerun-env")).output() {
+                let dir = String::from_utf8_lossy(&out.stdout).trim().to_string();
+                if !dir.is_empty() {
+                    candidates.push(PathBuf::from(dir).join("python"));
+                }
+            }
+            candidates.push(PathBuf::from("python3"));
+            candidates
+                .into_iter()
+                .find(|p| Command::new(p).args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success()))
+        })
+        .clone()
 }
 
 /// Makes the stand-in MANO file in a scratch folder; `None` (saying why) without Python+numpy.
@@ -140,18 +147,51 @@ fn a_mano_hand_runs_through_rina_and_dina() {
          [interface]\nsamples = 1500\n[dina]\niterations = 30\n",
     )
     .unwrap();
-    let out_json = dir.join("out.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_dina"))
-        .args(["run", demo.to_str().unwrap(), "--target", "builtin:ball", "--restarts", "2", "--iterations", "10"])
-        .args(["--output", out_json.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out_json).unwrap()).unwrap();
-    let dina = &json["dina"];
-    assert!(dina["iterations"].as_u64().unwrap() >= 1, "{dina}");
-    let pose = dina["pose_degrees"].as_object().unwrap();
-    assert_eq!(pose.len(), 6);
-    assert!(pose.values().all(|v| v.as_f64().unwrap().abs() <= mano::PCA_LIMIT));
+    // Through the library pipeline, as `dina run` does it.
+    let mut demo = dina::demo::Demo::load(&demo).unwrap();
+    demo.rina.restarts = 2;
+    demo.rina.iterations = 10;
+    let target = dina::demo::Object {
+        mesh: dina::demo::MeshSource::Builtin("ball".into()),
+        transform: nalgebra::Matrix4::identity(),
+    };
+    let cache = dina::interface::cache::InterfaceCache::default();
+    let analogy = dina::pipeline::Analogy::prepare(&demo, &target, &Default::default(), &cache).unwrap();
+    let outcome = analogy.run(&dina::optimise::Silent);
+    let d = outcome.dina.as_ref().expect("DINA ran");
+    assert!(d.iterations >= 1);
+    assert_eq!(d.pose.articulation.len(), 6);
+    assert!(d.pose.articulation.iter().all(|v| v.abs() <= mano::PCA_LIMIT));
+    // The report's MANO parameters put a MANO layer's hand where dina put it:
+    // v = R(global_orient) (v_local - J_0) + J_0 + transl, v_local at zero global pose.
+    let report = dina::pipeline::report::Report::new(&analogy, &outcome, "builtin:ball", false, 0.0);
+    let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+    let hand = &json["dina"]["hand"];
+    assert_eq!(hand["pose_space"], "mano", "{hand}");
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    let vec3 = |v: &serde_json::Value| Vector3::new(num(&v[0]), num(&v[1]), num(&v[2]));
+    let model = mano::load_mano(&dir.join("MANO_RIGHT.pkl")).unwrap();
+    let betas: Vec<f64> = hand["betas"].as_array().unwrap().iter().map(num).collect();
+    assert_eq!(betas, vec![0.5, -0.3]);
+    let pca: Vec<f64> = hand["pca"].as_array().unwrap().iter().map(num).collect();
+    let local_model = mano::hand_model(&model, &betas, 6, "fake".into());
+    let local = kinematics::skin(&local_model, &kinematics::frames(&local_model, &pca));
+    let j0 = Vector3::from(model.joints(&model.shaped(&betas))[0]);
+    let rotation = nalgebra::Rotation3::from_scaled_axis(vec3(&hand["global_orient"]));
+    let transl = vec3(&hand["transl"]);
+    let world = analogy.final_mesh(&outcome);
+    let worst = local
+        .iter()
+        .zip(&world.vertices)
+        .map(|(v, w)| (Point3::from(rotation * (v.coords - j0) + j0 + transl) - w).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "MANO parameters reproduce the mesh to {worst} m");
+    // hand_pose is hands_mean + pca . components (45 numbers).
+    let hand_pose: Vec<f64> = hand["hand_pose"].as_array().unwrap().iter().map(num).collect();
+    assert_eq!(hand_pose.len(), 45);
+    let expect: Vec<f64> = (0..45)
+        .map(|i| model.hands_mean[i] + (0..6).map(|k| pca[k] * model.hands_components[k][i]).sum::<f64>())
+        .collect();
+    assert!(hand_pose.iter().zip(&expect).all(|(a, b)| (a - b).abs() < 1e-12));
     std::fs::remove_dir_all(&dir).ok();
 }

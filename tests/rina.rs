@@ -5,13 +5,15 @@ mod common;
 
 use dina::analogy::AnalogySetup;
 use dina::builtin::{mug, mug_on_peg_pose, peg_rack, MUG};
-use dina::demo::ObjectiveConfig;
+use dina::demo::{Demo, Object};
 use dina::geometry::pose::{uniform_rotation, RigidPose};
 use dina::geometry::{Matrix4, Point3, Vector3};
+use dina::interface::cache::InterfaceCache;
 use dina::interface::InterfaceSettings;
-use dina::mesh::Mesh;
-use dina::objective::{Hints, Weights};
-use dina::optimise::rina::{run_rina, RinaSettings, Silent};
+use dina::objective::{Hints, ObjectiveConfig, Weights};
+use dina::optimise::rina::{run_rina, RinaSettings};
+use dina::optimise::Silent;
+use dina::pipeline::{Analogy, Options};
 use dina::sampling;
 
 fn random_rigid(seed: u64) -> Matrix4<f64> {
@@ -21,12 +23,16 @@ fn random_rigid(seed: u64) -> Matrix4<f64> {
     nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
 }
 
-fn builtin_setup(target_transform: &Matrix4<f64>, weights: Weights) -> AnalogySetup {
+/// The built-in mug on the peg rack against the mug moved by `target_transform` (the demo's
+/// interface from `cache`).
+fn builtin_setup(target_transform: &Matrix4<f64>, weights: Weights, cache: &InterfaceCache) -> AnalogySetup {
     let source = mug(&MUG).transformed(&mug_on_peg_pose(&MUG));
     let target = source.transformed(target_transform);
     let objective = ObjectiveConfig { weights, ..Default::default() };
     let interface = InterfaceSettings { anchor_samples: 3000, source_samples: 3000, seed: 1 };
-    AnalogySetup::new(peg_rack(), source, target, &interface, &objective).unwrap()
+    let rack = peg_rack();
+    let demo = cache.get(&rack, &source, &interface).unwrap();
+    AnalogySetup::new(rack, source, target, demo, 1, &objective)
 }
 
 /// Central differences of the total loss along each of the 6 pose directions.
@@ -54,7 +60,7 @@ fn gradients_match_finite_differences() {
         (Weights::default(), "total"),
     ] {
         let g_true = random_rigid(3);
-        let setup = builtin_setup(&g_true, weights);
+        let setup = builtin_setup(&g_true, weights, &InterfaceCache::default());
         let pivot = setup.frame.source;
         let (r, t) = dina::geometry::pose::rigid_parts(&g_true, 1e-9).unwrap();
         // g_true as a pose about the pivot, then nudged 4 mm sideways and 3 degrees.
@@ -100,14 +106,17 @@ fn pose_error(found: &RigidPose, truth: &Matrix4<f64>, itf: &[Point3<f64>]) -> (
     (angle, (found.apply(&c) - truth.transform_point(&c)).norm())
 }
 
-fn self_analogy(make: impl Fn(&Matrix4<f64>) -> AnalogySetup, name: &str) {
+/// RINA from scratch on `solve(truth, seed)` for 10 seeds: the pose found, the ITF points.
+fn self_analogy(
+    solve: impl Fn(&Matrix4<f64>, u64) -> (dina::optimise::rina::RinaResult, Vec<Point3<f64>>),
+    name: &str,
+) {
     let mut ok = 0;
     let mut report = Vec::new();
     for seed in 0..10 {
         let truth = random_rigid(100 + seed);
-        let setup = make(&truth);
-        let result = run_rina(&setup.objective(), &setup.frame, &RinaSettings::default(), seed, &Silent);
-        let (deg, m) = pose_error(&result.best().pose, &truth, &setup.demo.itf.points);
+        let (result, itf) = solve(&truth, seed);
+        let (deg, m) = pose_error(&result.best().pose, &truth, &itf);
         report.push(format!("seed {seed}: {deg:.2} deg, {:.2} mm, loss {:.4}", m * 1000.0, result.best().terms.total));
         if deg < 2.0 && m < 0.002 {
             ok += 1;
@@ -119,18 +128,19 @@ fn self_analogy(make: impl Fn(&Matrix4<f64>) -> AnalogySetup, name: &str) {
 
 #[test]
 fn self_analogy_builtin_mug_on_rack() {
-    self_analogy(|t| builtin_setup(t, Weights::default()), "built-in mug on rack");
+    let cache = InterfaceCache::default();
+    self_analogy(
+        |t, seed| {
+            let setup = builtin_setup(t, Weights::default(), &cache);
+            let result = run_rina(&setup.objective(), &setup.frame, &RinaSettings::default(), seed, &Silent);
+            (result, setup.demo.itf.points.clone())
+        },
+        "built-in mug on rack",
+    );
 }
 
 fn data_dir() -> Option<std::path::PathBuf> {
     common::shared_data()
-}
-
-/// The demo file's meshes, placed as the file says.
-fn demo_meshes(file: &str) -> (Mesh, Mesh) {
-    let path = common::root().join("tests/demos").join(file);
-    let demo = dina::demo::Demo::load(&path).unwrap();
-    (demo.anchor.mesh(1e-6).unwrap().0, demo.source.mesh(1e-6).unwrap().0)
 }
 
 #[test]
@@ -138,18 +148,15 @@ fn self_analogy_ycb_mug_on_rack() {
     if data_dir().is_none() {
         return;
     }
-    let (rack, mug) = demo_meshes("ycb_mug_on_rack.toml");
+    // Through the library pipeline, as `dina run` does it: the demo file, the target being the
+    // demo's own mug moved.
+    let demo = Demo::load(&common::root().join("tests/demos/ycb_mug_on_rack.toml")).unwrap();
+    let cache = InterfaceCache::default();
     self_analogy(
-        |t| {
-            let target = mug.transformed(t);
-            AnalogySetup::new(
-                rack.clone(),
-                mug.clone(),
-                target,
-                &InterfaceSettings::default(),
-                &ObjectiveConfig::default(),
-            )
-            .unwrap()
+        |t, seed| {
+            let target = Object { mesh: demo.source.mesh.clone(), transform: t * demo.source.transform };
+            let analogy = Analogy::prepare(&demo, &target, &Options::default(), &cache).unwrap();
+            (analogy.rina(seed, &Silent), analogy.setup.demo.itf.points.clone())
         },
         "YCB mug on the rack",
     );

@@ -8,9 +8,11 @@ use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand};
 use dina::demo::{Demo, MeshSource, Object};
-use dina::evaluate::{run_variant, variant, PairInputs, Scores, VARIANTS};
+use dina::evaluate::Scores;
 use dina::geometry::Matrix4;
+use dina::interface::cache::InterfaceCache;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use dina::pipeline::{variant, Analogy, Options, VARIANTS};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -35,6 +37,14 @@ pub struct EvalArgs {
     /// on the pair with the demo's settings, per seed, to OUT/pair-K-seed-S.rrd.
     #[arg(long, value_delimiter = ',')]
     record_pairs: Vec<usize>,
+    /// Keep each job's result mesh (the final anchor, world coordinates) in OUT/meshes/, named
+    /// in results.jsonl.
+    #[arg(long)]
+    keep_meshes: bool,
+    /// Compute every demo interface, ignoring the interface cache folder ($DINA_CACHE_DIR,
+    /// default ~/.cache/dina/interfaces).
+    #[arg(long)]
+    no_cache: bool,
     #[command(subcommand)]
     command: Option<EvalCommand>,
 }
@@ -85,6 +95,9 @@ struct Record {
     scores: Option<Scores>,
     #[serde(skip_serializing_if = "Option::is_none", default)]
     error: Option<String>,
+    /// The result mesh (`--keep-meshes`), relative to the output folder.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    mesh: Option<String>,
     seconds: f64,
 }
 
@@ -224,27 +237,42 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let write_error = Mutex::new(None::<String>);
     let files: Vec<std::sync::OnceLock<Result<PairFiles, String>>> =
         manifest.pair.iter().map(|_| std::sync::OnceLock::new()).collect();
+    // The variants of a (pair, seed) share the demo's interface.
+    let cache = match (args.no_cache, dina::interface::cache::default_folder()) {
+        (false, Some(folder)) => InterfaceCache::new(64).with_folder(folder),
+        _ => InterfaceCache::new(64),
+    };
+    if args.keep_meshes {
+        std::fs::create_dir_all(args.out.join("meshes"))
+            .with_context(|| format!("{}: cannot create", args.out.join("meshes").display()))?;
+    }
     todo.par_iter().for_each(|(k, p, seed, v)| {
         if INTERRUPTED.load(Ordering::Relaxed) {
             return;
         }
         let t0 = std::time::Instant::now();
         let files = files[*k].get_or_init(|| read_pair(&base, *k, p).map_err(|e| format!("{e:#}")));
+        let mesh_name = format!("meshes/pair-{k}-seed-{seed}-{v}.obj");
         let outcome = files.as_ref().map_err(|e| anyhow!("{e}")).and_then(|f| {
-            let inputs = PairInputs {
-                demo: f.demo.clone(),
-                anchor: f.anchor.mesh.clone(),
-                hand: f.anchor.hand.clone(),
-                source: f.source.clone(),
-                target: f.target.transformed(&target_transform(*k, p, *seed)?),
-            };
-            let spec = variant(v).ok_or_else(|| anyhow!("unknown variant"))?;
-            run_variant(&inputs, &spec, *seed).map_err(|e| anyhow!("{e}"))
+            let mut demo = f.demo.clone();
+            // The seed draws the target's pose, the demo's samples and RINA's restarts.
+            demo.interface.seed = *seed;
+            let target = f.target.transformed(&target_transform(*k, p, *seed)?);
+            let options =
+                Options { variant: variant(v).ok_or_else(|| anyhow!("unknown variant"))?, ..Options::default() };
+            let analogy = Analogy::from_loaded(&demo, f.anchor.clone(), f.source.clone(), target, &options, &cache)?;
+            let outcome = analogy.run(&dina::optimise::Silent);
+            if args.keep_meshes {
+                let comment = format!("dina eval: pair {k} ({} on {}), seed {seed}, variant {v}", p.demo, p.target);
+                dina::mesh::write::write_mesh(&args.out.join(&mesh_name), &analogy.final_mesh(&outcome), &comment)?;
+            }
+            outcome.final_scores().copied().ok_or_else(|| anyhow!("no scores"))
         });
         let (scores, error) = match outcome {
             Ok(s) => (Some(s), None),
             Err(e) => (None, Some(format!("{e:#}"))),
         };
+        let mesh = (args.keep_meshes && scores.is_some()).then_some(mesh_name);
         let record = Record {
             key: key(*k, p, *seed, v),
             pair: *k,
@@ -254,6 +282,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             variant: v.clone(),
             scores,
             error,
+            mesh,
             seconds: t0.elapsed().as_secs_f64(),
         };
         let line = serde_json::to_string(&record).unwrap_or_default();
@@ -280,16 +309,16 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             demo.interface.seed = seed;
             let transform = target_transform(k, p, seed)?;
             let mesh = MeshSource::parse(&p.target, &base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
-            let prepared =
-                super::run::Prepared { demo, target: Some(Object { mesh, transform }), target_name: p.target.clone() };
-            super::run::execute(&super::run::RunArgs::defaults(Some(path.clone())), prepared)?;
+            let settings =
+                super::run::RunSettings::of(demo, Object { mesh, transform }, p.target.clone(), Some(path.clone()));
+            super::run::execute(&settings)?;
             say!("recording: {}", path.display());
         }
     }
     let records: Vec<Record> = read_records(&results);
     write_tables(&args.out, &records, Some(&names), &manifest_path.display().to_string())?;
     if INTERRUPTED.load(Ordering::Relaxed) {
-        return Err(super::run::Interrupted { step: 0 }.into());
+        return Err(super::run::Interrupted { step: None }.into());
     }
     Ok(())
 }
@@ -334,7 +363,7 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
             mean(&v, |s| s.f1),
             mean(&v, |s| s.penetration_cm3),
             mean(&v, |s| s.dv_cm3),
-            mean(&v, |s| s.ibs_difference),
+            mean(&v, |s| s.ibs_difference.unwrap_or(f64::NAN)),
         ];
         md += &format!(
             "| {n} | {} | {f} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.4} |\n",

@@ -5,13 +5,14 @@ use super::inputs;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use dina::analogy::surface_centroid;
-use dina::demo::{hand_demo_toml, posed_hand_mesh, HandAnchor, HandSource, MeshSource, Object};
+use dina::demo::{hand_demo_toml, HandAnchor, HandSource, MeshSource, Object};
 use dina::distance::SurfaceDistance;
 use dina::geometry::{Matrix4, Vector3};
 use dina::grasp::{approach, close_hand, open_pose, GraspSettings};
+use dina::hand::kinematics::posed_mesh;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::recorder::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
-use dina::recorder::{Clock, Layout, Message, Recorder, Sink};
+use dina::recorder::{paths, Clock, Layout, Message, Recorder, Sink};
 use std::path::{Component, Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -131,7 +132,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow!("--from and --fingers: the hand cannot approach along these (parallel directions?)"))?,
     };
     let (theta, touching) = close_hand(&model, &placement, &surface, &open, &settings);
-    let posed = posed_hand_mesh(&model, &placement, &theta);
+    let posed = posed_mesh(&model, &placement, &theta);
     let contact = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).count();
     let inside = posed.vertices.iter().filter(|v| surface.contains(v)).count();
     let mut placement_m = Matrix4::identity();
@@ -168,16 +169,16 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     if let Some(r) = recorder {
         let near: Vec<_> = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).copied().collect();
         r.send(Message::Clock(Clock::Static));
-        r.send(mesh_message("world/anchor", &posed, ANCHOR_COLOR));
-        r.send(mesh_message("world/source", &mesh, SOURCE_COLOR));
+        r.send(mesh_message(paths::ANCHOR, &posed, ANCHOR_COLOR));
+        r.send(mesh_message(paths::SOURCE, &mesh, SOURCE_COLOR));
         r.send(Message::Points {
-            entity: "world/contact".into(),
+            entity: paths::CONTACT.into(),
             positions: near.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
             colors: vec![[230, 40, 40]],
             radius: 0.0015,
         });
         r.send(Message::Document {
-            entity: "summary".into(),
+            entity: paths::SUMMARY.into(),
             markdown: format!("# dina grasp\n{comment}\n\nRed: hand vertices within 2 mm of the object.\n"),
         });
         r.finish()?;

@@ -8,7 +8,7 @@ use dina::distance::SurfaceDistance;
 use dina::export::interface_json;
 use dina::interface::{ibs_clearance, Interaction, InterfaceSettings};
 use dina::mesh::{load::DEFAULT_WELD_TOLERANCE, Mesh};
-use dina::recorder::{scene, Layout, Message, Recorder, Sink};
+use dina::recorder::{paths, scene, Layout, Message, Recorder, Sink};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -140,14 +140,14 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         });
         let inputs = [("anchor", names.0.clone()), ("source", names.1.clone())];
         recorder.send(Message::Document {
-            entity: "provenance".into(),
+            entity: paths::PROVENANCE.into(),
             markdown: super::provenance::document(&inputs, &settings),
         });
         recorder.finish()?;
         say!("recording: {}", path.display());
     }
     if super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-        return Err(super::Interrupted { step: 0 }.into());
+        return Err(super::Interrupted { step: None }.into());
     }
     Ok(())
 }

@@ -49,6 +49,9 @@ enum Command {
     /// Run a recorded `dina run` again from the recording alone, and say whether the losses are
     /// identical bit for bit (and where they first differ).
     Replay(replay::ReplayArgs),
+    /// Print, as JSON, the entity paths recordings hold (for scripts that check recordings).
+    #[command(hide = true)]
+    Entities,
 }
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
@@ -68,5 +71,15 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Grasp(args) => grasp::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Entities => {
+            use dina::recorder::paths;
+            let (fixed, timed) = paths::run_entities(true);
+            let (_, rigid_timed) = paths::run_entities(false);
+            say!(
+                "{}",
+                serde_json::json!({ "itf": paths::itf_entities(), "run_static": fixed, "run_timed": timed, "run_timed_rigid": rigid_timed })
+            );
+            Ok(())
+        }
     }
 }

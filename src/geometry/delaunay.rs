@@ -441,30 +441,12 @@ fn morton_order(points: &[Point3<f64>], lo: &Point3<f64>, hi: &Point3<f64>) -> V
     let mut order = Vec::with_capacity(points.len());
     for r in rounds.into_iter().rev() {
         let mut round: Vec<usize> = shuffled[r].to_vec();
-        let keys = z_keys(points, &round, lo, hi);
+        let keys = super::order::z_keys(points, &round, lo, hi, 21);
         let mut keyed: Vec<(u64, usize)> = keys.into_iter().zip(round.drain(..)).collect();
         keyed.sort_unstable();
         order.extend(keyed.into_iter().map(|(_, i)| i));
     }
     order
-}
-
-/// Z-order keys (21 bits per axis over the bounding box) of the given points.
-fn z_keys(points: &[Point3<f64>], which: &[usize], lo: &Point3<f64>, hi: &Point3<f64>) -> Vec<u64> {
-    let ext = (hi - lo).map(|e| if e > 0.0 { e } else { 1.0 });
-    let spread = |mut x: u64| {
-        x &= 0x1f_ffff;
-        x = (x | x << 32) & 0x1f00000000ffff;
-        x = (x | x << 16) & 0x1f0000ff0000ff;
-        x = (x | x << 8) & 0x100f00f00f00f00f;
-        x = (x | x << 4) & 0x10c30c30c30c30c3;
-        (x | x << 2) & 0x1249249249249249
-    };
-    let key = |p: &Point3<f64>| {
-        let q = |k: usize| (((p[k] - lo[k]) / ext[k]).clamp(0.0, 1.0) * 2_097_151.0) as u64;
-        spread(q(0)) | spread(q(1)) << 1 | spread(q(2)) << 2
-    };
-    which.iter().map(|&i| key(&points[i])).collect()
 }
 
 #[cfg(test)]

@@ -1,9 +1,9 @@
 //! Small pure geometric routines over `nalgebra` f64 types. No I/O, no threads.
 
 pub mod delaunay;
+pub mod order;
 pub mod point_triangle;
 pub mod pose;
-pub mod surface_nets;
 pub mod transform;
 pub mod weld;
 

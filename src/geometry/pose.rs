@@ -147,3 +147,24 @@ mod tests {
         assert!((var - 1.0).abs() < 0.03);
     }
 }
+
+/// A rigid map x -> R x + t (the demo's placement of the hand model).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub rotation: nalgebra::Matrix3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl Placement {
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation * p.coords + self.translation)
+    }
+}
+
+/// Where RINA's restarts start from (paper section 3.2): the source's centroid in the demo (the
+/// pivot the anchor turns about) is moved onto the target's centroid.
+#[derive(Clone, Copy, Debug)]
+pub struct CentroidFrame {
+    pub source: Point3<f64>,
+    pub target: Point3<f64>,
+}

@@ -56,6 +56,29 @@ pub fn is_mirroring(m: &Matrix4<f64>) -> bool {
     m.fixed_view::<3, 3>(0, 0).determinant() < 0.0
 }
 
+/// A 4x4 matrix as 4 rows of 4 numbers (row-major), for serde's `with`: how every transform
+/// is written in JSON and TOML.
+pub mod rows {
+    use nalgebra::Matrix4;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn of(m: &Matrix4<f64>) -> [[f64; 4]; 4] {
+        [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| m[(r, c)]))
+    }
+
+    pub fn matrix(rows: &[[f64; 4]; 4]) -> Matrix4<f64> {
+        Matrix4::from_fn(|i, j| rows[i][j])
+    }
+
+    pub fn serialize<S: Serializer>(m: &Matrix4<f64>, s: S) -> Result<S::Ok, S::Error> {
+        of(m).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Matrix4<f64>, D::Error> {
+        <[[f64; 4]; 4]>::deserialize(d).map(|r| matrix(&r))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,8 +11,8 @@
 //! joint, and are then smoothed along the surface; a vertex keeps its four largest weights.
 
 use super::{HandModel, Side, Skin, JOINT_NAMES};
-use crate::geometry::surface_nets::surface_nets;
 use crate::geometry::{Point3, Vector3};
+use crate::mesh::surface_nets::surface_nets;
 use std::sync::OnceLock;
 
 /// Grid spacing of the surface nets, metres (about 2.2k vertices).

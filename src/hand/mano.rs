@@ -14,8 +14,11 @@
 //! centre of the boundary loop (its template, blend shapes and weights the loop's mean) and a
 //! fan of triangles.
 
+use super::mano_rig::ManoRig;
 use super::pickle::{parse, Value};
 use super::Side;
+
+pub use super::mano_rig::{DEFAULT_COMPONENTS, PCA_LIMIT};
 use std::path::Path;
 
 /// An n-dimensional array of f64 (row-major).
@@ -347,31 +350,6 @@ impl ManoModel {
     }
 }
 
-/// What kinematics needs of a MANO hand at fixed betas: the shaped template and joints, the
-/// blend shapes, and the PCA basis of the pose space.
-#[derive(Clone, Debug)]
-pub struct ManoRig {
-    pub shaped: Vec<[f64; 3]>,
-    pub joints: [[f64; 3]; 16],
-    pub posedirs: Vec<f64>,
-    pub components: Vec<Vec<f64>>,
-    pub mean: Vec<f64>,
-    /// x -> -x for a mirrored rig.
-    pub mirrored: bool,
-}
-
-/// Limits of the PCA coefficients (the components carry the pose variance).
-pub const PCA_LIMIT: f64 = 4.0;
-
-/// Default number of PCA components in the pose space (the paper and ContactOpt use 6 to 45).
-pub const DEFAULT_COMPONENTS: usize = 15;
-
-impl ManoRig {
-    pub fn mirrored(&self) -> Self {
-        Self { mirrored: !self.mirrored, ..self.clone() }
-    }
-}
-
 /// A [`super::HandModel`] for a MANO model with shape `betas` and the first `components` PCA
 /// components as its pose space. Its rest mesh is the pose at zero coefficients (MANO's mean
 /// pose, a relaxed hand).
@@ -413,7 +391,7 @@ pub fn hand_model(m: &ManoModel, betas: &[f64], components: usize, name: String)
         tails,
         skin: super::Skin::from_lists(&lists),
         dofs,
-        mano: Some(std::sync::Arc::new(rig)),
+        pose_space: super::PoseSpace::Mano(std::sync::Arc::new(rig)),
     };
     // The rest pose is the mean pose: its mesh, and its joints for the palm's frame.
     let zero = model.rest_articulation();

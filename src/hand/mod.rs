@@ -11,8 +11,11 @@
 
 pub mod builtin;
 pub mod file;
+pub mod frames;
 pub mod kinematics;
 pub mod mano;
+pub mod mano_rig;
+pub mod parameters;
 pub mod pickle;
 pub mod skeleton;
 
@@ -45,7 +48,7 @@ pub const PARENTS: [Option<usize>; 16] = [
     Some(14),
 ];
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
     Right,
@@ -113,9 +116,16 @@ pub struct HandModel {
     pub skin: Skin,
     /// The pose space, in order: the articulation vector has one angle per entry.
     pub dofs: Vec<Dof>,
-    /// For a MANO model: its PCA pose space and pose blend shapes, which replace the joint
-    /// angles in [`kinematics`].
-    pub mano: Option<std::sync::Arc<mano::ManoRig>>,
+    /// What the articulation vector means.
+    pub pose_space: PoseSpace,
+}
+
+/// The pose space of a hand: limited joint angles about axes from the skeleton, or MANO's PCA
+/// space with its pose blend shapes ([`mano_rig`]).
+#[derive(Clone, Debug)]
+pub enum PoseSpace {
+    JointAngles,
+    Mano(std::sync::Arc<mano_rig::ManoRig>),
 }
 
 impl HandModel {
@@ -129,7 +139,7 @@ impl HandModel {
         skin: Skin,
     ) -> Result<Self, String> {
         let dofs = skeleton::dofs(&joints, &tails, side)?;
-        Ok(Self { name, side, rest, joints, tails, skin, dofs, mano: None })
+        Ok(Self { name, side, rest, joints, tails, skin, dofs, pose_space: PoseSpace::JointAngles })
     }
 
     /// The rest pose: every angle zero.
@@ -159,11 +169,12 @@ impl HandModel {
         };
         let joints = self.joints.map(|p| flip(&p));
         let tails = self.tails.map(|p| flip(&p));
-        let dofs = match &self.mano {
-            Some(_) => self.dofs.clone(),
-            None => skeleton::dofs(&joints, &tails, side).unwrap_or_else(|_| self.dofs.clone()),
+        let (dofs, pose_space) = match &self.pose_space {
+            PoseSpace::Mano(rig) => (self.dofs.clone(), PoseSpace::Mano(std::sync::Arc::new(rig.mirrored()))),
+            PoseSpace::JointAngles => {
+                (skeleton::dofs(&joints, &tails, side).unwrap_or_else(|_| self.dofs.clone()), PoseSpace::JointAngles)
+            }
         };
-        let mano = self.mano.as_ref().map(|m| std::sync::Arc::new(m.mirrored()));
         Self {
             name: format!("{} (mirrored)", self.name),
             side,
@@ -172,7 +183,15 @@ impl HandModel {
             tails,
             skin: self.skin.clone(),
             dofs,
-            mano,
+            pose_space,
+        }
+    }
+
+    /// The MANO rig of a MANO hand.
+    pub fn mano_rig(&self) -> Option<&mano_rig::ManoRig> {
+        match &self.pose_space {
+            PoseSpace::Mano(rig) => Some(rig),
+            PoseSpace::JointAngles => None,
         }
     }
 

@@ -46,7 +46,7 @@ impl Ibs {
     }
 }
 
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum IbsError {
     #[error("the {0} has no surface samples; it needs a surface with non-zero area")]
     NoSamples(&'static str),

@@ -2,9 +2,11 @@
 //! between two sampled objects, and the ITF, the anchor samples that generate it, each with its
 //! distance to the source. Plain data in, plain data out.
 
+pub mod cache;
 pub mod ibs;
 pub mod itf;
 pub mod shell;
+pub mod stored;
 
 pub use ibs::{compute_ibs, Ibs, IbsError};
 pub use itf::{extract_itf, Itf};

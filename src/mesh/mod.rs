@@ -1,7 +1,9 @@
 //! Triangle meshes: the plain data every later stage reads, and their loading and checking.
 
 pub mod load;
+pub mod surface_nets;
 pub mod validate;
+pub mod write;
 
 use crate::geometry::{bounding_box, transform, triangle_area, weld::weld_map, Matrix4, Point3};
 

@@ -22,7 +22,6 @@ use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 use crate::hand::{kinematics, HandModel};
 use crate::mesh::Mesh;
-use nalgebra::Matrix3;
 
 /// A point fixed on the hand's surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,18 +37,7 @@ pub struct HandPose {
     pub articulation: Vec<f64>,
 }
 
-/// A rigid map x -> R x + t (the demo's placement of the hand model).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Placement {
-    pub rotation: Matrix3<f64>,
-    pub translation: Vector3<f64>,
-}
-
-impl Placement {
-    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
-        Point3::from(self.rotation * p.coords + self.translation)
-    }
-}
+pub use crate::geometry::pose::Placement;
 
 pub struct ArticulatedObjective<'a> {
     pub hand: &'a HandModel,

@@ -19,6 +19,27 @@ use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectiveConfig {
+    #[serde(flatten)]
+    pub weights: Weights,
+    /// At most this many anchor vertices are tested for penetration (an even stride over the
+    /// vertex list when the anchor has more).
+    pub pen_anchor_points: usize,
+    /// Target surface samples tested for being inside the anchor.
+    pub pen_target_samples: usize,
+    /// At most this many ITF points enter L_ITF (an even stride over the ITF when it is
+    /// larger): the cost of the optimisation is linear in it.
+    pub max_itf_points: usize,
+}
+
+impl Default for ObjectiveConfig {
+    fn default() -> Self {
+        Self { weights: Weights::default(), pen_anchor_points: 2000, pen_target_samples: 2000, max_itf_points: 200 }
+    }
+}
+
 /// Weights of the terms. The paper: w_itf = w_pen = 1, lambda = 2 ("the normal of points on the
 /// anchor object is more reliable").
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -4,6 +4,7 @@
 //! One sequential run: the same result on any thread count.
 
 use super::adam::{cosine_schedule, Adam};
+use super::observer::{DinaSnapshot, Observer};
 use crate::geometry::Vector3;
 use crate::objective::articulated::{ArticulatedHints, ArticulatedObjective, HandPose};
 use crate::objective::LossTerms;
@@ -44,27 +45,6 @@ impl Default for DinaSettings {
     }
 }
 
-/// One DINA iteration, for observers (the recorder).
-#[derive(Clone, Debug)]
-pub struct DinaSnapshot {
-    pub iteration: usize,
-    pub pose: HandPose,
-    pub terms: LossTerms,
-    pub itf_distance: Vec<f64>,
-    /// The deformed hand's vertices, world coordinates.
-    pub vertices: Vec<crate::geometry::Point3<f64>>,
-}
-
-pub trait DinaObserver: Sync {
-    fn iteration(&self, _snapshot: DinaSnapshot) {}
-    /// Asked before every iteration: true stops where it is (the best so far is returned).
-    fn should_stop(&self) -> bool {
-        false
-    }
-}
-
-impl DinaObserver for super::rina::Silent {}
-
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DinaResult {
     #[serde(skip)]
@@ -80,7 +60,7 @@ pub fn run_dina(
     objective: &ArticulatedObjective,
     start: HandPose,
     settings: &DinaSettings,
-    observer: &dyn DinaObserver,
+    observer: &dyn Observer,
 ) -> DinaResult {
     let dofs = start.articulation.len();
     let mut pose = start;
@@ -104,7 +84,7 @@ pub fn run_dina(
         if eval.terms.total < last_improvement.0 * (1.0 - settings.min_improvement) {
             last_improvement = (eval.terms.total, it);
         }
-        observer.iteration(DinaSnapshot {
+        observer.dina_iteration(DinaSnapshot {
             iteration: it,
             pose: pose.clone(),
             terms: eval.terms,

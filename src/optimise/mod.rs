@@ -4,4 +4,7 @@
 
 pub mod adam;
 pub mod dina;
+pub mod observer;
 pub mod rina;
+
+pub use observer::{DinaSnapshot, Observer, RestartResult, Silent, Snapshot, StopReason};

@@ -9,8 +9,10 @@
 //! visited; the restart with the lowest objective wins (ties to the lower index).
 
 use super::adam::{cosine_schedule, Adam};
+use super::observer::{Observer, RestartResult, Silent, Snapshot, StopReason};
+use crate::geometry::pose::CentroidFrame;
 use crate::geometry::pose::{spread_rotations, standard_normal, uniform_rotation, RigidPose};
-use crate::geometry::{Point3, Vector3};
+use crate::geometry::Vector3;
 use crate::objective::{Hints, LossTerms, RigidObjective};
 use crate::sampling;
 use nalgebra::UnitQuaternion;
@@ -60,6 +62,11 @@ pub struct RinaSettings {
     /// (0 disables merging).
     pub merge_translation: f64,
     pub merge_rotation_deg: f64,
+    /// After `prune_after` iterations, a restart whose ITF distances d(T p, O_t) are within this
+    /// RMS (metres) of a better running restart's stops too: the two describe the same
+    /// interaction, even where their poses differ by a symmetry of the target (a can turned
+    /// about its axis). 0 disables it.
+    pub merge_itf_rms: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -89,57 +96,9 @@ impl Default for RinaSettings {
             prune_after: 20,
             merge_translation: 0.001,
             merge_rotation_deg: 1.0,
+            merge_itf_rms: 0.0005,
         }
     }
-}
-
-/// Where a restart starts from: the centroid alignment of the paper.
-#[derive(Clone, Copy, Debug)]
-pub struct CentroidFrame {
-    /// Source centroid in the demo (the pivot the anchor rotates about).
-    pub source: Point3<f64>,
-    /// Target centroid, where the source centroid is moved.
-    pub target: Point3<f64>,
-}
-
-/// One iteration of one restart, for observers (the recorder).
-#[derive(Clone, Debug)]
-pub struct Snapshot {
-    pub restart: usize,
-    pub iteration: usize,
-    pub pose: RigidPose,
-    pub terms: LossTerms,
-    /// d(T p, O_t) for every ITF point.
-    pub itf_distance: Vec<f64>,
-}
-
-/// Something that watches the optimisation. Called from the optimiser's threads.
-pub trait Observer: Sync {
-    fn restart_begins(&self, _restart: usize, _pose: &RigidPose) {}
-    fn iteration(&self, _snapshot: Snapshot) {}
-    fn restart_ends(&self, _result: &RestartResult) {}
-    /// Asked before every iteration: true stops all restarts where they are (an interrupted
-    /// run); the result is then the best of what was reached.
-    fn should_stop(&self) -> bool {
-        false
-    }
-}
-
-/// An observer that ignores everything (recording off).
-pub struct Silent;
-impl Observer for Silent {}
-
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct RestartResult {
-    pub restart: usize,
-    #[serde(skip)]
-    pub initial: RigidPose,
-    #[serde(skip)]
-    pub pose: RigidPose,
-    /// Loss terms of the returned (best visited) pose.
-    pub terms: LossTerms,
-    pub best_iteration: usize,
-    pub iterations: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -178,7 +137,7 @@ pub fn initial_poses(
     let at = |rotation| RigidPose { rotation, translation: frame.target.coords, pivot: frame.source };
     let rotations = if settings.screen > settings.restarts {
         let candidates = candidate_rotations(settings.screen, settings, seed);
-        let picked = crate::analogy::evenly_strided_indices(objective.itf_points.len(), settings.screen_points);
+        let picked = crate::geometry::order::evenly_strided_indices(objective.itf_points.len(), settings.screen_points);
         let demo: Vec<f64> = picked.iter().map(|&i| objective.itf_demo[i]).collect();
         let points: Vec<_> = picked.iter().map(|&i| objective.itf_points[i]).collect();
         let coarse = RigidObjective {
@@ -265,11 +224,11 @@ pub fn run_rina(
             let best = states.iter().map(|s| s.best.0).fold(f64::INFINITY, f64::min);
             for s in states.iter_mut().filter(|s| !s.done) {
                 if s.best.0 > settings.prune_ratio * best && s.iteration >= settings.prune_after {
-                    s.done = true;
+                    s.stop(StopReason::Pruned);
                 }
             }
         }
-        if settings.merge_translation > 0.0 {
+        if settings.merge_translation > 0.0 || settings.merge_itf_rms > 0.0 {
             merge_converged(&mut states, settings);
         }
     }
@@ -294,12 +253,18 @@ fn merge_converged(states: &mut [RestartState], settings: &RinaSettings) {
     for (i, &k) in order.iter().enumerate() {
         let same = order[..i].iter().any(|&better| {
             let (p, q) = (&states[k].pose, &states[better].pose);
-            !states[better].done
-                && (p.translation - q.translation).norm() < settings.merge_translation
-                && p.rotation_error(q) < max_angle
+            let same_pose =
+                (p.translation - q.translation).norm() < settings.merge_translation && p.rotation_error(q) < max_angle;
+            let (a, b) = (&states[k].itf_distance, &states[better].itf_distance);
+            let same_itf = settings.merge_itf_rms > 0.0
+                && !a.is_empty()
+                && a.len() == b.len()
+                && a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>()
+                    < settings.merge_itf_rms.powi(2) * a.len() as f64;
+            !states[better].done && (same_pose || same_itf)
         });
         if same && states[k].iteration >= settings.prune_after {
-            states[k].done = true;
+            states[k].stop(StopReason::Merged);
         }
     }
 }
@@ -315,6 +280,9 @@ struct RestartState {
     last_improvement: (f64, usize),
     iteration: usize,
     done: bool,
+    stopped: StopReason,
+    /// d(T p, O_t) of every ITF point at the last evaluation.
+    itf_distance: Vec<f64>,
 }
 
 impl RestartState {
@@ -329,7 +297,14 @@ impl RestartState {
             last_improvement: (f64::INFINITY, 0),
             iteration: 0,
             done: false,
+            stopped: StopReason::Stopped,
+            itf_distance: Vec::new(),
         }
+    }
+
+    fn stop(&mut self, reason: StopReason) {
+        self.done = true;
+        self.stopped = reason;
     }
 
     fn step(&mut self, objective: &RigidObjective, settings: &RinaSettings, observer: &dyn Observer) {
@@ -342,15 +317,20 @@ impl RestartState {
         if eval.terms.total < self.last_improvement.0 * (1.0 - settings.min_improvement) {
             self.last_improvement = (eval.terms.total, it);
         }
-        observer.iteration(Snapshot {
+        self.itf_distance.clone_from(&eval.itf_distance);
+        observer.rina_iteration(Snapshot {
             restart: self.restart,
             iteration: it,
             pose: self.pose,
             terms: eval.terms,
             itf_distance: eval.itf_distance,
         });
-        if it - self.last_improvement.1 >= settings.patience || it + 1 >= settings.iterations {
-            self.done = true;
+        if it + 1 >= settings.iterations {
+            self.stop(StopReason::Finished);
+            return;
+        }
+        if it - self.last_improvement.1 >= settings.patience {
+            self.stop(StopReason::Converged);
             return;
         }
         let s = cosine_schedule(it, settings.iterations, settings.lr_final_fraction);
@@ -370,6 +350,7 @@ impl RestartState {
             terms: if self.iteration == 0 { unvisited } else { self.best.2 },
             best_iteration: self.best.3,
             iterations: self.iteration,
+            stopped: self.stopped,
         }
     }
 }

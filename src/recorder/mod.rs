@@ -4,9 +4,13 @@
 //! the `RecordingStream` and turns them into Rerun archetypes. When the channel is full the sender
 //! waits (lossless back-pressure), so a recording never silently drops a step. The recording is
 //! flushed and closed when the [`Recorder`] is finished or dropped, on success, error or unwind,
-//! so the `.rrd` file is always complete and valid. [`read`] reads a recording back.
+//! so the `.rrd` file is always complete and valid. [`scene`] decides what is shown, [`paths`]
+//! names every entity, [`bridge`] follows a running analogy into a recording, [`read`] reads a
+//! recording back.
 
+pub mod bridge;
 pub mod messages;
+pub mod paths;
 pub mod read;
 pub mod scene;
 mod thread;

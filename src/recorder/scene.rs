@@ -7,12 +7,12 @@
 //! (markdown), `log` (text events).
 
 use super::messages::{Clock, Message};
+use super::paths;
 use crate::colormap::ColorScale;
 use crate::geometry::{bounding_box, Point3};
 use crate::interface::Interaction;
 use crate::mesh::Mesh;
-use crate::optimise::dina::DinaSnapshot;
-use crate::optimise::rina::Snapshot;
+use crate::optimise::{DinaSnapshot, Snapshot};
 
 pub const ANCHOR_COLOR: [u8; 4] = [150, 165, 190, 255];
 pub const SOURCE_COLOR: [u8; 4] = [225, 160, 90, 255];
@@ -53,40 +53,43 @@ pub fn itf_scene(
     let legend_at = |k: f32| [hi.x as f32 + size * (0.08 + 0.08 * k), lo.y as f32, lo.z as f32];
 
     let mut messages = vec![Message::Clock(Clock::Static)];
-    messages.extend(interaction_messages("world", anchor, source, &itf.points, &itf_mm, &itf_scale, radius));
+    messages.extend(interaction_messages(paths::WORLD, anchor, source, &itf.points, &itf_mm, &itf_scale, radius));
     messages.extend([
         Message::Points {
-            entity: "world/samples/anchor".into(),
+            entity: paths::SAMPLES_ANCHOR.into(),
             positions: f32s(&interaction.anchor_samples.points),
             colors: vec![[70, 90, 140]],
             radius: radius * 0.5,
         },
         Message::Points {
-            entity: "world/samples/source".into(),
+            entity: paths::SAMPLES_SOURCE.into(),
             positions: f32s(&interaction.source_samples.points),
             colors: vec![[160, 100, 40]],
             radius: radius * 0.5,
         },
         Message::Mesh {
-            entity: "world/ibs".into(),
+            entity: paths::IBS.into(),
             vertices: f32s(&ibs.vertices),
             triangles: ibs.triangles.clone(),
             color: [255, 255, 255, 255],
             vertex_colors: Some(ibs_mm.iter().map(|&d| ibs_scale.color(d)).collect()),
         },
         Message::Legend {
-            entity: "world/legend/itf".into(),
+            entity: paths::LEGEND_ITF.into(),
             scale: itf_scale.clone(),
             origin: legend_at(0.0),
             length: size * 0.5,
         },
         Message::Legend {
-            entity: "world/legend/ibs".into(),
+            entity: paths::LEGEND_IBS.into(),
             scale: ibs_scale.clone(),
             origin: legend_at(1.0),
             length: size * 0.5,
         },
-        Message::Document { entity: "summary".into(), markdown: summary + &legend_text(&[&itf_scale, &ibs_scale]) },
+        Message::Document {
+            entity: paths::SUMMARY.into(),
+            markdown: summary + &legend_text(&[&itf_scale, &ibs_scale]),
+        },
     ]);
     messages
 }
@@ -171,9 +174,9 @@ impl RinaView {
         let mut batch = vec![self.dina_clock(s.iteration)];
         batch.extend(self.deformed(s, itf_world));
         batch.extend([
-            Message::Scalar { entity: "loss/dina/L_ITF".into(), value: s.terms.itf },
-            Message::Scalar { entity: "loss/dina/L_PEN".into(), value: s.terms.pen },
-            Message::Scalar { entity: "loss/dina/total".into(), value: s.terms.total },
+            Message::Scalar { entity: paths::dina_loss("L_ITF"), value: s.terms.itf },
+            Message::Scalar { entity: paths::dina_loss("L_PEN"), value: s.terms.pen },
+            Message::Scalar { entity: paths::dina_loss("total"), value: s.terms.total },
         ]);
         Message::Batch(batch)
     }
@@ -190,19 +193,19 @@ impl RinaView {
         let colors =
             s.itf_distance.iter().zip(&self.itf_demo).map(|(d, d0)| scale.color((d - d0).abs() * 1000.0)).collect();
         let mut out = vec![Message::Transform {
-            entity: "world/anchor".into(),
+            entity: paths::ANCHOR.into(),
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             translation: [0.0; 3],
         }];
         if let Some(triangles) = &self.hand_triangles {
             out.push(Message::MeshVertices {
-                entity: "world/anchor".into(),
+                entity: paths::ANCHOR.into(),
                 vertices: f32s(&s.vertices),
                 triangles: triangles.clone(),
             });
         }
         out.push(Message::Points {
-            entity: "world/itf".into(),
+            entity: paths::ITF.into(),
             positions: f32s(itf_world),
             colors,
             radius: self.radius,
@@ -212,7 +215,7 @@ impl RinaView {
 
     /// An event at DINA's iteration i.
     pub fn dina_event(&self, iteration: usize, level: super::Level, text: String) -> Message {
-        Message::Batch(vec![self.dina_clock(iteration), Message::Event { entity: "log".into(), level, text }])
+        Message::Batch(vec![self.dina_clock(iteration), Message::Event { entity: paths::LOG.into(), level, text }])
     }
 
     /// The IBS at DINA's iteration i (see [`Self::ibs`]).
@@ -236,37 +239,44 @@ impl RinaView {
         let (tlo, thi) = bounding_box(&target.vertices).unwrap_or_default();
         let tsize = (thi - tlo).norm() as f32;
         let mut messages = vec![Message::Clock(Clock::Static)];
-        messages.extend(interaction_messages("demo", anchor, source, &demo.itf.points, &mm, &demo_scale, self.radius));
+        messages.extend(interaction_messages(
+            paths::DEMO,
+            anchor,
+            source,
+            &demo.itf.points,
+            &mm,
+            &demo_scale,
+            self.radius,
+        ));
         messages.extend([
             Message::Legend {
-                entity: "demo/legend".into(),
+                entity: paths::DEMO_LEGEND.into(),
                 scale: demo_scale,
                 origin: [hi.x as f32 + 0.1 * size, lo.y as f32, lo.z as f32],
                 length: 0.5 * size,
             },
-            mesh_message("world/target", target, SOURCE_COLOR),
+            mesh_message(paths::TARGET, target, SOURCE_COLOR),
             Message::Legend {
-                entity: "world/legend".into(),
+                entity: paths::LEGEND.into(),
                 scale: error_scale,
                 origin: [thi.x as f32 + 0.3 * tsize, tlo.y as f32, tlo.z as f32],
                 length: 0.5 * tsize,
             },
             // At step 0, not static: a deforming hand replaces its vertices later.
             self.clock(0, 0),
-            mesh_message("world/anchor", anchor, ANCHOR_COLOR),
+            mesh_message(paths::ANCHOR, anchor, ANCHOR_COLOR),
         ]);
         messages
     }
 
     /// One optimiser iteration: the anchor's pose, the ITF errors, the loss terms.
     pub fn iteration(&self, s: &Snapshot) -> Message {
-        let prefix = format!("loss/restart_{}", s.restart);
         let mut batch = vec![self.clock(s.restart, s.iteration)];
         batch.extend(self.pose(s));
         batch.extend([
-            Message::Scalar { entity: format!("{prefix}/L_ITF"), value: s.terms.itf },
-            Message::Scalar { entity: format!("{prefix}/L_PEN"), value: s.terms.pen },
-            Message::Scalar { entity: format!("{prefix}/total"), value: s.terms.total },
+            Message::Scalar { entity: paths::restart_loss(s.restart, "L_ITF"), value: s.terms.itf },
+            Message::Scalar { entity: paths::restart_loss(s.restart, "L_PEN"), value: s.terms.pen },
+            Message::Scalar { entity: paths::restart_loss(s.restart, "total"), value: s.terms.total },
         ]);
         Message::Batch(batch)
     }
@@ -287,11 +297,11 @@ impl RinaView {
         let rotation = m.fixed_view::<3, 3>(0, 0).into_owned();
         [
             Message::Transform {
-                entity: "world/anchor".into(),
+                entity: paths::ANCHOR.into(),
                 rotation: rows(&rotation),
                 translation: [m[(0, 3)] as f32, m[(1, 3)] as f32, m[(2, 3)] as f32],
             },
-            Message::Points { entity: "world/itf".into(), positions: f32s(&positions), colors, radius: self.radius },
+            Message::Points { entity: paths::ITF.into(), positions: f32s(&positions), colors, radius: self.radius },
         ]
     }
 
@@ -311,7 +321,7 @@ impl RinaView {
     }
 
     pub fn event(&self, restart: usize, iteration: usize, level: super::Level, text: String) -> Message {
-        Message::Batch(vec![self.clock(restart, iteration), Message::Event { entity: "log".into(), level, text }])
+        Message::Batch(vec![self.clock(restart, iteration), Message::Event { entity: paths::LOG.into(), level, text }])
     }
 }
 
@@ -341,7 +351,7 @@ fn ibs_mesh(ibs: &crate::interface::Ibs, anchor_samples: &[Point3<f64>], clip: f
     }
     let scale = ColorScale::new("IBS distance", "mm", 0.0, clip * 1000.0);
     Message::Mesh {
-        entity: "world/ibs".into(),
+        entity: paths::IBS.into(),
         vertices: kept.iter().map(|&v| ibs.vertices[v]).map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
         triangles,
         color: [255, 255, 255, 110],

@@ -1,6 +1,7 @@
 //! The recorder thread and its handle.
 
 use super::messages::{Clock, Layout, Level, Message};
+use super::paths;
 use crossbeam::channel::{bounded, Receiver, Sender};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -170,24 +171,28 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
     match layout {
         Layout::Interface => Blueprint::new(
             Horizontal::new([
-                Spatial3DView::new("interface (IBS, ITF)").with_origin("/world").into(),
-                TextDocumentView::new("summary").with_origin("/summary").into(),
+                Spatial3DView::new("interface (IBS, ITF)").with_origin(paths::absolute(paths::WORLD)).into(),
+                TextDocumentView::new("summary").with_origin(paths::absolute(paths::SUMMARY)).into(),
             ])
             .with_column_shares([3.0, 1.0]),
         ),
         Layout::Analogy => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
-                    Spatial3DView::new("demo (ITF coloured by distance)").with_origin("/demo").into(),
-                    TimeSeriesView::new("losses").with_origin("/loss").into(),
+                    Spatial3DView::new("demo (ITF coloured by distance)")
+                        .with_origin(paths::absolute(paths::DEMO))
+                        .into(),
+                    TimeSeriesView::new("losses").with_origin(paths::absolute(paths::LOSS)).into(),
                 ])
                 .into(),
                 Vertical::new([
-                    Spatial3DView::new("analogy (ITF coloured by error)").with_origin("/world").into(),
+                    Spatial3DView::new("analogy (ITF coloured by error)")
+                        .with_origin(paths::absolute(paths::WORLD))
+                        .into(),
                     Tabs::new([
-                        TextLogView::new("events").with_origin("/log").into(),
-                        TextDocumentView::new("provenance").with_origin("/provenance").into(),
-                        TextDocumentView::new("result").with_origin("/result").into(),
+                        TextLogView::new("events").with_origin(paths::absolute(paths::LOG)).into(),
+                        TextDocumentView::new("provenance").with_origin(paths::absolute(paths::PROVENANCE)).into(),
+                        TextDocumentView::new("result").with_origin(paths::absolute(paths::RESULT)).into(),
                     ])
                     .into(),
                 ])

@@ -8,8 +8,8 @@
 //! watertight; where a cell face is crossed on all four edges (features thinner than the grid)
 //! an edge can be shared by four triangles, which callers check for.
 
-use super::{Point3, Vector3};
-use crate::mesh::Mesh;
+use super::Mesh;
+use crate::geometry::{Point3, Vector3};
 
 /// The mesh of {f = 0} over the box [lo, hi] at grid spacing `h`, with `project` Newton steps
 /// pulling each vertex onto the level set (gradient by central differences).

@@ -1,0 +1,80 @@
+//! Benchmark: a whole `dina run` as a user runs it, recording off (issue: one analogy pipeline).
+//! Targets on this 2-core machine: the built-in demo's whole run (RINA, DINA, scores) at most
+//! 0.6 s; a rigid run at most 0.5 s as a whole process.
+//!
+//! `cargo bench --bench pipeline`. Each case runs the `dina` binary as a process, seeds 0-6,
+//! wall-clock time of the whole process. With `DINA_BASELINE_BIN=/path/to/older/dina`, the
+//! older binary runs the same cases interleaved with this one (same seeds, alternating), so both
+//! are measured side by side in one run on this machine of varying speed.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{median, BENCH_TARGET_TRANSFORM};
+use std::process::Command;
+use std::time::Instant;
+
+/// One process run; its wall time (ms) and the total the run printed (ms), if any.
+fn once(bin: &str, args: &[String], seed: u64) -> (f64, Option<f64>) {
+    let t0 = Instant::now();
+    let out = Command::new(bin).args(args).args(["--seed", &seed.to_string()]).output().expect("run dina");
+    let wall = t0.elapsed().as_secs_f64() * 1000.0;
+    assert!(out.status.success(), "{bin} {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let total = text
+        .lines()
+        .find(|l| l.contains("timings"))
+        .and_then(|l| l.split("total ").nth(1))
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok());
+    (wall, total)
+}
+
+fn main() {
+    println!("threads: {}", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let root = common::root();
+    let new = env!("CARGO_BIN_EXE_dina").to_string();
+    let baseline = std::env::var("DINA_BASELINE_BIN").ok().filter(|b| std::path::Path::new(b).is_file());
+    if baseline.is_none() {
+        println!("DINA_BASELINE_BIN not set (or not a file): this binary only");
+    }
+    let s = |x: &str| x.to_string();
+    let mut cases: Vec<(&str, Vec<String>, f64)> =
+        vec![("built-in demo, whole run (RINA + DINA + scores)", vec![s("run")], 600.0)];
+    let ycb = root.join("../shared/data/objects/ycb");
+    if ycb.is_dir() {
+        for (name, demo, target) in [
+            ("rigid: YCB mug on rack -> YCB mug", "tests/demos/ycb_mug_on_rack.toml", "025_mug"),
+            ("rigid: YCB marker in mug -> YCB banana", "tests/demos/ycb_marker_in_mug.toml", "011_banana"),
+        ] {
+            let target = ycb.join(format!("{target}.obj")).display().to_string();
+            let args =
+                vec![s("run"), s(demo), s("--target"), target, s("--target-transform"), s(BENCH_TARGET_TRANSFORM)];
+            cases.push((name, args, 500.0));
+        }
+    } else {
+        println!("../shared/data absent: rigid benchmarks skipped");
+    }
+    for (name, args, goal) in &cases {
+        let (mut new_ms, mut old_ms, mut new_total) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in 0..7 {
+            let (wall, total) = once(&new, args, seed);
+            new_ms.push(wall);
+            new_total.extend(total);
+            if let Some(b) = &baseline {
+                old_ms.push(once(b, args, seed).0);
+            }
+        }
+        let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+        print!(
+            "{name}: process median {:.0} ms (max {:.0}), run's own total {:.0} ms [target <= {goal:.0} ms]",
+            median(new_ms.clone()),
+            max(&new_ms),
+            median(new_total)
+        );
+        if !old_ms.is_empty() {
+            print!("; baseline median {:.0} ms (max {:.0})", median(old_ms.clone()), max(&old_ms));
+        }
+        println!(", 7 seeds");
+    }
+}

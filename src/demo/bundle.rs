@@ -1,0 +1,176 @@
+//! A run's inputs packed with their files: the demo (settings included), the target, and the
+//! bytes of every input file, so that the bundle alone runs the same analogy again on another
+//! machine (`dina replay` reads it back out of a recording). JSON, with the files in base64.
+
+use super::{Anchor, Demo, HandSource, MeshSource, Object};
+use base64::Engine as _;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The format's name and version, checked on reading.
+pub const FORMAT: &str = "dina-replay/2";
+
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BundleError(pub String);
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Bundle {
+    pub format: String,
+    pub dina_version: String,
+    pub git_commit: String,
+    /// The demo, its file paths replaced by keys of `files`.
+    pub demo: Demo,
+    pub target: Object,
+    pub target_name: String,
+    /// Input files by key, base64.
+    pub files: BTreeMap<String, String>,
+}
+
+fn err(message: String) -> BundleError {
+    BundleError(message)
+}
+
+/// Stores `path`'s bytes under `key`; returns the key as the new path.
+fn store(files: &mut BTreeMap<String, String>, key: String, path: &Path) -> Result<PathBuf, BundleError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| err(format!("{}: cannot read it to store in the recording ({e})", path.display())))?;
+    files.insert(key.clone(), base64::engine::general_purpose::STANDARD.encode(bytes));
+    Ok(PathBuf::from(key))
+}
+
+fn extension(path: &Path) -> String {
+    path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default()
+}
+
+fn pack_object(files: &mut BTreeMap<String, String>, role: &str, o: &Object) -> Result<Object, BundleError> {
+    Ok(match &o.mesh {
+        MeshSource::Builtin(_) => o.clone(),
+        MeshSource::File(path) => Object {
+            mesh: MeshSource::File(store(files, format!("{role}.{}", extension(path)), path)?),
+            transform: o.transform,
+        },
+    })
+}
+
+impl Bundle {
+    pub fn pack(demo: &Demo, target: &Object, target_name: &str) -> Result<Self, BundleError> {
+        let mut files = BTreeMap::new();
+        let mut packed = demo.clone();
+        packed.anchor = match &demo.anchor {
+            Anchor::Rigid(o) => Anchor::Rigid(pack_object(&mut files, "anchor", o)?),
+            Anchor::Hand(h) => {
+                let mut h = h.clone();
+                h.hand = match &h.hand {
+                    HandSource::Builtin => HandSource::Builtin,
+                    HandSource::Mano { path, betas, components } => HandSource::Mano {
+                        path: store(&mut files, "hand.pkl".into(), path)?,
+                        betas: betas.clone(),
+                        components: *components,
+                    },
+                    HandSource::Skinned(path) => {
+                        // The JSON names its mesh relative to itself: store both.
+                        let text = std::fs::read_to_string(path)
+                            .map_err(|e| err(format!("{}: cannot read ({e})", path.display())))?;
+                        let json: serde_json::Value = serde_json::from_str(&text)
+                            .map_err(|e| err(format!("{}: not JSON ({e})", path.display())))?;
+                        let mesh = json["mesh"].as_str().ok_or_else(|| err(format!("{}: no mesh", path.display())))?;
+                        let mesh_path = path.parent().unwrap_or(Path::new(".")).join(mesh);
+                        store(&mut files, format!("hand_mesh.{}", extension(&mesh_path)), &mesh_path)?;
+                        HandSource::Skinned(store(&mut files, "hand.json".into(), path)?)
+                    }
+                };
+                Anchor::Hand(h)
+            }
+        };
+        packed.source = pack_object(&mut files, "source", &demo.source)?;
+        Ok(Self {
+            format: FORMAT.into(),
+            dina_version: env!("CARGO_PKG_VERSION").into(),
+            git_commit: env!("DINA_GIT_COMMIT").into(),
+            demo: packed,
+            target: pack_object(&mut files, "target", target)?,
+            target_name: target_name.into(),
+            files,
+        })
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Reads a bundle; `origin` names it in errors.
+    pub fn from_json(text: &str, origin: &Path) -> Result<Self, BundleError> {
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))?;
+        let format = value["format"].as_str().unwrap_or("none");
+        if format != FORMAT {
+            return Err(err(format!(
+                "{}: replay plan format '{format}', this dina reads '{FORMAT}' (record it again with this dina)",
+                origin.display()
+            )));
+        }
+        serde_json::from_value(value)
+            .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))
+    }
+
+    /// Writes the files into `dir` and returns the demo and target pointing at them; the demo's
+    /// path becomes `origin` (the recording).
+    pub fn unpack(&self, dir: &Path, origin: &Path) -> Result<(Demo, Object), BundleError> {
+        let io = |e: std::io::Error| err(format!("{}: {e}", dir.display()));
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let mut paths = BTreeMap::new();
+        for (name, data) in &self.files {
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(data)
+                .map_err(|e| err(format!("{}: input file {name} is damaged ({e})", origin.display())))?;
+            let file = Path::new(name).file_name().ok_or_else(|| err(format!("bad input name {name}")))?;
+            let path = dir.join(file);
+            std::fs::write(&path, bytes).map_err(io)?;
+            paths.insert(PathBuf::from(name), path);
+        }
+        let find = |key: &PathBuf| {
+            paths
+                .get(key)
+                .cloned()
+                .ok_or_else(|| err(format!("{}: the recording lacks input {}", origin.display(), key.display())))
+        };
+        let object = |o: &Object| -> Result<Object, BundleError> {
+            Ok(match &o.mesh {
+                MeshSource::Builtin(_) => o.clone(),
+                MeshSource::File(key) => Object { mesh: MeshSource::File(find(key)?), transform: o.transform },
+            })
+        };
+        let mut demo = self.demo.clone();
+        demo.path = origin.to_path_buf();
+        demo.anchor = match &self.demo.anchor {
+            Anchor::Rigid(o) => Anchor::Rigid(object(o)?),
+            Anchor::Hand(h) => {
+                let mut h = h.clone();
+                h.hand = match &h.hand {
+                    HandSource::Builtin => HandSource::Builtin,
+                    HandSource::Mano { path, betas, components } => {
+                        HandSource::Mano { path: find(path)?, betas: betas.clone(), components: *components }
+                    }
+                    HandSource::Skinned(key) => {
+                        let path = find(key)?;
+                        let mesh =
+                            self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
+                                err(format!("{}: the recording lacks the hand's mesh", origin.display()))
+                            })?;
+                        let text = std::fs::read_to_string(&path).map_err(io)?;
+                        let mut json: serde_json::Value =
+                            serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", path.display())))?;
+                        json["mesh"] = mesh.clone().into();
+                        std::fs::write(&path, json.to_string()).map_err(io)?;
+                        HandSource::Skinned(path)
+                    }
+                };
+                Anchor::Hand(h)
+            }
+        };
+        demo.source = object(&self.demo.source)?;
+        Ok((demo, object(&self.target)?))
+    }
+}

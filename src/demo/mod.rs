@@ -1,0 +1,245 @@
+//! Demos: one demo interaction, anchor and source with their world transforms, and the method's
+//! settings. The types are here; [`parse`] reads and checks demo files (TOML; every error names
+//! the file and the field), [`load`] turns a demo's objects into meshes and hand models,
+//! [`write`] writes demo files, [`bundle`] packs a run's inputs with their files.
+//!
+//! ```toml
+//! [anchor]
+//! mesh = "builtin:rack"        # a built-in object, or a mesh path relative to this file
+//! transform = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]   # row-major, optional
+//!
+//! # or, for a hand (the deformable anchor of DINA):
+//! # hand = "builtin"           # or a skinned-hand/1 .json path relative to this file
+//! # side = "left"              # optional: mirror the model into a left (or right) hand
+//! # transform = ...            # the hand model's world placement (rigid)
+//! # [anchor.pose]              # joint angles in degrees by dof name (missing: 0, the rest pose)
+//! # index1_flex = 40.0
+//!
+//! [source]
+//! mesh = "../meshes/mug.obj"
+//!
+//! [interface]                  # optional: how the ITF is extracted
+//! samples = 5000
+//!
+//! [objective]                  # optional: weights and points of L_ITF and L_PEN
+//! lambda = 2.0
+//!
+//! [rina]                       # optional: the rigid optimiser
+//! restarts = 10
+//!
+//! [dina]                       # optional: the deformable step (hand anchors only)
+//! iterations = 200
+//! ```
+
+pub mod bundle;
+pub mod load;
+pub mod parse;
+pub mod write;
+
+pub use load::{AnchorError, DemoHand, LoadedAnchor};
+pub use write::hand_demo_toml;
+
+use crate::geometry::Matrix4;
+use crate::objective::ObjectiveConfig;
+use crate::optimise::dina::DinaSettings;
+use crate::optimise::rina::RinaSettings;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error("{}: cannot read the demo file ({source}); check the path", .path.display())]
+    Unreadable { path: PathBuf, source: std::io::Error },
+    #[error("{}: {message}", .path.display())]
+    Invalid { path: PathBuf, message: String },
+}
+
+/// Where a mesh comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MeshSource {
+    Builtin(String),
+    File(PathBuf),
+}
+
+impl MeshSource {
+    /// `builtin:NAME`, or a path taken relative to `base`.
+    pub fn parse(text: &str, base: &Path) -> Result<Self, String> {
+        match text.strip_prefix("builtin:") {
+            Some(b) if crate::builtin::NAMES.contains(&b) => Ok(MeshSource::Builtin(b.into())),
+            Some(b) => Err(format!(
+                "no built-in object 'builtin:{b}'; the built-ins are {}",
+                crate::builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
+            )),
+            None => Ok(MeshSource::File(base.join(text))),
+        }
+    }
+
+    /// How it is written in demo files and outputs.
+    pub fn name(&self) -> String {
+        match self {
+            MeshSource::Builtin(n) => format!("builtin:{n}"),
+            MeshSource::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Object {
+    pub mesh: MeshSource,
+    #[serde(with = "crate::geometry::transform::rows")]
+    pub transform: Matrix4<f64>,
+}
+
+/// Where a hand model comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HandSource {
+    Builtin,
+    /// A `skinned-hand/1` JSON file.
+    Skinned(PathBuf),
+    /// A MANO model file (`MANO_RIGHT.pkl`), with its shape and PCA pose space's size.
+    Mano {
+        path: PathBuf,
+        betas: Vec<f64>,
+        components: usize,
+    },
+}
+
+/// A hand anchor: the model, its world placement (rigid) and the demo's joint angles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HandAnchor {
+    pub hand: HandSource,
+    /// The side wanted; a model of the other side is mirrored (left hands from right ones).
+    pub side: Option<crate::hand::Side>,
+    #[serde(with = "crate::geometry::transform::rows")]
+    pub transform: Matrix4<f64>,
+    /// (dof name, degrees), as written.
+    pub pose_degrees: Vec<(String, f64)>,
+}
+
+/// The demo's anchor: a rigid object, or a hand.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Anchor {
+    Rigid(Object),
+    Hand(HandAnchor),
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InterfaceConfig {
+    /// Surface samples per object for the IBS (paper authors' code: 5000).
+    pub samples: usize,
+    pub seed: u64,
+}
+
+impl Default for InterfaceConfig {
+    fn default() -> Self {
+        Self { samples: crate::sampling::DEFAULT_SAMPLES, seed: 0 }
+    }
+}
+
+/// A demo: the interaction to reproduce and the method's settings. A serde type, so a run's
+/// replay plan ([`bundle`]) stores it as it is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Demo {
+    /// The file it was read from (names it in errors; relative mesh paths were resolved
+    /// against it).
+    pub path: PathBuf,
+    pub anchor: Anchor,
+    pub source: Object,
+    pub interface: InterfaceConfig,
+    pub objective: ObjectiveConfig,
+    pub rina: RinaSettings,
+    pub dina: DinaSettings,
+}
+
+/// The built-in default demo: the built-in hand grasping the built-in can (made by `dina grasp`).
+pub const BUILTIN_DEMO: &str = include_str!("../../tests/demos/builtin_hand_on_can.toml");
+
+/// The built-in rigid demo: the built-in mug hanging by its handle on the built-in rack.
+pub const BUILTIN_RIGID_DEMO: &str = include_str!("../../tests/demos/builtin_mug_on_rack.toml");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Demo, String> {
+        Demo::parse(text, Path::new("/demos/x.toml")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn builtin_demo_parses() {
+        let d = Demo::parse(BUILTIN_RIGID_DEMO, Path::new("builtin.toml")).unwrap();
+        assert!(matches!(&d.anchor, Anchor::Rigid(o) if o.mesh == MeshSource::Builtin("rack".into())));
+        let d = Demo::parse(BUILTIN_DEMO, Path::new("builtin.toml")).unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!("the default demo is a hand") };
+        assert_eq!(h.hand, HandSource::Builtin);
+        let (model, _) = h.model().unwrap();
+        assert!(h.articulation(&model).unwrap().iter().any(|a| *a > 0.3), "the fingers are closed");
+        assert_eq!(d.rina.restarts, 10);
+    }
+
+    #[test]
+    fn relative_paths_and_defaults() {
+        let d = parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"builtin:mug\"\n").unwrap();
+        assert_eq!(d.anchor.name(), "/demos/a.obj");
+        assert_eq!(d.anchor.transform(), &Matrix4::identity());
+        assert_eq!(d.objective.weights.lambda, 2.0);
+    }
+
+    #[test]
+    fn errors_name_the_file_and_field() {
+        let e = parse("[anchor]\nmesh = \"a.obj\"\ncolour = 3\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("/demos/x.toml") && e.contains("colour"), "{e}");
+        let e =
+            parse("[anchor]\nmesh = \"a.obj\"\ntransform = [[1,0,0],[0,1,0],[0,0,1]]\n[source]\nmesh = \"b.obj\"\n")
+                .unwrap_err();
+        assert!(e.contains("anchor.transform") && e.contains("4 rows of 4"), "{e}");
+        let e = parse("[anchor]\nmesh = \"builtin:teapot\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("anchor.mesh") && e.contains("builtin:mug"), "{e}");
+        let e = parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nrestarts = 0\n").unwrap_err();
+        assert!(e.contains("rina.restarts"), "{e}");
+        let e =
+            parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nlr_rotaton = 0.1\n").unwrap_err();
+        assert!(e.contains("lr_rotaton"), "{e}");
+        let e = parse("[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("anchor"), "{e}");
+        let e = parse("[anchor]\nhand = \"MANO_RIGHT.pkl\"\npca_components = 50\n[source]\nmesh = \"b.obj\"\n")
+            .unwrap_err();
+        assert!(e.contains("anchor.pca_components"), "{e}");
+        let e = parse("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        assert!(e.contains("not both"), "{e}");
+        let e = parse(
+            "[anchor]\nhand = \"builtin\"\ntransform = [[2,0,0,0],[0,2,0,0],[0,0,2,0],[0,0,0,1]]\n[source]\nmesh = \"b.obj\"\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("anchor.transform") && e.contains("rigid"), "{e}");
+        let d =
+            parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex1_flx = 3\n[source]\nmesh = \"b.obj\"\n").unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!() };
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        assert!(e.contains("anchor.pose.index1_flx") && e.contains("index1_flex"), "{e}");
+        let d = parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex2_flex = 170\n[source]\nmesh = \"b.obj\"\n")
+            .unwrap();
+        let Anchor::Hand(h) = &d.anchor else { panic!() };
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        assert!(e.contains("outside its limits"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod builtin_pose {
+    #[test]
+    fn builtin_demo_pose_is_the_mug_on_the_peg() {
+        let d = super::Demo::parse(super::BUILTIN_RIGID_DEMO, std::path::Path::new("builtin.toml")).unwrap();
+        let expected = crate::builtin::mug_on_peg_pose(&crate::builtin::MUG);
+        let rows: Vec<String> = (0..4)
+            .map(|r| {
+                format!("[{}]", (0..4).map(|c| format!("{:.12}", expected[(r, c)])).collect::<Vec<_>>().join(", "))
+            })
+            .collect();
+        assert!((d.source.transform - expected).abs().max() < 1e-9, "expected transform = [{}]", rows.join(", "));
+    }
+}

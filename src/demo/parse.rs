@@ -1,0 +1,212 @@
+//! Reading and checking demo files (TOML). Unknown keys, wrong shapes and bad values are errors
+//! that name the file and the field.
+
+use super::{Anchor, Demo, DemoError, HandAnchor, HandSource, MeshSource, Object};
+use crate::geometry::pose::rigid_parts;
+use crate::geometry::transform::validate_affine;
+use crate::geometry::Matrix4;
+use crate::objective::ObjectiveConfig;
+use crate::optimise::dina::DinaSettings;
+use crate::optimise::rina::RinaSettings;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObject {
+    mesh: String,
+    transform: Option<Vec<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAnchor {
+    mesh: Option<String>,
+    hand: Option<String>,
+    side: Option<String>,
+    betas: Option<Vec<f64>>,
+    pca_components: Option<usize>,
+    transform: Option<Vec<Vec<f64>>>,
+    pose: Option<std::collections::BTreeMap<String, f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDemo {
+    anchor: RawAnchor,
+    source: RawObject,
+    #[serde(default)]
+    interface: super::InterfaceConfig,
+    #[serde(default)]
+    objective: ObjectiveConfig,
+    #[serde(default)]
+    rina: RinaSettings,
+    #[serde(default)]
+    dina: DinaSettings,
+}
+
+impl Demo {
+    pub fn load(path: &Path) -> Result<Self, DemoError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| DemoError::Unreadable { path: path.into(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses demo text; `path` names it in errors and anchors relative mesh paths.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, DemoError> {
+        let invalid = |message: String| DemoError::Invalid { path: path.into(), message };
+        let raw: RawDemo = toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let object = |name: &str, o: RawObject| -> Result<Object, DemoError> {
+            let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| invalid(format!("{name}.mesh: {e}")))?;
+            let transform = match o.transform {
+                None => Matrix4::identity(),
+                Some(rows) => matrix(&rows).map_err(|e| invalid(format!("{name}.transform: {e}")))?,
+            };
+            Ok(Object { mesh, transform })
+        };
+        let anchor = match (raw.anchor.mesh, raw.anchor.hand) {
+            (Some(mesh), None) => {
+                if raw.anchor.pose.is_some()
+                    || raw.anchor.side.is_some()
+                    || raw.anchor.betas.is_some()
+                    || raw.anchor.pca_components.is_some()
+                {
+                    return Err(invalid(
+                        "anchor.pose, side, betas, pca_components: only a hand anchor has them; remove them or use hand = ..."
+                            .into(),
+                    ));
+                }
+                Anchor::Rigid(object("anchor", RawObject { mesh, transform: raw.anchor.transform })?)
+            }
+            (None, Some(hand)) => {
+                let source = if hand == "builtin" {
+                    HandSource::Builtin
+                } else if hand.ends_with(".json") {
+                    HandSource::Skinned(base.join(&hand))
+                } else if hand.ends_with(".pkl") {
+                    let components = raw.anchor.pca_components.unwrap_or(crate::hand::mano::DEFAULT_COMPONENTS);
+                    if !(1..=45).contains(&components) {
+                        return Err(invalid(format!("anchor.pca_components: {components}; MANO has 1 to 45")));
+                    }
+                    let betas = raw.anchor.betas.clone().unwrap_or_default();
+                    if betas.len() > 10 || betas.iter().any(|b| !b.is_finite()) {
+                        return Err(invalid("anchor.betas: at most 10 finite numbers (MANO's shape)".into()));
+                    }
+                    HandSource::Mano { path: base.join(&hand), betas, components }
+                } else {
+                    return Err(invalid(format!(
+                        "anchor.hand: '{hand}' is neither \"builtin\" nor a skinned-hand/1 .json file"
+                    )));
+                };
+                if !matches!(source, HandSource::Mano { .. })
+                    && (raw.anchor.betas.is_some() || raw.anchor.pca_components.is_some())
+                {
+                    return Err(invalid("anchor.betas, anchor.pca_components: only for MANO (.pkl) hands".into()));
+                }
+                let transform = match raw.anchor.transform {
+                    None => Matrix4::identity(),
+                    Some(rows) => matrix(&rows).map_err(|e| invalid(format!("anchor.transform: {e}")))?,
+                };
+                if rigid_parts(&transform, 1e-6).is_none() {
+                    return Err(invalid(
+                        "anchor.transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use a left hand file for a left hand)".into(),
+                    ));
+                }
+                let pose_degrees: Vec<(String, f64)> = raw.anchor.pose.unwrap_or_default().into_iter().collect();
+                if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
+                    return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
+                }
+                let side = match raw.anchor.side.as_deref() {
+                    None => None,
+                    Some("right") => Some(crate::hand::Side::Right),
+                    Some("left") => Some(crate::hand::Side::Left),
+                    Some(other) => return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\""))),
+                };
+                Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees })
+            }
+            (Some(_), Some(_)) => return Err(invalid("anchor: give either mesh or hand, not both".into())),
+            (None, None) => {
+                return Err(invalid("anchor: missing mesh (a rigid anchor) or hand (a hand anchor)".into()))
+            }
+        };
+        let demo = Demo {
+            path: path.into(),
+            anchor,
+            source: object("source", raw.source)?,
+            interface: raw.interface,
+            objective: raw.objective,
+            rina: raw.rina,
+            dina: raw.dina,
+        };
+        demo.check().map_err(invalid)?;
+        Ok(demo)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a positive number, found {v}"))
+            }
+        };
+        let non_negative = |name: &str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a number >= 0, found {v}"))
+            }
+        };
+        if self.interface.samples == 0 {
+            return Err("interface.samples must be at least 1".into());
+        }
+        let r = &self.rina;
+        if r.restarts == 0 || r.iterations == 0 {
+            return Err("rina.restarts and rina.iterations must be at least 1".into());
+        }
+        if self.objective.max_itf_points == 0 || r.screen_points == 0 || r.round == 0 {
+            return Err("objective.max_itf_points, rina.screen_points and rina.round must be at least 1".into());
+        }
+        non_negative("rina.prune_ratio", r.prune_ratio)?;
+        positive("rina.lr_rotation", r.lr_rotation)?;
+        positive("rina.lr_translation", r.lr_translation)?;
+        positive("rina.lr_final_fraction", r.lr_final_fraction)?;
+        non_negative("rina.translation_std", r.translation_std)?;
+        non_negative("rina.min_improvement", r.min_improvement)?;
+        non_negative("rina.merge_translation", r.merge_translation)?;
+        non_negative("rina.merge_rotation_deg", r.merge_rotation_deg)?;
+        non_negative("rina.merge_itf_rms", r.merge_itf_rms)?;
+        let d = &self.dina;
+        if d.iterations == 0 {
+            return Err("dina.iterations must be at least 1".into());
+        }
+        positive("dina.lr_rotation", d.lr_rotation)?;
+        positive("dina.lr_translation", d.lr_translation)?;
+        positive("dina.lr_articulation", d.lr_articulation)?;
+        positive("dina.lr_final_fraction", d.lr_final_fraction)?;
+        non_negative("dina.min_improvement", d.min_improvement)?;
+        non_negative("dina.regulariser", d.regulariser)?;
+        let w = &self.objective.weights;
+        non_negative("objective.itf", w.itf)?;
+        non_negative("objective.pen", w.pen)?;
+        non_negative("objective.lambda", w.lambda)?;
+        Ok(())
+    }
+}
+
+/// A 4x4 matrix from 4 rows of 4 numbers (row-major), checked to be an invertible affine map.
+fn matrix(rows: &[Vec<f64>]) -> Result<Matrix4<f64>, String> {
+    if rows.len() != 4 || rows.iter().any(|r| r.len() != 4) {
+        let shape: Vec<String> = rows.iter().map(|r| r.len().to_string()).collect();
+        return Err(format!(
+            "must be 4 rows of 4 numbers (row-major), found {} rows of [{}] numbers",
+            rows.len(),
+            shape.join(", ")
+        ));
+    }
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let m = Matrix4::from_row_slice(&flat);
+    validate_affine(&m)?;
+    Ok(m)
+}

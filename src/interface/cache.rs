@@ -1,0 +1,233 @@
+//! The demo's interface computed once: interactions kept by the content hash of their inputs
+//! (both meshes' vertices and triangles, and the settings), so a demo used against a thousand
+//! targets pays for its IBS once: in memory within a process, and optionally in a folder on disk
+//! across processes ([`InterfaceCache::with_folder`]). The result is the same as computing it
+//! again (the computation is a pure function of those inputs, and a stored file is only used
+//! when it is whole and carries the same hash).
+
+use super::{stored, IbsError, Interaction, InterfaceSettings};
+use crate::mesh::Mesh;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+
+type Slot = Arc<OnceLock<Result<Arc<Interaction>, IbsError>>>;
+
+/// Files kept in a cache folder; the oldest go first.
+const FOLDER_CAPACITY: usize = 64;
+
+/// Interactions by content hash; at most `capacity` kept in memory (the oldest goes first).
+pub struct InterfaceCache {
+    capacity: usize,
+    entries: Mutex<Vec<([u8; 32], Slot)>>,
+    folder: Option<PathBuf>,
+    /// How many interactions were computed, and how many read from the folder.
+    computed: AtomicUsize,
+    read: AtomicUsize,
+    /// Why the folder could not be written (the run goes on without it).
+    folder_error: Mutex<Option<String>>,
+}
+
+impl Default for InterfaceCache {
+    fn default() -> Self {
+        Self::new(16)
+    }
+}
+
+/// SHA-256 of the inputs of [`Interaction::compute`].
+pub fn content_hash(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> [u8; 32] {
+    let mut h = Sha256::new();
+    for mesh in [anchor, source] {
+        h.update((mesh.vertices.len() as u64).to_le_bytes());
+        for v in &mesh.vertices {
+            for c in v.iter() {
+                h.update(c.to_bits().to_le_bytes());
+            }
+        }
+        h.update((mesh.triangles.len() as u64).to_le_bytes());
+        for t in &mesh.triangles {
+            for i in t {
+                h.update(i.to_le_bytes());
+            }
+        }
+    }
+    for x in [settings.anchor_samples as u64, settings.source_samples as u64, settings.seed] {
+        h.update(x.to_le_bytes());
+    }
+    h.finalize().into()
+}
+
+impl InterfaceCache {
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            entries: Mutex::new(Vec::new()),
+            folder: None,
+            computed: AtomicUsize::new(0),
+            read: AtomicUsize::new(0),
+            folder_error: Mutex::new(None),
+        }
+    }
+
+    /// Also keeps interactions as files in `folder` (created when needed), for later processes.
+    pub fn with_folder(mut self, folder: PathBuf) -> Self {
+        self.folder = Some(folder);
+        self
+    }
+
+    /// (computed, read from the folder) so far.
+    pub fn counts(&self) -> (usize, usize) {
+        (self.computed.load(Ordering::Relaxed), self.read.load(Ordering::Relaxed))
+    }
+
+    /// Why the folder could not be written, if it could not.
+    pub fn folder_error(&self) -> Option<String> {
+        self.folder_error.lock().ok().and_then(|e| e.clone())
+    }
+
+    fn file(folder: &Path, key: &[u8; 32]) -> PathBuf {
+        folder.join(format!("{}.itf", key.iter().map(|b| format!("{b:02x}")).collect::<String>()))
+    }
+
+    fn load_or_compute(
+        &self,
+        key: &[u8; 32],
+        anchor: &Mesh,
+        source: &Mesh,
+        settings: &InterfaceSettings,
+    ) -> Result<Arc<Interaction>, IbsError> {
+        if let Some(folder) = &self.folder {
+            let stored = std::fs::read(Self::file(folder, key)).ok().and_then(|b| stored::decode(key, &b));
+            if let Some(it) = stored {
+                self.read.fetch_add(1, Ordering::Relaxed);
+                return Ok(Arc::new(it));
+            }
+        }
+        let it = Interaction::compute(anchor, source, settings)?;
+        self.computed.fetch_add(1, Ordering::Relaxed);
+        if let Some(folder) = &self.folder {
+            if let Err(e) = store(folder, key, &it) {
+                let message = format!("{}: cannot keep the demo's interface there ({e})", folder.display());
+                if let Ok(mut slot) = self.folder_error.lock() {
+                    *slot = Some(message);
+                }
+            }
+        }
+        Ok(Arc::new(it))
+    }
+
+    /// The interaction of `anchor` and `source`: from the cache, or computed (once, even when
+    /// several threads ask for it at the same time) and kept.
+    pub fn get(
+        &self,
+        anchor: &Mesh,
+        source: &Mesh,
+        settings: &InterfaceSettings,
+    ) -> Result<Arc<Interaction>, IbsError> {
+        let key = content_hash(anchor, source, settings);
+        let slot = {
+            let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+            match entries.iter().find(|(k, _)| *k == key) {
+                Some((_, slot)) => slot.clone(),
+                None => {
+                    if entries.len() >= self.capacity {
+                        entries.remove(0);
+                    }
+                    let slot = Slot::default();
+                    entries.push((key, slot.clone()));
+                    slot
+                }
+            }
+        };
+        slot.get_or_init(|| self.load_or_compute(&key, anchor, source, settings)).clone()
+    }
+
+    /// How many interactions are kept.
+    pub fn len(&self) -> usize {
+        self.entries.lock().map(|e| e.len()).unwrap_or(0)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Writes the file whole or not at all (a temporary file renamed), then keeps the folder to its
+/// newest [`FOLDER_CAPACITY`] files.
+fn store(folder: &Path, key: &[u8; 32], it: &Interaction) -> std::io::Result<()> {
+    std::fs::create_dir_all(folder)?;
+    let path = InterfaceCache::file(folder, key);
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&tmp, stored::encode(key, it))?;
+    std::fs::rename(&tmp, &path)?;
+    let mut files: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(folder)?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "itf"))
+        .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+        .collect();
+    if files.len() > FOLDER_CAPACITY {
+        files.sort();
+        for (_, old) in &files[..files.len() - FOLDER_CAPACITY] {
+            let _ = std::fs::remove_file(old);
+        }
+    }
+    Ok(())
+}
+
+/// The folder `dina` keeps interfaces in by default: `$DINA_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/dina/interfaces`, else `$HOME/.cache/dina/interfaces`.
+pub fn default_folder() -> Option<PathBuf> {
+    let env = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    env("DINA_CACHE_DIR")
+        .or_else(|| env("XDG_CACHE_HOME").map(|d| d.join("dina/interfaces")))
+        .or_else(|| env("HOME").map(|d| d.join(".cache/dina/interfaces")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_inputs_are_computed_once_and_others_apart() {
+        let anchor = crate::builtin::by_name("rack").unwrap();
+        let source = crate::builtin::by_name("ring").unwrap();
+        let settings = InterfaceSettings { anchor_samples: 400, source_samples: 400, seed: 3 };
+        let cache = InterfaceCache::new(2);
+        let a = cache.get(&anchor, &source, &settings).unwrap();
+        let b = cache.get(&anchor, &source, &settings).unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        let fresh = Interaction::compute(&anchor, &source, &settings).unwrap();
+        assert_eq!(a.itf.indices, fresh.itf.indices);
+        assert_eq!(a.itf.distance, fresh.itf.distance);
+        let other = cache.get(&anchor, &source, &InterfaceSettings { seed: 4, ..settings.clone() }).unwrap();
+        assert!(!Arc::ptr_eq(&a, &other));
+        let moved = source.transformed(&crate::geometry::Matrix4::new_translation(&crate::geometry::Vector3::x()));
+        assert_ne!(content_hash(&anchor, &source, &settings), content_hash(&anchor, &moved, &settings));
+        assert_eq!(cache.len(), 2);
+    }
+
+    #[test]
+    fn a_folder_serves_later_caches_and_a_damaged_file_is_computed_again() {
+        let anchor = crate::builtin::by_name("rack").unwrap();
+        let source = crate::builtin::by_name("ring").unwrap();
+        let settings = InterfaceSettings { anchor_samples: 300, source_samples: 300, seed: 1 };
+        let folder = std::env::temp_dir().join(format!("dina-cache-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        let first = InterfaceCache::new(4).with_folder(folder.clone());
+        let a = first.get(&anchor, &source, &settings).unwrap();
+        assert_eq!(first.counts(), (1, 0));
+        let second = InterfaceCache::new(4).with_folder(folder.clone());
+        let b = second.get(&anchor, &source, &settings).unwrap();
+        assert_eq!(second.counts(), (0, 1));
+        assert_eq!((&a.itf, &a.ibs, &a.anchor_samples), (&b.itf, &b.ibs, &b.anchor_samples));
+        let file = InterfaceCache::file(&folder, &content_hash(&anchor, &source, &settings));
+        let bytes = std::fs::read(&file).unwrap();
+        std::fs::write(&file, &bytes[..bytes.len() / 3]).unwrap();
+        let third = InterfaceCache::new(4).with_folder(folder.clone());
+        let c = third.get(&anchor, &source, &settings).unwrap();
+        assert_eq!(third.counts(), (1, 0));
+        assert_eq!(c.itf, a.itf);
+        let _ = std::fs::remove_dir_all(&folder);
+    }
+}

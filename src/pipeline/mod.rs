@@ -1,0 +1,262 @@
+//! One analogy, start to end, written once (paper sections 3 and 4.1): load the demo and the
+//! target, build the demo's interface (IBS and ITF, cached by content), prepare the target, RINA,
+//! DINA for a hand, and score the results against the demo. The CLI, `dina eval`, `dina replay`,
+//! the benchmarks and the tests all call [`Analogy`]; none of them repeats a step.
+//!
+//! ```no_run
+//! # use dina::pipeline::{Analogy, Options};
+//! # use dina::demo::{Demo, Object, MeshSource};
+//! let demo = Demo::load("tests/demos/builtin_hand_on_can.toml".as_ref()).unwrap();
+//! let target = Object { mesh: MeshSource::Builtin("slim_can".into()), transform: nalgebra::Matrix4::identity() };
+//! let analogy = Analogy::prepare(&demo, &target, &Options::default(), &Default::default()).unwrap();
+//! let outcome = analogy.run(&dina::optimise::Silent);
+//! println!("{:?}", outcome.final_scores());
+//! ```
+
+pub mod report;
+pub mod variant;
+
+pub use variant::{variant, Variant, VARIANTS};
+
+use crate::analogy::{AnalogySetup, HandSetup};
+use crate::demo::{Demo, LoadedAnchor, Object};
+use crate::evaluate::{ScoreLevel, Scorer, Scores};
+use crate::geometry::pose::RigidPose;
+use crate::geometry::Vector3;
+use crate::interface::cache::InterfaceCache;
+use crate::interface::{IbsError, InterfaceSettings};
+use crate::mesh::load::DEFAULT_WELD_TOLERANCE;
+use crate::mesh::Mesh;
+use crate::objective::articulated::HandPose;
+use crate::optimise::dina::{run_dina, DinaResult};
+use crate::optimise::rina::{run_rina, RinaResult};
+use crate::optimise::Observer;
+use std::time::{Duration, Instant};
+
+/// What a run does beyond what the demo file says (checked values; the CLI builds them from its
+/// flags once).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// The variant of the method (the paper's Table 2); `dina` by default.
+    pub variant: Variant,
+    /// How much to score the results against the demo.
+    pub score: ScoreLevel,
+    /// Vertices of loaded meshes closer than this are merged.
+    pub weld_tolerance: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self { variant: Variant::default(), score: ScoreLevel::All, weld_tolerance: DEFAULT_WELD_TOLERANCE }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Demo(#[from] crate::demo::DemoError),
+    #[error("{0}")]
+    Input(String),
+    #[error("the demo's interface: {0}")]
+    Interface(#[from] IbsError),
+}
+
+/// Wall-clock time of each phase, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timings {
+    pub load: f64,
+    pub itf: f64,
+    pub rina: f64,
+    pub dina: f64,
+    /// The scores of the results (partly while DINA runs).
+    pub score: f64,
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+/// A demo and a target, prepared for the analogy.
+pub struct Analogy {
+    /// The demo as run (overrides applied by the caller).
+    pub demo: Demo,
+    pub setup: AnalogySetup,
+    /// The demo's hand (a hand anchor), with the ITF points attached to its skin.
+    pub hand: Option<HandSetup>,
+    pub options: Options,
+    /// Loader warnings of the demo's objects and of the target, for the caller to show.
+    pub warnings: Vec<String>,
+    pub timings: Timings,
+}
+
+/// RINA's result, DINA's (a deforming variant on a hand), and their scores.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub rina: RinaResult,
+    pub dina: Option<DinaResult>,
+    pub rina_scores: Option<Scores>,
+    pub dina_scores: Option<Scores>,
+    pub timings: Timings,
+}
+
+impl Outcome {
+    /// The scores of the final result (DINA's when it ran, else RINA's).
+    pub fn final_scores(&self) -> Option<&Scores> {
+        if self.dina.is_some() {
+            self.dina_scores.as_ref()
+        } else {
+            self.rina_scores.as_ref()
+        }
+    }
+
+    /// RINA's chosen rigid pose.
+    pub fn rigid_pose(&self) -> &RigidPose {
+        &self.rina.best().pose
+    }
+}
+
+/// Loads an object of a demo (or the target) as a world-space mesh, with its warnings.
+fn object_mesh(role: &str, object: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
+    let (mesh, warnings) = object.mesh(weld).map_err(|e| PipelineError::Input(format!("{role}: {e}")))?;
+    Ok((mesh, warnings.iter().map(|w| format!("{} ({role}): {w}", object.mesh.name())).collect()))
+}
+
+impl Analogy {
+    /// Loads the demo's objects and the target, then prepares them ([`Self::from_loaded`]).
+    pub fn prepare(
+        demo: &Demo,
+        target: &Object,
+        options: &Options,
+        cache: &InterfaceCache,
+    ) -> Result<Self, PipelineError> {
+        let t0 = Instant::now();
+        let weld = options.weld_tolerance;
+        let anchor = demo
+            .anchor
+            .load(weld)
+            .map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
+        let (source, mut warnings) = object_mesh("source", &demo.source, weld)
+            .map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
+        let (target, target_warnings) = object_mesh("target", target, weld)?;
+        warnings.extend(anchor.warnings.iter().map(|w| format!("{}: {w}", demo.anchor.name())));
+        warnings.extend(target_warnings);
+        let load = ms(t0.elapsed());
+        let mut analogy = Self::from_loaded(demo, anchor, source, target, options, cache)?;
+        analogy.warnings.extend(warnings);
+        analogy.timings.load = load;
+        Ok(analogy)
+    }
+
+    /// Prepares a demo whose objects are loaded (world coordinates) against a target mesh (world
+    /// coordinates): the demo's interface (from `cache` when it holds it), the target's samples,
+    /// the variant's points and terms, and the hand.
+    pub fn from_loaded(
+        demo: &Demo,
+        anchor: LoadedAnchor,
+        source: Mesh,
+        target: Mesh,
+        options: &Options,
+        cache: &InterfaceCache,
+    ) -> Result<Self, PipelineError> {
+        let t0 = Instant::now();
+        let interface = InterfaceSettings {
+            anchor_samples: demo.interface.samples,
+            source_samples: demo.interface.samples,
+            seed: demo.interface.seed,
+        };
+        let interaction = cache.get(&anchor.mesh, &source, &interface)?;
+        let v = &options.variant;
+        let mut objective = demo.objective.clone();
+        objective.weights.itf = if v.itf { demo.objective.weights.itf } else { 0.0 };
+        objective.weights.pen = if v.pen { demo.objective.weights.pen } else { 0.0 };
+        let mut setup = AnalogySetup::new(anchor.mesh, source, target, interaction, demo.interface.seed, &objective);
+        setup.select_points(v.points, demo.interface.seed);
+        let hand = anchor.hand.map(|h| setup.hand(h));
+        Ok(Self {
+            demo: demo.clone(),
+            setup,
+            hand,
+            options: options.clone(),
+            warnings: Vec::new(),
+            timings: Timings { itf: ms(t0.elapsed()), ..Timings::default() },
+        })
+    }
+
+    /// Whether DINA follows RINA: a hand anchor and a deforming variant.
+    pub fn deforms(&self) -> bool {
+        self.hand.is_some() && self.options.variant.deforms()
+    }
+
+    /// RINA (section 3.2): the anchor's rigid pose on the target, from the demo's restarts.
+    pub fn rina(&self, seed: u64, observer: &dyn Observer) -> RinaResult {
+        run_rina(&self.setup.objective(), &self.setup.frame, &self.demo.rina, seed, observer)
+    }
+
+    /// DINA (section 3.2): from a rigid pose and the demo's articulation, the hand's pose and
+    /// articulation together. `None` for a rigid anchor.
+    pub fn dina(&self, from: &RigidPose, observer: &dyn Observer) -> Option<DinaResult> {
+        let hand = self.hand.as_ref()?;
+        let objective = self.setup.articulated_objective(hand, self.demo.dina.regulariser);
+        let start = HandPose { rigid: *from, articulation: hand.demo_articulation.clone() };
+        Some(run_dina(&objective, start, &self.demo.dina, observer))
+    }
+
+    /// The scorer of this analogy's results (the demo's reference computed once).
+    pub fn scorer(&self, level: ScoreLevel) -> Option<Scorer<'_>> {
+        let up = self.demo.anchor.transform().fixed_view::<3, 3>(0, 0) * Vector3::z();
+        (level != ScoreLevel::None)
+            .then(|| Scorer::new(&self.setup, &up, self.demo.interface.seed, level == ScoreLevel::All))
+    }
+
+    /// The whole analogy: RINA, then DINA for a hand (a deforming variant); RINA's result is
+    /// scored on the other core while DINA runs, DINA's after it.
+    pub fn run(&self, observer: &dyn Observer) -> Outcome {
+        let mut timings = self.timings;
+        let t0 = Instant::now();
+        let rina = self.rina(self.demo.interface.seed, observer);
+        timings.rina = ms(t0.elapsed());
+        let from = rina.best().pose;
+        let level = self.options.score;
+        let ((dina, dina_ms), (scorer, rina_scores, score_ms)) = rayon::join(
+            || {
+                let t = Instant::now();
+                let d = if self.deforms() && !observer.should_stop() { self.dina(&from, observer) } else { None };
+                (d, ms(t.elapsed()))
+            },
+            || {
+                let t = Instant::now();
+                let scorer = self.scorer(level);
+                let scores = scorer.as_ref().map(|s| s.rigid(&from));
+                (scorer, scores, ms(t.elapsed()))
+            },
+        );
+        timings.dina = dina_ms;
+        let t1 = Instant::now();
+        let dina_scores = match (&scorer, &self.hand, &dina) {
+            (Some(s), Some(h), Some(d)) => Some(s.deformed(h, &d.pose)),
+            _ => None,
+        };
+        timings.score = score_ms + ms(t1.elapsed());
+        Outcome { rina, dina, rina_scores, dina_scores, timings }
+    }
+
+    /// The anchor where RINA put it (world coordinates).
+    pub fn rina_mesh(&self, pose: &RigidPose) -> Mesh {
+        self.setup.anchor.transformed(&pose.matrix())
+    }
+
+    /// The hand where DINA put it, deformed (world coordinates).
+    pub fn dina_mesh(&self, pose: &HandPose) -> Option<Mesh> {
+        let hand = self.hand.as_ref()?;
+        let vertices = self.setup.articulated_objective(hand, 0.0).vertices(pose);
+        Some(Mesh::new(vertices, hand.model.rest.triangles.clone()))
+    }
+
+    /// The final anchor of an outcome (DINA's hand when it ran, else RINA's), world coordinates.
+    pub fn final_mesh(&self, outcome: &Outcome) -> Mesh {
+        match &outcome.dina {
+            Some(d) => self.dina_mesh(&d.pose).unwrap_or_else(|| self.rina_mesh(outcome.rigid_pose())),
+            None => self.rina_mesh(outcome.rigid_pose()),
+        }
+    }
+}

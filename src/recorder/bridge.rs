@@ -1,0 +1,372 @@
+//! Follows a running analogy into a recording: the optimiser (in a worker thread) reports through
+//! an [`Observer`] that forwards its events over a bounded channel; this thread turns them into
+//! recorder messages, computes the per-iteration IBS on the rayon pool (off the optimiser's own
+//! work), and shows progress. The optimiser waits when the recorder is behind: nothing is dropped.
+
+use super::paths;
+use super::scene::RinaView;
+use super::{Level, Message, Recorder};
+use crate::analogy::{AnalogySetup, HandSetup};
+use crate::geometry::order::{evenly_strided, evenly_strided_indices};
+use crate::geometry::pose::RigidPose;
+use crate::geometry::{Point3, Vector3};
+use crate::interface::compute_ibs;
+use crate::objective::articulated::{on_surface, SurfacePoint};
+use crate::optimise::{DinaSnapshot, Observer, RestartResult, Snapshot};
+use crate::pipeline::{Analogy, Outcome};
+use crossbeam::channel::{bounded, Receiver, Sender};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// What the recording shows besides the optimiser's steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RecordOptions {
+    /// The IBS of the current interaction every K-th iteration (0: never).
+    pub ibs_every: usize,
+    /// Samples per object of that IBS.
+    pub ibs_samples: usize,
+    /// Record every K-th iteration (1: all).
+    pub record_every: usize,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        Self { ibs_every: 20, ibs_samples: 1200, record_every: 1 }
+    }
+}
+
+/// One loss value as recorded: entity (absolute path), step, value.
+pub type LossSample = (String, i64, f64);
+
+/// The optimiser's events, as they cross to the bridge.
+enum Event {
+    Begin(usize, RigidPose),
+    Iteration(Snapshot),
+    End(RestartResult),
+    Dina(DinaSnapshot),
+}
+
+/// The observer the optimiser sees: forwards everything, stops on an interrupt or when the
+/// recording has failed (a full disk), rather than work on for nothing.
+struct Forward<'a> {
+    tx: Sender<Event>,
+    interrupted: &'a AtomicBool,
+    recorder_failure: Option<Arc<Mutex<Option<String>>>>,
+}
+
+impl Observer for Forward<'_> {
+    fn should_stop(&self) -> bool {
+        self.interrupted.load(Ordering::Relaxed)
+            || self.recorder_failure.as_ref().is_some_and(|f| f.lock().map(|f| f.is_some()).unwrap_or(true))
+    }
+    fn restart_begins(&self, restart: usize, pose: &RigidPose) {
+        let _ = self.tx.send(Event::Begin(restart, *pose));
+    }
+    fn rina_iteration(&self, snapshot: Snapshot) {
+        let _ = self.tx.send(Event::Iteration(snapshot));
+    }
+    fn restart_ends(&self, result: &RestartResult) {
+        let _ = self.tx.send(Event::End(result.clone()));
+    }
+    fn dina_iteration(&self, snapshot: DinaSnapshot) {
+        let _ = self.tx.send(Event::Dina(snapshot));
+    }
+}
+
+/// How the analogy is shown (the ITF points L_ITF uses, the timeline's layout).
+pub fn view_of(analogy: &Analogy) -> RinaView {
+    let setup = &analogy.setup;
+    let (points, demo) = setup.itf_points();
+    RinaView {
+        itf_points: points.to_vec(),
+        itf_demo: demo.to_vec(),
+        steps_per_restart: analogy.demo.rina.iterations,
+        restarts: analogy.demo.rina.restarts,
+        hand_triangles: analogy.hand.as_ref().map(|h| Arc::new(h.model.rest.triangles.clone())),
+        radius: (setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1) * 0.004) as f32,
+    }
+}
+
+/// A run's recording: where it goes and what it shows.
+pub struct RunRecording<'a> {
+    pub recorder: Option<&'a Recorder>,
+    pub view: Arc<RinaView>,
+    pub options: RecordOptions,
+}
+
+/// What [`run`] brings back.
+pub struct Recorded {
+    /// `None` when the optimiser thread failed (the error is in the recording's log).
+    pub outcome: Result<Outcome, String>,
+    /// Every loss value with the entity path and step the recording uses.
+    pub losses: Vec<LossSample>,
+    /// The last step reached.
+    pub last_step: i64,
+}
+
+impl RunRecording<'_> {
+    /// The timeless context: the demo, the target, the anchor's mesh at step 0.
+    pub fn setup(&self, analogy: &Analogy) {
+        if let Some(r) = self.recorder {
+            let s = &analogy.setup;
+            for m in self.view.setup_messages(&s.anchor, &s.source, &s.target, &s.demo) {
+                r.send(m);
+            }
+        }
+    }
+
+    pub fn event(&self, step_restart: usize, iteration: usize, level: Level, text: String) {
+        if let Some(r) = self.recorder {
+            r.send(self.view.event(step_restart, iteration, level, text));
+        }
+    }
+
+    /// Runs the analogy in a worker thread while this thread records its steps; stops when
+    /// `interrupted` is set.
+    pub fn run(&self, analogy: &Analogy, interrupted: &'static AtomicBool) -> Recorded {
+        let (tx, rx) = bounded::<Event>(256);
+        let last_step = AtomicI64::new(0);
+        let demo = &analogy.demo;
+        let total =
+            demo.rina.restarts * demo.rina.iterations + if analogy.deforms() { demo.dina.iterations } else { 0 };
+        let (outcome, losses) = std::thread::scope(|s| {
+            let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
+                let recorder_failure = self.recorder.map(|r| r.failure_handle());
+                move || analogy.run(&Forward { tx, interrupted, recorder_failure })
+            });
+            let worker = match worker {
+                Ok(w) => w,
+                Err(e) => return (Err(format!("cannot start the optimiser thread: {e}")), Vec::new()),
+            };
+            let losses = self.follow(rx, analogy, total, &last_step, interrupted);
+            let outcome = worker.join().map_err(|panic| {
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                self.event(demo.rina.restarts, 0, Level::Error, format!("the optimiser failed: {what}"));
+                format!("the optimiser failed: {what}")
+            });
+            (outcome, losses)
+        });
+        Recorded { outcome, losses, last_step: last_step.load(Ordering::Relaxed) }
+    }
+
+    /// The main thread's loop while the optimiser runs.
+    fn follow(
+        &self,
+        rx: Receiver<Event>,
+        analogy: &Analogy,
+        total: usize,
+        last_step: &AtomicI64,
+        interrupted: &'static AtomicBool,
+    ) -> Vec<LossSample> {
+        let (view, setup, hand, o) = (&self.view, &analogy.setup, analogy.hand.as_ref(), self.options);
+        let mut losses = Vec::new();
+        let mut keep = |entity: &dyn Fn(&str) -> String, step: i64, t: &crate::objective::LossTerms| {
+            for (name, v) in paths::LOSS_TERMS.iter().zip([t.itf, t.pen, t.total]) {
+                losses.push((paths::absolute(&entity(name)), step, v));
+            }
+        };
+        let progress = indicatif::ProgressBar::new(total as u64).with_style(
+            indicatif::ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} iterations {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        progress.set_prefix("RINA");
+        // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
+        let pending = crossbeam::sync::WaitGroup::new();
+        let mut dina_begun = false;
+        let ibs_job = |message: Box<dyn FnOnce() -> Option<Message> + Send>| {
+            let Some(r) = self.recorder else { return };
+            let (tx, done) = (r.sender(), pending.clone());
+            rayon::spawn(move || {
+                // After an interruption, pending IBS work is dropped, not waited for.
+                if !interrupted.load(Ordering::Relaxed) {
+                    if let Some(m) = message() {
+                        let _ = tx.send(m);
+                    }
+                }
+                drop(done);
+            });
+        };
+        for event in rx {
+            match event {
+                Event::Begin(k, pose) => {
+                    let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
+                    self.event(
+                        k,
+                        0,
+                        Level::Info,
+                        format!(
+                            "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
+                            pose.rotation.angle().to_degrees(),
+                            axis.x,
+                            axis.y,
+                            axis.z
+                        ),
+                    );
+                }
+                Event::Iteration(s) => {
+                    progress.inc(1);
+                    let step = view.step(s.restart, s.iteration);
+                    last_step.fetch_max(step, Ordering::Relaxed);
+                    keep(&|t| paths::restart_loss(s.restart, t), step, &s.terms);
+                    let Some(r) = self.recorder.filter(|_| s.iteration % o.record_every == 0) else { continue };
+                    r.send(view.iteration(&s));
+                    if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+                        let (view, clip) = (view.clone(), ibs_clip(setup));
+                        let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
+                        ibs_job(Box::new(move || {
+                            compute_ibs(&a, &b).ok().map(|ibs| view.ibs(s.restart, s.iteration, &ibs, &a, clip))
+                        }));
+                    }
+                }
+                Event::Dina(s) => {
+                    progress.inc(1);
+                    progress.set_prefix("DINA");
+                    let step = view.dina_step(s.iteration);
+                    last_step.fetch_max(step, Ordering::Relaxed);
+                    keep(&paths::dina_loss, step, &s.terms);
+                    let (Some(r), Some(h)) = (self.recorder.filter(|_| s.iteration % o.record_every == 0), hand) else {
+                        continue;
+                    };
+                    if !dina_begun {
+                        dina_begun = true;
+                        r.send(view.dina_event(
+                            s.iteration,
+                            Level::Info,
+                            format!(
+                                "DINA begins from RINA's best pose: the hand's pose and joint angles are optimised together ({} joint angles)",
+                                h.model.dofs.len()
+                            ),
+                        ));
+                    }
+                    let itf_world: Vec<_> = h.itf.iter().map(|p| on_surface(&h.model.rest, &s.vertices, p)).collect();
+                    r.send(view.dina_iteration(&s, &itf_world));
+                    if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+                        let (view, clip, iteration) = (view.clone(), ibs_clip(setup), s.iteration);
+                        let (a, b) = dina_ibs_inputs(setup, h, &s.vertices, o.ibs_samples);
+                        ibs_job(Box::new(move || {
+                            compute_ibs(&a, &b).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
+                        }));
+                    }
+                }
+                Event::End(result) => {
+                    progress.set_message(format!("restart {} done: {:.4}", result.restart, result.terms.total));
+                    self.event(
+                        result.restart,
+                        result.iterations.saturating_sub(1),
+                        Level::Info,
+                        format!(
+                            "restart {} ends ({:?}): total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
+                            result.restart,
+                            result.stopped,
+                            result.terms.total,
+                            result.terms.itf,
+                            result.terms.pen,
+                            result.best_iteration
+                        ),
+                    );
+                }
+            }
+        }
+        pending.wait();
+        progress.finish_and_clear();
+        losses
+    }
+
+    /// The results in the recording: RINA's chosen pose one step after the last restart, with
+    /// its IBS; DINA's hand one step after its last iteration, with its IBS.
+    pub fn results(&self, analogy: &Analogy, outcome: &Outcome) {
+        let Some(r) = self.recorder else { return };
+        let (view, setup, o) = (&self.view, &analogy.setup, self.options);
+        let end = analogy.demo.rina.restarts;
+        let best = outcome.rina.best();
+        let objective = setup.objective();
+        let itf_distance = objective.evaluate(&best.pose, &mut crate::objective::Hints::new(&objective)).itf_distance;
+        r.send(view.result(&Snapshot { restart: end, iteration: 0, pose: best.pose, terms: best.terms, itf_distance }));
+        r.send(view.event(
+            end,
+            0,
+            Level::Info,
+            format!(
+                "best restart chosen: {} (total {:.5}, L_ITF {:.5}, L_PEN {:.5})",
+                best.restart, best.terms.total, best.terms.itf, best.terms.pen
+            ),
+        ));
+        if o.ibs_every > 0 {
+            let (a, b) = ibs_inputs(setup, &best.pose, o.ibs_samples);
+            if let Ok(ibs) = compute_ibs(&a, &b) {
+                r.send(view.ibs(end, 0, &ibs, &a, ibs_clip(setup)));
+            }
+        }
+        let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
+        let objective = setup.articulated_objective(hand, analogy.demo.dina.regulariser);
+        let eval = objective.evaluate(&d.pose, &mut crate::objective::articulated::ArticulatedHints::new(&objective));
+        let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
+        let snapshot = DinaSnapshot {
+            iteration: d.iterations,
+            pose: d.pose.clone(),
+            terms: eval.terms,
+            itf_distance: eval.itf_distance,
+            vertices: eval.vertices,
+        };
+        r.send(view.dina_result(&snapshot, &itf_world));
+        r.send(view.dina_event(
+            d.iterations,
+            Level::Info,
+            format!(
+                "DINA ends: best at iteration {}, total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5})",
+                d.best_iteration,
+                d.start_terms.total,
+                d.terms.total,
+                d.start_terms.itf,
+                d.terms.itf,
+                d.start_terms.pen,
+                d.terms.pen
+            ),
+        ));
+        if o.ibs_every > 0 {
+            let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples);
+            if let Ok(ibs) = compute_ibs(&a, &b) {
+                r.send(view.dina_ibs(d.iterations, &ibs, &a, ibs_clip(setup)));
+            }
+        }
+    }
+}
+
+/// How far from the objects the recorded IBS reaches: a quarter of the target's size.
+fn ibs_clip(setup: &AnalogySetup) -> f64 {
+    0.25 * setup.target.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
+}
+
+/// The anchor's samples moved by `pose`, and the target's samples, for an IBS of the current
+/// interaction.
+fn ibs_inputs(setup: &AnalogySetup, pose: &RigidPose, n: usize) -> (Vec<Point3<f64>>, Vec<Point3<f64>>) {
+    let a = evenly_strided(&setup.demo.anchor_samples.points, n).iter().map(|p| pose.apply(p)).collect();
+    (a, evenly_strided(&setup.target_samples, n))
+}
+
+/// The anchor's samples on the deformed hand (`vertices`, world), and the target's samples.
+fn dina_ibs_inputs(
+    setup: &AnalogySetup,
+    hand: &HandSetup,
+    vertices: &[Point3<f64>],
+    n: usize,
+) -> (Vec<Point3<f64>>, Vec<Point3<f64>>) {
+    let samples = &setup.demo.anchor_samples;
+    let a = evenly_strided_indices(samples.points.len(), n)
+        .into_iter()
+        .map(|i| {
+            let p = SurfacePoint { triangle: samples.triangle[i], barycentric: samples.barycentric[i] };
+            on_surface(&hand.model.rest, vertices, &p)
+        })
+        .collect();
+    (a, evenly_strided(&setup.target_samples, n))
+}
+
+/// A document message.
+pub fn document(entity: &str, markdown: String) -> Message {
+    Message::Document { entity: entity.into(), markdown }
+}

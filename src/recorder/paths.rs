@@ -1,0 +1,71 @@
+//! Every entity path a recording uses, spelled once. `dina replay`, the blueprint, the CI checks
+//! (through `dina entities`) and external scripts read them from here; `recordings/README.md`
+//! documents them.
+
+/// The demo, timeless: anchor, source, ITF coloured by distance to the source, colour legend.
+pub const DEMO: &str = "demo";
+pub const DEMO_ANCHOR: &str = "demo/anchor";
+pub const DEMO_SOURCE: &str = "demo/source";
+pub const DEMO_ITF: &str = "demo/itf";
+pub const DEMO_LEGEND: &str = "demo/legend";
+
+/// The scene: the analogy in `dina run`, the interaction in `dina itf`.
+pub const WORLD: &str = "world";
+pub const ANCHOR: &str = "world/anchor";
+pub const SOURCE: &str = "world/source";
+pub const TARGET: &str = "world/target";
+pub const ITF: &str = "world/itf";
+pub const IBS: &str = "world/ibs";
+pub const LEGEND: &str = "world/legend";
+pub const LEGEND_ITF: &str = "world/legend/itf";
+pub const LEGEND_IBS: &str = "world/legend/ibs";
+pub const SAMPLES_ANCHOR: &str = "world/samples/anchor";
+pub const SAMPLES_SOURCE: &str = "world/samples/source";
+/// `dina grasp`: the hand's vertices touching the object.
+pub const CONTACT: &str = "world/contact";
+
+/// Loss time series: `loss/restart_K/TERM` and `loss/dina/TERM`.
+pub const LOSS: &str = "loss";
+/// The loss terms recorded per phase, in order.
+pub const LOSS_TERMS: [&str; 3] = ["L_ITF", "L_PEN", "total"];
+
+/// Events (restarts begin and end, the chosen result, DINA, interruptions, errors).
+pub const LOG: &str = "log";
+/// Text documents.
+pub const SUMMARY: &str = "summary";
+pub const PROVENANCE: &str = "provenance";
+pub const RESULT: &str = "result";
+/// The replay plan (`demo::bundle`): settings and input files.
+pub const REPLAY_PLAN: &str = "inputs/replay";
+
+/// `loss/restart_K/TERM`.
+pub fn restart_loss(restart: usize, term: &str) -> String {
+    format!("{LOSS}/restart_{restart}/{term}")
+}
+
+/// `loss/dina/TERM`.
+pub fn dina_loss(term: &str) -> String {
+    format!("{LOSS}/dina/{term}")
+}
+
+/// An entity path as the viewer (and the recording reader) writes it, with a leading slash.
+pub fn absolute(path: &str) -> String {
+    format!("/{path}")
+}
+
+/// What a `dina run` recording holds: timeless entities, and entities on the `step` timeline
+/// (with restart 0's and DINA's losses), for checks.
+pub fn run_entities(hand: bool) -> (Vec<String>, Vec<String>) {
+    let fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, TARGET].map(absolute).to_vec();
+    let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG].map(absolute).to_vec();
+    timed.extend(LOSS_TERMS.iter().map(|t| absolute(&restart_loss(0, t))));
+    if hand {
+        timed.extend(LOSS_TERMS.iter().map(|t| absolute(&dina_loss(t))));
+    }
+    (fixed, timed)
+}
+
+/// What a `dina itf` (or `dina demo`) recording holds, all timeless.
+pub fn itf_entities() -> Vec<String> {
+    [ANCHOR, SOURCE, IBS, ITF, SAMPLES_ANCHOR, SAMPLES_SOURCE, LEGEND_ITF, SUMMARY].map(absolute).to_vec()
+}
