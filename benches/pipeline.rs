@@ -3,9 +3,11 @@
 //! 0.6 s; a rigid run at most 0.5 s as a whole process.
 //!
 //! `cargo bench --bench pipeline`. Each case runs the `dina` binary as a process, seeds 0-6,
-//! wall-clock time of the whole process. With `DINA_BASELINE_BIN=/path/to/older/dina`, the
-//! older binary runs the same cases interleaved with this one (same seeds, alternating), so both
-//! are measured side by side in one run on this machine of varying speed.
+//! wall-clock time of the whole process: with the demo's interface from the interface cache
+//! (the common case: a demo used against many targets), and with `--no-cache` (computed every
+//! run). With `DINA_BASELINE_BIN=/path/to/older/dina`, the older binary runs the same cases
+//! interleaved with this one (same seeds, alternating), so both are measured side by side in
+//! one run on this machine of varying speed.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -19,7 +21,7 @@ fn once(bin: &str, args: &[String], seed: u64) -> (f64, Option<f64>) {
     let t0 = Instant::now();
     let out = Command::new(bin).args(args).args(["--seed", &seed.to_string()]).output().expect("run dina");
     let wall = t0.elapsed().as_secs_f64() * 1000.0;
-    assert!(out.status.success(), "{bin} {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{bin}: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     let total = text
         .lines()
@@ -56,24 +58,29 @@ fn main() {
         println!("../shared/data absent: rigid benchmarks skipped");
     }
     for (name, args, goal) in &cases {
-        let (mut new_ms, mut old_ms, mut new_total) = (Vec::new(), Vec::new(), Vec::new());
+        let mut cold_args = args.clone();
+        cold_args.push(s("--no-cache"));
         for seed in 0..7 {
-            let (wall, total) = once(&new, args, seed);
-            new_ms.push(wall);
-            new_total.extend(total);
+            once(&new, args, seed); // fills the interface cache (the seed draws the demo's samples)
+        }
+        let (mut new_ms, mut cold_ms, mut old_ms) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in 0..7 {
+            new_ms.push(once(&new, args, seed).0);
+            cold_ms.push(once(&new, &cold_args, seed).0);
             if let Some(b) = &baseline {
                 old_ms.push(once(b, args, seed).0);
             }
         }
         let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
         print!(
-            "{name}: process median {:.0} ms (max {:.0}), run's own total {:.0} ms [target <= {goal:.0} ms]",
+            "{name}: process median {:.0} ms (max {:.0}) [target <= {goal:.0} ms]; with --no-cache {:.0} ms (max {:.0})",
             median(new_ms.clone()),
             max(&new_ms),
-            median(new_total)
+            median(cold_ms.clone()),
+            max(&cold_ms)
         );
         if !old_ms.is_empty() {
-            print!("; baseline median {:.0} ms (max {:.0})", median(old_ms.clone()), max(&old_ms));
+            print!("; baseline {:.0} ms (max {:.0})", median(old_ms.clone()), max(&old_ms));
         }
         println!(", 7 seeds");
     }

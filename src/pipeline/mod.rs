@@ -208,16 +208,28 @@ impl Analogy {
             .then(|| Scorer::new(&self.setup, &up, self.demo.interface.seed, level == ScoreLevel::All))
     }
 
-    /// The whole analogy: RINA, then DINA for a hand (a deforming variant); RINA's result is
-    /// scored on the other core while DINA runs, DINA's after it.
+    /// The whole analogy: RINA, then DINA for a hand (a deforming variant), and the scores. The
+    /// scorer's reference (the demo's contact and penetration, its IBS descriptor) is prepared
+    /// beside RINA (whose last rounds often leave a core idle), RINA's result is scored beside
+    /// DINA, DINA's after it.
     pub fn run(&self, observer: &dyn Observer) -> Outcome {
         let mut timings = self.timings;
-        let t0 = Instant::now();
-        let rina = self.rina(self.demo.interface.seed, observer);
-        timings.rina = ms(t0.elapsed());
-        let from = rina.best().pose;
         let level = self.options.score;
-        let ((dina, dina_ms), (scorer, rina_scores, score_ms)) = rayon::join(
+        let t0 = Instant::now();
+        let ((rina, rina_ms), (scorer, reference_ms)) = rayon::join(
+            || {
+                let r = self.rina(self.demo.interface.seed, observer);
+                (r, ms(t0.elapsed()))
+            },
+            || {
+                let t = Instant::now();
+                let s = self.scorer(level);
+                (s, ms(t.elapsed()))
+            },
+        );
+        timings.rina = rina_ms;
+        let from = rina.best().pose;
+        let ((dina, dina_ms), (rina_scores, score_ms)) = rayon::join(
             || {
                 let t = Instant::now();
                 let d = if self.deforms() && !observer.should_stop() { self.dina(&from, observer) } else { None };
@@ -225,18 +237,18 @@ impl Analogy {
             },
             || {
                 let t = Instant::now();
-                let scorer = self.scorer(level);
                 let scores = scorer.as_ref().map(|s| s.rigid(&from));
-                (scorer, scores, ms(t.elapsed()))
+                (scores, ms(t.elapsed()))
             },
         );
         timings.dina = dina_ms;
-        let t1 = Instant::now();
+        let t2 = Instant::now();
         let dina_scores = match (&scorer, &self.hand, &dina) {
             (Some(s), Some(h), Some(d)) => Some(s.deformed(h, &d.pose)),
             _ => None,
         };
-        timings.score = score_ms + ms(t1.elapsed());
+        // Scoring's own time, whether or not it overlapped the optimisers.
+        timings.score = reference_ms + score_ms + ms(t2.elapsed());
         Outcome { rina, dina, rina_scores, dina_scores, timings }
     }
 
