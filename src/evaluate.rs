@@ -16,9 +16,11 @@ use crate::objective::articulated::{on_surface, HandPose, SurfacePoint};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scores {
-    pub precision: f64,
-    pub recall: f64,
-    pub f1: f64,
+    /// Contact precision, recall and F1 at 2 mm; `None` where undefined (no predicted contact
+    /// for precision; no contact in the demo for recall and F1).
+    pub precision: Option<f64>,
+    pub recall: Option<f64>,
+    pub f1: Option<f64>,
     /// Penetration volume, cm^3, and its difference from the demo's.
     pub penetration_cm3: f64,
     pub dv_cm3: f64,
@@ -53,7 +55,8 @@ impl std::str::FromStr for ScoreLevel {
 /// What the scores compare against, computed once per demo.
 pub struct DemoReference {
     contact: Vec<bool>,
-    penetration_cm3: f64,
+    /// The demo's own penetration volume V (cm^3): the anchor and source overlapping.
+    pub penetration_cm3: f64,
     descriptor: [Vec<f64>; 2],
 }
 
@@ -114,7 +117,7 @@ const SCORE_STREAM: u64 = 7;
 /// as the demo, for the IBS), prepared once.
 pub struct Scorer<'a> {
     setup: &'a AnalogySetup,
-    reference: DemoReference,
+    pub reference: DemoReference,
     target_samples: Vec<Point3<f64>>,
     up: Vector3<f64>,
     with_ibs: bool,

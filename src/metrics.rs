@@ -21,26 +21,31 @@ pub fn contact_vertices(vertices: &[Point3<f64>], object: &SurfaceDistance, thre
 }
 
 /// Precision, recall and F1 of predicted contact vertices against the demo's (same anchor, same
-/// vertex indices).
+/// vertex indices); `None` where undefined.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ContactScore {
-    pub precision: f64,
-    pub recall: f64,
-    pub f1: f64,
+    pub precision: Option<f64>,
+    pub recall: Option<f64>,
+    pub f1: Option<f64>,
 }
 
-/// Precision = |P and T| / |P|, recall = |P and T| / |T|, F1 their harmonic mean. An empty set
-/// on both sides scores 1 (nothing to find, nothing claimed); an empty prediction against a
-/// non-empty truth scores 0.
+/// Precision = |P and T| / |P|, recall = |P and T| / |T|, F1 their harmonic mean. Precision is
+/// undefined with no predicted contact, recall and F1 with no contact in the demo (nothing to
+/// find: such a run says nothing about contact, and is counted apart rather than as a perfect
+/// 1); an empty prediction against a non-empty truth has F1 0.
 pub fn contact_score(predicted: &[bool], truth: &[bool]) -> ContactScore {
     let both = predicted.iter().zip(truth).filter(|(p, t)| **p && **t).count() as f64;
     let (p, t) = (predicted.iter().filter(|x| **x).count() as f64, truth.iter().filter(|x| **x).count() as f64);
-    if p == 0.0 && t == 0.0 {
-        return ContactScore { precision: 1.0, recall: 1.0, f1: 1.0 };
-    }
-    let precision = if p > 0.0 { both / p } else { 0.0 };
-    let recall = if t > 0.0 { both / t } else { 0.0 };
-    let f1 = if precision + recall > 0.0 { 2.0 * precision * recall / (precision + recall) } else { 0.0 };
+    let precision = (p > 0.0).then(|| both / p);
+    let recall = (t > 0.0).then(|| both / t);
+    let f1 = recall.map(|r| {
+        let p = precision.unwrap_or(0.0);
+        if p + r > 0.0 {
+            2.0 * p * r / (p + r)
+        } else {
+            0.0
+        }
+    });
     ContactScore { precision, recall, f1 }
 }
 
@@ -174,10 +179,12 @@ mod tests {
         let t = [true, true, false, false];
         let p = [true, false, true, false];
         let s = contact_score(&p, &t);
-        assert_eq!((s.precision, s.recall, s.f1), (0.5, 0.5, 0.5));
-        assert_eq!(contact_score(&t, &t).f1, 1.0);
-        assert_eq!(contact_score(&[false; 4], &t).f1, 0.0);
-        assert_eq!(contact_score(&[false; 4], &[false; 4]).f1, 1.0);
+        assert_eq!((s.precision, s.recall, s.f1), (Some(0.5), Some(0.5), Some(0.5)));
+        assert_eq!(contact_score(&t, &t).f1, Some(1.0));
+        assert_eq!(contact_score(&[false; 4], &t).f1, Some(0.0));
+        assert_eq!(contact_score(&[false; 4], &t).precision, None);
+        assert_eq!(contact_score(&[false; 4], &[false; 4]).f1, None, "no contact to find: undefined");
+        assert_eq!(contact_score(&t, &[false; 4]).precision, Some(0.0));
     }
 
     #[test]

@@ -13,6 +13,10 @@ use rand_chacha::ChaCha8Rng;
 /// Default samples per object, as in the IBS code of the paper's authors.
 pub const DEFAULT_SAMPLES: usize = 5000;
 
+/// The fewest samples per object an IBS is built from: below this the Voronoi faces between two
+/// objects are too few to describe an interface (one sample gives none at all).
+pub const MIN_SAMPLES: usize = 50;
+
 /// Points on a surface with the place each came from.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SurfaceSamples {

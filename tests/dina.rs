@@ -44,8 +44,8 @@ fn f1s(c: &Analogy, seed: u64) -> (f64, f64, Vec<f64>) {
     let dina = c.dina(&rina.best().pose, &Silent).expect("a hand demo");
     let scorer = c.scorer(ScoreLevel::Fast).unwrap();
     (
-        scorer.rigid(&rina.best().pose).f1,
-        scorer.deformed(c.hand.as_ref().unwrap(), &dina.pose).f1,
+        scorer.rigid(&rina.best().pose).f1.expect("the demo has contact"),
+        scorer.deformed(c.hand.as_ref().unwrap(), &dina.pose).f1.expect("the demo has contact"),
         dina.pose.articulation,
     )
 }

@@ -137,6 +137,29 @@ fn target_transform(k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<Matrix
     Ok(transform)
 }
 
+/// A results file that ends in a torn line (a crash while writing) is repaired before anything
+/// is appended: the torn tail goes to `results.jsonl.torn`, and the file is cut back to its last
+/// whole line. Returns what was done, for the user.
+fn repair_tail(path: &Path) -> anyhow::Result<Option<String>> {
+    let Ok(bytes) = std::fs::read(path) else { return Ok(None) };
+    if bytes.is_empty() || bytes.ends_with(b"\n") {
+        return Ok(None);
+    }
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let torn_path = path.with_extension("jsonl.torn");
+    let mut torn = std::fs::OpenOptions::new().create(true).append(true).open(&torn_path)?;
+    torn.write_all(&bytes[keep..])?;
+    torn.write_all(b"\n")?;
+    std::fs::OpenOptions::new().write(true).open(path)?.set_len(keep as u64)?;
+    Ok(Some(format!(
+        "{}: its last line was torn (a crash while writing); moved it to {} ({} bytes) and kept the {} whole lines",
+        path.display(),
+        torn_path.display(),
+        bytes.len() - keep,
+        bytes[..keep].iter().filter(|&&b| b == b'\n').count()
+    )))
+}
+
 /// The records of a results file, one per job: a job run again (it had failed) counts by its
 /// last record.
 fn read_records(path: &Path) -> Vec<Record> {
@@ -152,10 +175,17 @@ fn read_records(path: &Path) -> Vec<Record> {
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(EvalCommand::Merge { parts, out }) = args.command {
+        anyhow::ensure!(!parts.is_empty(), "dina eval merge: give the results.jsonl files to merge");
         let mut all: BTreeMap<String, Record> = BTreeMap::new();
         for p in &parts {
             anyhow::ensure!(p.is_file(), "{}: no such results file", p.display());
-            for r in read_records(p) {
+            let records = read_records(p);
+            anyhow::ensure!(
+                !records.is_empty(),
+                "{}: holds no dina eval records (one JSON record per line); is it a results.jsonl?",
+                p.display()
+            );
+            for r in records {
                 all.insert(r.key.clone(), r);
             }
         }
@@ -180,7 +210,32 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             bail!("{}: variant '{n}' unknown; the variants are {}", manifest_path.display(), known.join(", "));
         }
     }
-    anyhow::ensure!(!manifest.pair.is_empty(), "{}: no [[pair]] entries", manifest_path.display());
+    let m = manifest_path.display();
+    anyhow::ensure!(!manifest.pair.is_empty(), "{m}: no [[pair]] entries");
+    anyhow::ensure!(!manifest.seeds.is_empty(), "{m}: seeds = []: give at least one seed (or leave seeds out for [0])");
+    let duplicate = |items: Vec<String>| {
+        let mut seen = std::collections::BTreeSet::new();
+        items.into_iter().find(|i| !seen.insert(i.clone()))
+    };
+    if let Some(s) = duplicate(manifest.seeds.iter().map(|s| s.to_string()).collect()) {
+        bail!("{m}: seed {s} is listed twice; each seed runs once");
+    }
+    if let Some(v) = duplicate(names.clone()) {
+        bail!("{m}: variant '{v}' is listed twice; each variant runs once");
+    }
+    for (k, p) in manifest.pair.iter().enumerate() {
+        if let Some(s) = p.scale {
+            anyhow::ensure!(s > 0.0 && s.is_finite(), "{m}: pair {k}: scale = {s}; it must be a positive number");
+        }
+        if let Some(j) =
+            manifest.pair[..k].iter().position(|q| q.demo == p.demo && q.target == p.target && q.scale == p.scale)
+        {
+            bail!("{m}: pairs {j} and {k} are the same (demo, target and scale); each pair runs once");
+        }
+    }
+    if let Some(&k) = args.record_pairs.iter().find(|&&k| k >= manifest.pair.len()) {
+        bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", manifest.pair.len());
+    }
     let (shard, shards) = match &args.shard {
         None => (0, 1),
         Some(s) => {
@@ -194,6 +249,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output folder", args.out.display()))?;
     let results = args.out.join("results.jsonl");
+    if let Some(note) = repair_tail(&results)? {
+        eprintln!("note: {note}");
+    }
     // Jobs that failed are run again (their input may have been fixed since).
     let done: std::collections::HashSet<String> =
         read_records(&results).into_iter().filter(|r| r.scores.is_some()).map(|r| r.key).collect();
@@ -285,9 +343,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             mesh,
             seconds: t0.elapsed().as_secs_f64(),
         };
-        let line = serde_json::to_string(&record).unwrap_or_default();
+        // One write of the whole line: a crash leaves at most one torn line, at the end.
+        let line = serde_json::to_string(&record).unwrap_or_default() + "\n";
         let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
-        if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
+        if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
             write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
         }
         progress.inc(1);
@@ -318,7 +377,27 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let records: Vec<Record> = read_records(&results);
     write_tables(&args.out, &records, Some(&names), &manifest_path.display().to_string())?;
     if INTERRUPTED.load(Ordering::Relaxed) {
-        return Err(super::run::Interrupted { step: None }.into());
+        return Err(super::run::Interrupted {
+            step: None,
+            what: format!("{} holds the jobs that finished; run the same command to go on", results.display()),
+        }
+        .into());
+    }
+    let failed: Vec<&Record> = records.iter().filter(|r| r.scores.is_none()).collect();
+    if !failed.is_empty() {
+        let mut by_error: BTreeMap<&str, usize> = BTreeMap::new();
+        for r in &failed {
+            *by_error.entry(r.error.as_deref().unwrap_or("unknown")).or_default() += 1;
+        }
+        for (error, n) in &by_error {
+            eprintln!("- {n} job(s): {error}");
+        }
+        bail!(
+            "{} of {} jobs failed (their errors above and in {}); a rerun tries them again",
+            failed.len(),
+            records.len(),
+            results.display()
+        );
     }
     Ok(())
 }
@@ -339,8 +418,9 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
         Some(o) => o.to_vec(),
         None => VARIANTS.iter().map(|v| v.name.to_string()).filter(|n| by.contains_key(n)).collect(),
     };
-    let mean = |v: &[&Scores], f: fn(&Scores) -> f64| {
-        let xs: Vec<f64> = v.iter().map(|s| f(s)).filter(|x| x.is_finite()).collect();
+    // Means over the runs where the measure is defined (an F1 with no demo contact is not).
+    let mean = |v: &[&Scores], f: fn(&Scores) -> Option<f64>| {
+        let xs: Vec<f64> = v.iter().filter_map(|s| f(s)).filter(|x| x.is_finite()).collect();
         if xs.is_empty() {
             f64::NAN
         } else {
@@ -349,24 +429,26 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
     };
     let mut md = format!(
         "Evaluation of {source}: {pairs} pairs, {seeds} seed(s); means over the runs of each variant.\n\n\
-         | variant | runs | failed | precision | recall | F1 | V (cm^3) | abs dV (cm^3) | IBS difference |\n\
-         |---|---|---|---|---|---|---|---|---|\n"
+         | variant | runs | failed | F1 undefined | precision | recall | F1 | V (cm^3) | abs dV (cm^3) | IBS difference |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n"
     );
-    let mut csv =
-        String::from("variant,pairs,seeds,runs,failed,precision,recall,f1,penetration_cm3,dv_cm3,ibs_difference\n");
+    let mut csv = String::from(
+        "variant,pairs,seeds,runs,failed,f1_undefined,precision,recall,f1,penetration_cm3,dv_cm3,ibs_difference\n",
+    );
     for n in &names {
         let v = by.get(n).cloned().unwrap_or_default();
         let f = failed.get(n).copied().unwrap_or(0);
+        let undefined = v.iter().filter(|s| s.f1.is_none()).count();
         let cols = [
             mean(&v, |s| s.precision),
             mean(&v, |s| s.recall),
             mean(&v, |s| s.f1),
-            mean(&v, |s| s.penetration_cm3),
-            mean(&v, |s| s.dv_cm3),
-            mean(&v, |s| s.ibs_difference.unwrap_or(f64::NAN)),
+            mean(&v, |s| Some(s.penetration_cm3)),
+            mean(&v, |s| Some(s.dv_cm3)),
+            mean(&v, |s| s.ibs_difference),
         ];
         md += &format!(
-            "| {n} | {} | {f} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.4} |\n",
+            "| {n} | {} | {f} | {undefined} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.4} |\n",
             v.len(),
             cols[0],
             cols[1],
@@ -376,7 +458,7 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
             cols[5]
         );
         csv += &format!(
-            "{n},{pairs},{seeds},{},{f},{}\n",
+            "{n},{pairs},{seeds},{},{f},{undefined},{}\n",
             v.len(),
             cols.iter().map(|c| format!("{c:.6}")).collect::<Vec<_>>().join(",")
         );

@@ -39,7 +39,7 @@ pub struct GraspArgs {
     #[arg(long, allow_hyphen_values = true)]
     hand_transform: Option<String>,
     /// Gap between hand and object after the approach, millimetres.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
     clearance_mm: f64,
     /// The demo file to write.
     #[arg(long, short)]
@@ -104,12 +104,24 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
         transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,
     };
+    anyhow::ensure!(
+        args.clearance_mm > 0.0 && args.clearance_mm <= 100.0,
+        "--clearance-mm {}: the palm's gap to the object before the fingers close, in millimetres, must be above 0 and at most 100",
+        args.clearance_mm
+    );
     let (mesh, mesh_warnings) = object.mesh(DEFAULT_WELD_TOLERANCE)?;
     for w in mesh_warnings {
         eprintln!("warning: {}: {w}", args.object);
     }
+    let volume = dina::mesh::validate::signed_volume(&mesh).abs();
+    anyhow::ensure!(
+        volume > 1e-9,
+        "--object {}: it encloses no volume ({:.3} mm^3; an open surface such as a single triangle): a grasp needs a closed object",
+        args.object,
+        volume * 1e9
+    );
     let recorder = match &args.record {
-        Some(p) => Some(Recorder::start(&[Sink::File(p.clone())], "dina-grasp", Layout::Interface)?),
+        Some(p) => Some(Recorder::start(&[Sink::File(p.clone())], "dina-grasp", Layout::Interface, 16 << 20)?),
         None => None,
     };
     let surface = SurfaceDistance::new(&mesh);
@@ -118,7 +130,18 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     let placement = match &args.hand_transform {
         Some(t) => {
             let m = inputs::transform("--hand-transform", Some(t))?;
-            HandAnchor { transform: m, ..anchor.clone() }.placement()
+            anyhow::ensure!(
+                dina::geometry::pose::rigid_parts(&m, 1e-6).is_some(),
+                "--hand-transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use --side left for a left hand)"
+            );
+            let placement = HandAnchor { transform: m, ..anchor.clone() }.placement();
+            let start = posed_mesh(&model, &placement, &open);
+            let inside = start.vertices.iter().filter(|v| surface.contains(v)).count();
+            anyhow::ensure!(
+                inside == 0,
+                "--hand-transform puts {inside} of the open hand's vertices inside the object; place the hand outside it (or leave --hand-transform out and let --from approach)"
+            );
+            placement
         }
         None => approach(
             &model,
@@ -129,12 +152,24 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
             &direction("--fingers", &args.fingers)?,
             settings.palm_clearance,
         )
-        .ok_or_else(|| anyhow!("--from and --fingers: the hand cannot approach along these (parallel directions?)"))?,
+        .ok_or_else(|| {
+            let (from, fingers) = (direction("--from", &args.from), direction("--fingers", &args.fingers));
+            match (from, fingers) {
+                (Ok(f), Ok(u)) if f.normalize().cross(&u.normalize()).norm() < 1e-6 => {
+                    anyhow!("--from {} and --fingers {}: parallel directions; the fingers must point across the approach", args.from, args.fingers)
+                }
+                _ => anyhow!("--from {}: the hand cannot reach {:.0} mm from the object along it (the object is too large for the hand, or it wraps round the approach); try another --from", args.from, args.clearance_mm),
+            }
+        })?,
     };
     let (theta, touching) = close_hand(&model, &placement, &surface, &open, &settings);
     let posed = posed_mesh(&model, &placement, &theta);
     let contact = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).count();
     let inside = posed.vertices.iter().filter(|v| surface.contains(v)).count();
+    anyhow::ensure!(
+        inside == 0,
+        "the grasp ends with {inside} hand vertices inside the object; no demo written (try another --from, --fingers or --clearance-mm)"
+    );
     let mut placement_m = Matrix4::identity();
     placement_m.fixed_view_mut::<3, 3>(0, 0).copy_from(&placement.rotation);
     placement_m.fixed_view_mut::<3, 1>(0, 3).copy_from(&placement.translation);

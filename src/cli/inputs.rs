@@ -32,3 +32,29 @@ pub fn print_warnings(role: &str, path: &Path, warnings: &[dina::mesh::validate:
         eprintln!("warning: {} ({role}): {w}", path.display());
     }
 }
+
+/// A seed: a whole number from 0 to 2^64 - 1 (clap would otherwise read `-1` as a flag).
+pub fn seed(text: &str) -> Result<u64, String> {
+    text.trim().parse::<u64>().map_err(|_| format!("'{text}': a seed is a whole number from 0 to {}", u64::MAX))
+}
+
+/// Memory the system can give a new process now (Linux `MemAvailable`), bytes.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
+}
+
+/// Refuses an IBS of `samples` points (both objects) that would not fit in memory, before the
+/// work starts rather than being killed in the middle of it. `what` names the setting.
+pub fn check_memory(what: &str, samples: usize) -> anyhow::Result<()> {
+    let needed = dina::interface::memory_estimate(samples);
+    if let Some(free) = available_memory().filter(|&f| needed > f) {
+        anyhow::bail!(
+            "{what}: an IBS of {samples} samples needs about {:.1} GB of memory and {:.1} GB is available; use fewer samples",
+            needed as f64 / 1e9,
+            free as f64 / 1e9
+        );
+    }
+    Ok(())
+}

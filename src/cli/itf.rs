@@ -36,11 +36,12 @@ pub struct ItfArgs {
     #[arg(long)]
     source_samples: Option<usize>,
     /// Random seed: the same seed gives the same samples, IBS and ITF on any thread count.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value = "0", allow_hyphen_values = true, value_parser = super::inputs::seed)]
     seed: u64,
-    /// Vertices closer than this (mesh units) are merged on loading.
-    #[arg(long, default_value_t = DEFAULT_WELD_TOLERANCE)]
-    weld_tolerance: f64,
+    /// Vertices closer than this (mesh units) are merged on loading (default 1e-6); for mesh
+    /// files only.
+    #[arg(long)]
+    weld_tolerance: Option<f64>,
     /// Write samples, shell, ITF and IBS as JSON.
     #[arg(long)]
     export: Option<PathBuf>,
@@ -57,7 +58,7 @@ pub struct DemoArgs {
     /// Write samples, shell, ITF and IBS as JSON.
     #[arg(long)]
     export: Option<PathBuf>,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value = "0", allow_hyphen_values = true, value_parser = super::inputs::seed)]
     seed: u64,
 }
 
@@ -72,7 +73,7 @@ impl DemoArgs {
             anchor_samples: None,
             source_samples: None,
             seed: self.seed,
-            weld_tolerance: DEFAULT_WELD_TOLERANCE,
+            weld_tolerance: None,
             export: self.export,
             record: Some(self.record),
         }
@@ -85,10 +86,22 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         source_samples: args.source_samples.unwrap_or(args.samples),
         seed: args.seed,
     };
-    if settings.anchor_samples == 0 || settings.source_samples == 0 {
-        bail!("--samples (and --anchor-samples, --source-samples) must be at least 1");
+    let min = dina::sampling::MIN_SAMPLES;
+    for (flag, n) in [
+        ("--samples", Some(args.samples)),
+        ("--anchor-samples", args.anchor_samples),
+        ("--source-samples", args.source_samples),
+    ] {
+        if let Some(n) = n.filter(|&n| n < min) {
+            bail!("{flag} {n}: an IBS needs at least {min} samples per object");
+        }
     }
-    if !(args.weld_tolerance >= 0.0 && args.weld_tolerance.is_finite()) {
+    inputs::check_memory("--samples", settings.anchor_samples + settings.source_samples)?;
+    if args.weld_tolerance.is_some() && args.anchor.is_none() && args.source.is_none() {
+        bail!("--weld-tolerance applies to mesh files; the built-in demo has none (give --anchor and --source)");
+    }
+    let weld_tolerance = args.weld_tolerance.unwrap_or(DEFAULT_WELD_TOLERANCE);
+    if !(weld_tolerance >= 0.0 && weld_tolerance.is_finite()) {
         bail!("--weld-tolerance must be a finite number >= 0");
     }
     let t_load = Instant::now();
@@ -96,8 +109,8 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     let source_transform = inputs::transform("--source-transform", args.source_transform.as_deref())?;
     let (anchor, source, names) = match (&args.anchor, &args.source) {
         (Some(a), Some(s)) => (
-            inputs::mesh("anchor", a, &anchor_transform, args.weld_tolerance)?,
-            inputs::mesh("source", s, &source_transform, args.weld_tolerance)?,
+            inputs::mesh("anchor", a, &anchor_transform, weld_tolerance)?,
+            inputs::mesh("source", s, &source_transform, weld_tolerance)?,
             (a.display().to_string(), s.display().to_string()),
         ),
         (None, None) => {
@@ -115,7 +128,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     let recorder = args
         .record
         .as_ref()
-        .map(|p| Recorder::start(&[Sink::File(p.clone())], "dina", Layout::Interface))
+        .map(|p| Recorder::start(&[Sink::File(p.clone())], "dina", Layout::Interface, 16 << 20))
         .transpose()?;
 
     let interaction = Interaction::compute(&anchor, &source, &settings)?;
@@ -136,7 +149,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
             "anchor_samples": settings.anchor_samples,
             "source_samples": settings.source_samples,
             "seed": settings.seed,
-            "weld_tolerance": args.weld_tolerance,
+            "weld_tolerance": weld_tolerance,
         });
         let inputs = [("anchor", names.0.clone()), ("source", names.1.clone())];
         recorder.send(Message::Document {
@@ -147,7 +160,9 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         say!("recording: {}", path.display());
     }
     if super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-        return Err(super::Interrupted { step: None }.into());
+        return Err(
+            super::Interrupted { step: None, what: "the outputs asked for are written and closed".into() }.into()
+        );
     }
     Ok(())
 }

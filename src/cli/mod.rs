@@ -62,6 +62,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
+        if n > cores {
+            eprintln!(
+                "warning: --threads {n} is more than the {cores} cores here; more threads than cores only slow dina down (the results are the same)"
+            );
+        }
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
     }
     match cli.command {

@@ -47,13 +47,20 @@ fn first_difference(
 }
 
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
+    if std::fs::metadata(&args.recording).is_ok_and(|m| m.is_file() && m.len() == 0) {
+        bail!("{}: an empty file (0 bytes), not a recording", args.recording.display());
+    }
     let contents = dina::recorder::read::read_recording(&args.recording)?;
     let text = contents.documents.get(&paths::absolute(paths::REPLAY_PLAN)).ok_or_else(|| {
-        anyhow!(
-            "{}: holds no replay plan ({}); only recordings of `dina run` can be replayed",
-            args.recording.display(),
-            paths::REPLAY_PLAN
-        )
+        let r = args.recording.display();
+        match (&contents.cut_short, contents.documents.contains_key(&paths::absolute(paths::RESULT))) {
+            (Some(cut), _) => anyhow!("{r}: the recording is incomplete: it ends mid-message ({cut}) before its replay plan; it was cut short"),
+            (None, false) => anyhow!(
+                "{r}: holds no replay plan ({}) and no result: the recording is incomplete (cut short, or its run killed before the plan was written), or it is not a recording of `dina run`",
+                paths::REPLAY_PLAN
+            ),
+            (None, true) => anyhow!("{r}: holds no replay plan ({}): it was not recorded by `dina run`", paths::REPLAY_PLAN),
+        }
     })?;
     let plan = Bundle::from_json(text, &args.recording)?;
     if plan.git_commit != env!("DINA_GIT_COMMIT") {
@@ -73,6 +80,17 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let replayed = result?;
     let (compared, first, differing) = first_difference(&contents.scalars, &replayed);
     say!("# dina replay\n- recording: {}", args.recording.display());
+    // A whole recording ends with the run's result and holds every loss value the run makes.
+    let whole = contents.documents.contains_key(&paths::absolute(paths::RESULT)) && contents.cut_short.is_none();
+    if !whole && first.is_none() {
+        say!("- the {compared} loss values it holds are reproduced bit for bit, but the run makes {}", replayed.len());
+        bail!(
+            "{}: the recording is incomplete ({}): it was cut short or its run was killed; only its first {compared} of {} loss values could be compared",
+            args.recording.display(),
+            contents.cut_short.as_deref().map_or("it has no result document".to_string(), |e| format!("it ends mid-message: {e}")),
+            replayed.len()
+        );
+    }
     match first {
         None if compared > 0 => {
             say!("- identical: all {compared} recorded loss values reproduced bit for bit");

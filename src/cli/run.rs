@@ -62,7 +62,7 @@ pub struct RunArgs {
     #[arg(long)]
     no_cache: bool,
     /// Overrides the demo's seed.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
     seed: Option<u64>,
     /// Overrides the demo's rina.restarts.
     #[arg(long)]
@@ -97,11 +97,13 @@ fn default_target_transform() -> Matrix4<f64> {
     .to_homogeneous()
 }
 
-/// The error a run ends with when interrupted (the binary exits with 130).
+/// The error a command ends with when interrupted (the binary exits with 130): where it stopped
+/// and what it kept.
 #[derive(Debug, thiserror::Error)]
-#[error("interrupted{}; the recording and outputs hold everything up to there", .step.map(|s| format!(" at step {s}")).unwrap_or_default())]
+#[error("interrupted{}; {what}", .step.map(|s| format!(" at step {s}")).unwrap_or_default())]
 pub struct Interrupted {
     pub step: Option<i64>,
+    pub what: String,
 }
 
 /// Where a run's results go.
@@ -149,6 +151,12 @@ impl RunSettings {
     /// The flags, checked.
     pub fn from_args(args: RunArgs) -> anyhow::Result<Self> {
         anyhow::ensure!(args.record_every >= 1, "--record-every must be at least 1");
+        let min = dina::sampling::MIN_SAMPLES;
+        anyhow::ensure!(
+            args.ibs_every == 0 || args.ibs_samples >= min,
+            "--ibs-samples {}: the recorded IBS needs at least {min} samples per object (or --ibs-every 0 for none)",
+            args.ibs_samples
+        );
         let mut demo = match &args.demo {
             Some(path) => Demo::load(path)?,
             None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
@@ -164,6 +172,7 @@ impl RunSettings {
             anyhow::ensure!(i >= 1, "--iterations must be at least 1");
             demo.rina.iterations = i;
         }
+        inputs::check_memory(&format!("{}: interface.samples", demo.path.display()), 2 * demo.interface.samples)?;
         let outputs = Outputs {
             json: args.output,
             mesh: args.output_mesh,
@@ -261,8 +270,11 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
         eprintln!("warning: {w}");
     }
-    let recorder =
-        if settings.sinks.is_empty() { None } else { Some(Recorder::start(&settings.sinks, "dina", Layout::Analogy)?) };
+    let recorder = if settings.sinks.is_empty() {
+        None
+    } else {
+        Some(Recorder::start(&settings.sinks, "dina", Layout::Analogy, recording_estimate(&analogy, &settings.record))?)
+    };
     let rec = RunRecording {
         recorder: recorder.as_ref(),
         view: std::sync::Arc::new(view_of(&analogy)),
@@ -314,7 +326,16 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         bail!("{failure}; the optimisation stopped at step {}", recorded.last_step);
     }
     let outcome = recorded.outcome.map_err(|e| anyhow!(e))?;
-    let interrupted = INTERRUPTED.load(Ordering::Relaxed).then_some(Interrupted { step: Some(recorded.last_step) });
+    for w in &outcome.warnings {
+        eprintln!("warning: {w}");
+        rec.event(demo.rina.restarts, 0, Level::Warn, w.clone());
+    }
+    let kept = match (&settings.sinks.is_empty(), &settings.outputs.json) {
+        (true, None) => "the results reached so far are printed above".to_string(),
+        _ => "the recording and outputs hold everything up to there".to_string(),
+    };
+    let interrupted =
+        INTERRUPTED.load(Ordering::Relaxed).then_some(Interrupted { step: Some(recorded.last_step), what: kept });
     if let Some(i) = &interrupted {
         rec.event(demo.rina.restarts, 0, Level::Warn, format!("interrupted at step {}", i.step.unwrap_or(0)));
     }
@@ -358,6 +379,35 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     }
 }
 
+/// About how many bytes a run's recording takes, at most: measured sizes of each kind of message
+/// (a RINA step's pose and ITF points, a DINA step's hand vertices and normals, one recorded
+/// IBS per thousand samples), times how many the settings record, plus the demo's meshes and
+/// the input files the replay plan carries.
+fn recording_estimate(analogy: &Analogy, o: &RecordOptions) -> u64 {
+    let d = &analogy.demo;
+    let itf = analogy.setup.itf_points().0.len() as u64;
+    let rina_steps = (d.rina.restarts * d.rina.iterations).div_ceil(o.record_every) as u64;
+    let dina_steps = if analogy.deforms() { d.dina.iterations.div_ceil(o.record_every) as u64 } else { 0 };
+    let hand_vertices = analogy.hand.as_ref().map_or(0, |h| h.model.rest.vertices.len()) as u64;
+    let ibs = if o.ibs_every == 0 {
+        0
+    } else {
+        (d.rina.restarts * d.rina.iterations.div_ceil(o.ibs_every) + d.dina.iterations.div_ceil(o.ibs_every) + 2) as u64
+    };
+    let s = &analogy.setup;
+    let meshes = [&s.anchor, &s.source, &s.target]
+        .iter()
+        .map(|m| (m.vertices.len() * 24 + m.triangles.len() * 12) as u64)
+        .sum::<u64>();
+    let files = [&s.anchor, &s.source, &s.target].iter().map(|m| m.vertices.len() as u64 * 80).sum::<u64>();
+    rina_steps * (600 + itf * 16)
+        + dina_steps * (600 + itf * 16 + hand_vertices * 24)
+        + ibs * (o.ibs_samples as u64 * 130)
+        + meshes * 2
+        + files
+        + (1 << 20)
+}
+
 fn ms(t0: Instant) -> f64 {
     t0.elapsed().as_secs_f64() * 1000.0
 }
@@ -396,11 +446,12 @@ fn print_report(report: &Report) {
     }
     let show = |name: &str, s: &Scores| {
         let ibs = s.ibs_difference.map_or("not computed".to_string(), |d| format!("{d:.4}"));
+        let or_undefined = |x: Option<f64>| x.map_or("undefined".to_string(), |x| format!("{x:.3}"));
         say!(
-            "- {name} vs the demo: contact F1 {:.3} (precision {:.3}, recall {:.3}), penetration {:.2} cm^3 (|dV| {:.2}), IBS difference {ibs}",
-            s.f1,
-            s.precision,
-            s.recall,
+            "- {name} vs the demo: contact F1 {} (precision {}, recall {}), penetration {:.2} cm^3 (|dV| {:.2}), IBS difference {ibs}",
+            or_undefined(s.f1),
+            or_undefined(s.precision),
+            or_undefined(s.recall),
             s.penetration_cm3,
             s.dv_cm3,
         )

@@ -41,8 +41,7 @@ struct RawDemo {
     objective: ObjectiveConfig,
     #[serde(default)]
     rina: RinaSettings,
-    #[serde(default)]
-    dina: DinaSettings,
+    dina: Option<DinaSettings>,
 }
 
 impl Demo {
@@ -137,8 +136,11 @@ impl Demo {
             interface: raw.interface,
             objective: raw.objective,
             rina: raw.rina,
-            dina: raw.dina,
+            dina: raw.dina.clone().unwrap_or_default(),
         };
+        if raw.dina.is_some() && matches!(demo.anchor, Anchor::Rigid(_)) {
+            return Err(invalid("[dina]: the deformable step is for hand anchors; this demo's anchor is rigid (remove [dina], or use hand = ...)".into()));
+        }
         demo.check().map_err(invalid)?;
         Ok(demo)
     }
@@ -158,8 +160,12 @@ impl Demo {
                 Err(format!("{name} must be a number >= 0, found {v}"))
             }
         };
-        if self.interface.samples == 0 {
-            return Err("interface.samples must be at least 1".into());
+        let min = crate::sampling::MIN_SAMPLES;
+        if self.interface.samples < min {
+            return Err(format!(
+                "interface.samples = {}: an IBS needs at least {min} samples per object",
+                self.interface.samples
+            ));
         }
         let r = &self.rina;
         if r.restarts == 0 || r.iterations == 0 {
@@ -167,6 +173,9 @@ impl Demo {
         }
         if self.objective.max_itf_points == 0 || r.screen_points == 0 || r.round == 0 {
             return Err("objective.max_itf_points, rina.screen_points and rina.round must be at least 1".into());
+        }
+        if r.patience == 0 || self.dina.patience == 0 {
+            return Err("rina.patience and dina.patience must be at least 1 (0 would stop after one iteration)".into());
         }
         non_negative("rina.prune_ratio", r.prune_ratio)?;
         positive("rina.lr_rotation", r.lr_rotation)?;
@@ -191,6 +200,9 @@ impl Demo {
         non_negative("objective.itf", w.itf)?;
         non_negative("objective.pen", w.pen)?;
         non_negative("objective.lambda", w.lambda)?;
+        if w.itf == 0.0 && w.pen == 0.0 {
+            return Err("objective.itf and objective.pen are both 0: there is nothing to optimise".into());
+        }
         Ok(())
     }
 }

@@ -13,13 +13,19 @@ pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, String> {
         .split(|c: char| c.is_whitespace() || matches!(c, ',' | '[' | ']' | ';'))
         .filter(|s| !s.is_empty())
         .collect();
+    if text.trim_start().starts_with('{') {
+        return Err("a JSON object is not a transform: a 4x4 transform is 16 numbers, flat or as 4 rows".into());
+    }
+    // What is not a number is the news, before how many numbers there are.
+    if let Some((k, s)) = numbers.iter().enumerate().find(|(_, s)| s.parse::<f64>().is_err()) {
+        return Err(format!("'{s}' (entry {}) is not a number: a 4x4 transform is 16 numbers", k + 1));
+    }
     if numbers.len() != 16 {
         return Err(format!("a 4x4 transform needs 16 numbers (row-major), found {}", numbers.len()));
     }
     let mut values = [0.0; 16];
     for (k, s) in numbers.iter().enumerate() {
-        values[k] =
-            s.parse::<f64>().map_err(|_| format!("entry {} ('{s}') of the 4x4 transform is not a number", k + 1))?;
+        values[k] = s.parse::<f64>().unwrap_or(f64::NAN);
     }
     let m = Matrix4::from_row_slice(&values);
     validate_affine(&m)?;

@@ -50,6 +50,13 @@ pub struct Interaction {
     pub timings: StageTimings,
 }
 
+/// About how many bytes building the IBS of `samples` points (both objects together) takes at
+/// its peak: the Delaunay tetrahedra, the Voronoi faces and the samples, measured at 1.1 kB per
+/// sample from 10^4 to 4 x 10^5 samples, plus what the rest of a run holds.
+pub fn memory_estimate(samples: usize) -> u64 {
+    samples as u64 * 1200 + (64 << 20)
+}
+
 /// Random streams of the two objects' samples (so adding a stream never shifts another).
 const ANCHOR_STREAM: u64 = 1;
 const SOURCE_STREAM: u64 = 2;

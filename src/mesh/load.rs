@@ -45,10 +45,12 @@ fn read_checked(path: &Path, read_obj: fn(&Path) -> Result<RawMesh, MeshError>) 
         _ => MeshError::Unreadable { path: path.into(), source: e },
     })?;
     if !meta.is_file() {
-        return Err(MeshError::Unreadable {
-            path: path.into(),
-            source: std::io::Error::other("it is a directory, not a file"),
-        });
+        let what = if meta.is_dir() {
+            "it is a directory, not a file"
+        } else {
+            "it is not a regular file (a device, a FIFO or a socket); give a mesh file"
+        };
+        return Err(MeshError::Unreadable { path: path.into(), source: std::io::Error::other(what) });
     }
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let (vertices, faces) = match ext.as_str() {
@@ -113,9 +115,10 @@ fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
 pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
     let raw = read_checked(path, read_obj)?;
     let invalid = |problem| MeshError::Invalid { path: path.into(), problem };
+    let faces = raw.triangles.len();
     let (welded, collapsed) = raw.welded(weld_tolerance);
     if welded.triangles.is_empty() {
-        return Err(invalid(MeshProblem::NoFaces { vertices: welded.vertices.len() }));
+        return Err(invalid(MeshProblem::AllDegenerate { faces }));
     }
     let (mesh, mut warnings) = validate::clean_and_warn(welded);
     if collapsed > 0 {
@@ -125,7 +128,7 @@ pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshErr
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(invalid(MeshProblem::NoFaces { vertices: mesh.vertices.len() }));
+        return Err(invalid(MeshProblem::AllDegenerate { faces }));
     }
     Ok(LoadedMesh { path: path.into(), mesh, warnings })
 }
@@ -138,7 +141,18 @@ fn parse_error(path: &Path, format: &'static str, detail: impl std::fmt::Display
 
 fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
-    let (models, _materials) = tobj::load_obj(path, &options).map_err(|e| parse_error(path, "OBJ", e))?;
+    let text = std::fs::read_to_string(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    // Polylines (`l`) are not faces, whatever their length (tobj fans long ones into triangles).
+    let is_line = |l: &str| l.trim_start().strip_prefix('l').is_some_and(|r| r.starts_with([' ', '\t']));
+    let lines = text.lines().filter(|l| is_line(l)).count();
+    let faces_only: String = text.lines().filter(|l| !is_line(l)).flat_map(|l| [l, "\n"]).collect();
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut faces_only.as_bytes(), &options, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| parse_error(path, "OBJ", e))?;
+    if models.iter().all(|m| m.mesh.indices.is_empty()) && lines > 0 {
+        let vertices = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
+        return Err(MeshError::Invalid { path: path.into(), problem: MeshProblem::NoFaces { vertices, lines } });
+    }
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for model in models {
@@ -211,8 +225,31 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
 }
 
 fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
-    let mut file = std::fs::File::open(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
-    let stl = stl_io::read_stl(&mut file).map_err(|e| parse_error(path, "STL", e))?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    // A binary STL is an 80-byte header, a triangle count and 50 bytes per triangle: a file of
+    // another length was cut short or damaged (an ASCII STL starts with "solid").
+    if !bytes.starts_with(b"solid") {
+        if bytes.len() < 84 {
+            return Err(parse_error(
+                path,
+                "STL",
+                format!("only {} bytes, shorter than a binary STL's 84-byte header", bytes.len()),
+            ));
+        }
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        let expected = 84 + 50 * n;
+        if bytes.len() as u64 != expected {
+            return Err(parse_error(
+                path,
+                "STL",
+                format!(
+                    "the binary STL header says {n} triangles ({expected} bytes) but the file has {} bytes: it was cut short or is damaged",
+                    bytes.len()
+                ),
+            ));
+        }
+    }
+    let stl = stl_io::read_stl(&mut std::io::Cursor::new(bytes)).map_err(|e| parse_error(path, "STL", e))?;
     let vertices = stl.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
     let faces = stl.faces.iter().map(|f| f.vertices.map(|i| i as u64)).collect();
     Ok((vertices, faces))

@@ -7,17 +7,48 @@ use std::collections::HashMap;
 /// Why a mesh cannot be used.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshProblem {
-    NoFaces { vertices: usize },
-    NonFinite { vertex: usize },
-    IndexOutOfRange { face: usize, index: u64, vertices: usize },
+    /// No faces; `lines` counts the OBJ polyline (`l`) records, which are not faces.
+    NoFaces {
+        vertices: usize,
+        lines: usize,
+    },
+    /// Faces, but none with an area.
+    AllDegenerate {
+        faces: usize,
+    },
+    /// The coordinates are so large against the mesh's size that f64 no longer separates them.
+    PrecisionLost {
+        magnitude: f64,
+        extent: f64,
+    },
+    NonFinite {
+        vertex: usize,
+    },
+    IndexOutOfRange {
+        face: usize,
+        index: u64,
+        vertices: usize,
+    },
 }
 
 impl std::fmt::Display for MeshProblem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            MeshProblem::NoFaces { vertices } => write!(
+            MeshProblem::NoFaces { vertices, lines: 0 } => write!(
                 f,
                 "the mesh has no faces ({vertices} vertices): dina needs a triangulated surface; export the faces too, not only the points"
+            ),
+            MeshProblem::NoFaces { vertices, lines } => write!(
+                f,
+                "the mesh has no faces ({vertices} vertices and {lines} polyline 'l' records, which are lines, not faces): dina needs a triangulated surface (OBJ 'f' records)"
+            ),
+            MeshProblem::AllDegenerate { faces } => write!(
+                f,
+                "all {faces} faces have zero area (their corners are collinear or repeated): the mesh has no surface to sample"
+            ),
+            MeshProblem::PrecisionLost { magnitude, extent } => write!(
+                f,
+                "its coordinates reach {magnitude:e} while it is only {extent:e} across: at that distance from the origin floating point cannot tell its vertices apart; move it near the origin (and check the units: dina reads metres)"
             ),
             MeshProblem::NonFinite { vertex } => write!(
                 f,
@@ -40,7 +71,17 @@ pub enum MeshWarning {
     BoundaryEdges(usize),
     NonManifoldEdges(usize),
     DegenerateFaces(usize),
-    LooksLikeMillimetres { extent: f64 },
+    LooksLikeMillimetres {
+        extent: f64,
+    },
+    /// Far larger than millimetres would explain.
+    Huge {
+        extent: f64,
+    },
+    /// A closed mesh whose faces were wound inward (negative volume); they were flipped.
+    InsideOut {
+        volume: f64,
+    },
 }
 
 impl std::fmt::Display for MeshWarning {
@@ -52,6 +93,15 @@ impl std::fmt::Display for MeshWarning {
             MeshWarning::LooksLikeMillimetres { extent } => write!(
                 f,
                 "the mesh is {extent:.1} units across: dina works in metres and this looks like millimetres; scale it by 0.001 with a transform"
+            ),
+            MeshWarning::Huge { extent } => write!(
+                f,
+                "the mesh is {extent:e} m across, far more than a hand or a household object: dina reads metres; check the file's units"
+            ),
+            MeshWarning::InsideOut { volume } => write!(
+                f,
+                "the mesh is inside out (its faces are wound inward: signed volume {:.2} cm^3); dina flipped them so that inside and outside are right",
+                volume * 1e6
             ),
         }
     }
@@ -73,9 +123,27 @@ pub fn check(mesh: &Mesh) -> Result<(), MeshProblem> {
         return Err(MeshProblem::NonFinite { vertex });
     }
     if mesh.triangles.is_empty() {
-        return Err(MeshProblem::NoFaces { vertices: mesh.vertices.len() });
+        return Err(MeshProblem::NoFaces { vertices: mesh.vertices.len(), lines: 0 });
+    }
+    let (lo, hi) = mesh.bounds().unwrap_or_default();
+    let magnitude = lo.coords.abs().max().max(hi.coords.abs().max());
+    let extent = (hi - lo).max();
+    // f64 carries about 16 digits; below 1e-9 relative, vertices merge or lose their shape.
+    if magnitude > 0.0 && extent < 1e-9 * magnitude {
+        return Err(MeshProblem::PrecisionLost { magnitude, extent });
     }
     Ok(())
+}
+
+/// Six times the signed volume enclosed by the triangles (positive when they face outward).
+pub fn signed_volume(mesh: &Mesh) -> f64 {
+    (0..mesh.triangles.len())
+        .map(|t| {
+            let [a, b, c] = mesh.corners(t);
+            a.coords.dot(&b.coords.cross(&c.coords))
+        })
+        .sum::<f64>()
+        / 6.0
 }
 
 /// Drops zero-area faces (they carry no surface) and reports what the mesh looks like.
@@ -94,6 +162,16 @@ pub fn clean_and_warn(mesh: Mesh) -> (Mesh, Vec<MeshWarning>) {
         warnings.push(MeshWarning::DegenerateFaces(degenerate));
     }
     let (boundary, non_manifold) = edge_counts(&mesh);
+    // Closed (or nearly: a scan with a few holes) and wound inward: flip every face, or every
+    // inside test (and so L_PEN and the penetration volume) would be the wrong way round.
+    let mut mesh = mesh;
+    if boundary * 100 <= mesh.triangles.len() {
+        let volume = signed_volume(&mesh);
+        if volume < 0.0 {
+            mesh.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+            warnings.push(MeshWarning::InsideOut { volume });
+        }
+    }
     if boundary > 0 {
         warnings.push(MeshWarning::BoundaryEdges(boundary));
     }
@@ -101,7 +179,9 @@ pub fn clean_and_warn(mesh: Mesh) -> (Mesh, Vec<MeshWarning>) {
         warnings.push(MeshWarning::NonManifoldEdges(non_manifold));
     }
     // A hand or a household object is under 3 m across; in millimetres it is tens to hundreds.
-    if extent > 5.0 {
+    if extent > 5000.0 {
+        warnings.push(MeshWarning::Huge { extent });
+    } else if extent > 5.0 {
         warnings.push(MeshWarning::LooksLikeMillimetres { extent });
     }
     (mesh, warnings)
@@ -164,7 +244,7 @@ mod tests {
         let mut m = tetra();
         m.vertices[2].y = f64::NAN;
         assert_eq!(check(&m), Err(MeshProblem::NonFinite { vertex: 2 }));
-        assert_eq!(check(&Mesh::new(tetra().vertices, vec![])), Err(MeshProblem::NoFaces { vertices: 4 }));
+        assert_eq!(check(&Mesh::new(tetra().vertices, vec![])), Err(MeshProblem::NoFaces { vertices: 4, lines: 0 }));
         assert_eq!(
             check_indices(&[[0, 1, 7]], 4),
             Err(MeshProblem::IndexOutOfRange { face: 0, index: 7, vertices: 4 })

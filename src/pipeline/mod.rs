@@ -97,6 +97,8 @@ pub struct Outcome {
     pub rina_scores: Option<Scores>,
     pub dina_scores: Option<Scores>,
     pub timings: Timings,
+    /// What the run found odd about its inputs (for the caller to show).
+    pub warnings: Vec<String>,
 }
 
 impl Outcome {
@@ -165,6 +167,12 @@ impl Analogy {
             seed: demo.interface.seed,
         };
         let interaction = cache.get(&anchor.mesh, &source, &interface)?;
+        if interaction.itf.is_empty() {
+            return Err(PipelineError::Input(format!(
+                "{}: the demo's ITF is empty: no anchor sample shares a Voronoi face with the source (are the objects far apart, or one inside the other?)",
+                demo.path.display()
+            )));
+        }
         let v = &options.variant;
         let mut objective = demo.objective.clone();
         objective.weights.itf = if v.itf { demo.objective.weights.itf } else { 0.0 };
@@ -249,7 +257,14 @@ impl Analogy {
         };
         // Scoring's own time, whether or not it overlapped the optimisers.
         timings.score = reference_ms + score_ms + ms(t2.elapsed());
-        Outcome { rina, dina, rina_scores, dina_scores, timings }
+        let mut warnings = Vec::new();
+        if let Some(v) = scorer.as_ref().map(|s| s.reference.penetration_cm3).filter(|&v| v > 0.0) {
+            warnings.push(format!(
+                "{}: the demo's anchor and source interpenetrate ({v:.2} cm^3 of the source is inside the anchor): the ITF distances there are 0 and mean little, and an analogy that reproduces them penetrates too; fix the demo's placement",
+                self.demo.path.display()
+            ));
+        }
+        Outcome { rina, dina, rina_scores, dina_scores, timings, warnings }
     }
 
     /// The anchor where RINA put it (world coordinates).

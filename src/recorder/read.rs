@@ -19,6 +19,8 @@ pub struct RecordingContents {
     pub documents: BTreeMap<String, String>,
     /// Scalars by entity path: (step, value) in the order logged.
     pub scalars: BTreeMap<String, Vec<(i64, f64)>>,
+    /// Why the file ended before its last message was whole (a recording cut short), if it did.
+    pub cut_short: Option<String>,
 }
 
 pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
@@ -30,8 +32,18 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
     let scalars = re_chunk::ComponentIdentifier::from("Scalars:scalars");
     let step = re_chunk::TimelineName::from_static_str("step");
     let mut out = RecordingContents::default();
+    let mut read_any = false;
     for msg in decoder {
-        let msg = msg.map_err(|e| ReadError::Decode { path: name.clone(), detail: e.to_string() })?;
+        let msg = match msg {
+            Ok(m) => m,
+            // A recording cut short still holds what came before the cut.
+            Err(e) if read_any => {
+                out.cut_short = Some(e.to_string());
+                break;
+            }
+            Err(e) => return Err(ReadError::Decode { path: name.clone(), detail: e.to_string() }),
+        };
+        read_any = true;
         let re_log_types::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
         let chunk = re_chunk::Chunk::from_arrow_msg(&arrow)
             .map_err(|e| ReadError::Decode { path: name.clone(), detail: e.to_string() })?;

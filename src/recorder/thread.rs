@@ -45,8 +45,8 @@ pub struct Recorder {
     failure: Arc<Mutex<Option<String>>>,
 }
 
-/// Free space below which a recording does not start (bytes): a default run records ~16 MB.
-const MIN_FREE_TO_START: u64 = 64 << 20;
+/// Free space a recording keeps to spare beyond its own estimated size when it starts (bytes).
+const START_MARGIN: u64 = 8 << 20;
 /// Free space below which a running recording is declared failed (the disk is as good as full).
 const MIN_FREE_WHILE_RUNNING: u64 = 4 << 20;
 /// How often (in messages) the recorder thread checks the free space.
@@ -74,18 +74,28 @@ fn folder_of(path: &Path) -> PathBuf {
 impl Recorder {
     /// Opens the sink (reporting an unwritable path now, before any computation) and starts the
     /// recorder thread.
-    pub fn start(sinks: &[Sink], application: &'static str, layout: Layout) -> Result<Self, RecorderError> {
+    /// `expected` is about how many bytes the recording will take (an estimate from the run's
+    /// settings): a disk with less free space than that and a margin is refused now.
+    pub fn start(
+        sinks: &[Sink],
+        application: &'static str,
+        layout: Layout,
+        expected: u64,
+    ) -> Result<Self, RecorderError> {
         let mut boxed: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
         for sink in sinks {
             match sink {
                 Sink::File(path) => {
                     check_writable(path)?;
-                    if let Some(free) = free_bytes(&folder_of(path)).filter(|&f| f < MIN_FREE_TO_START) {
+                    let needed = expected + START_MARGIN;
+                    if let Some(free) = free_bytes(&folder_of(path)).filter(|&f| f < needed) {
                         return Err(RecorderError::Unwritable {
                             path: path.clone(),
                             reason: format!(
-                                "only {:.1} MB free on its disk, and a run records up to 30 MB; free some space or record elsewhere",
-                                free as f64 / 1e6
+                                "only {:.1} MB free on its disk, and this recording takes about {:.1} MB (an estimate from the run's settings) plus {} MB to spare; free some space, record elsewhere, or record less (--record-every, --ibs-every)",
+                                free as f64 / 1e6,
+                                expected as f64 / 1e6,
+                                START_MARGIN >> 20
                             ),
                         });
                     }
