@@ -429,3 +429,36 @@ fn an_interrupted_run_says_so_in_its_output() {
     let (_, err) = text(&out);
     assert!(!err.contains("at step 0"), "{err}");
 }
+
+#[test]
+fn a_large_mesh_is_announced_before_its_seconds_of_reading() {
+    let d = scratch("large");
+    // A 17 MB OBJ: a grid of small tetrahedra.
+    let mut obj = String::with_capacity(18 << 20);
+    let mut k = 0usize;
+    while obj.len() < 17 << 20 {
+        let (x, y) = ((k % 600) as f64 * 0.001, (k / 600) as f64 * 0.001);
+        for (dx, dy, dz) in [(0.0, 0.0, 0.0), (0.0005, 0.0, 0.0), (0.0, 0.0005, 0.0), (0.0, 0.0, 0.0005)] {
+            obj += &format!("v {:.6} {:.6} {:.6}\n", x + dx, y + dy, dz);
+        }
+        let b = 4 * k + 1;
+        obj += &format!(
+            "f {b} {} {}\nf {b} {} {}\nf {} {} {}\nf {b} {} {}\n",
+            b + 2,
+            b + 1,
+            b + 1,
+            b + 3,
+            b + 1,
+            b + 2,
+            b + 3,
+            b + 3,
+            b + 2
+        );
+        k += 1;
+    }
+    let big = write(&d, "big.obj", &obj);
+    let good = write(&d, "good.obj", TETRA);
+    let out = dina(&["itf", "--anchor", &big, "--source", &good, "--samples", "100"]);
+    let (_, err) = text(&out);
+    assert!(err.contains("reading") && err.contains("big.obj") && err.contains("MB"), "{err}");
+}

@@ -20,8 +20,20 @@ pub fn transform(flag: &str, value: Option<&str>) -> anyhow::Result<Matrix4<f64>
     parse_matrix4(&text).map_err(|e| anyhow!("{origin}: {e}; give 16 numbers, row-major, or a file holding them"))
 }
 
+/// Files larger than this (bytes) are announced before they are read: they take seconds.
+const LARGE_FILE: u64 = 16 << 20;
+
+/// Says so when `path` is a large file, before the seconds its reading takes.
+pub fn announce_large(role: &str, path: &Path) {
+    if let Some(len) = std::fs::metadata(path).ok().filter(|m| m.is_file()).map(|m| m.len()).filter(|&l| l > LARGE_FILE)
+    {
+        eprintln!("reading {} ({role}, {:.0} MB): this takes a few seconds", path.display(), len as f64 / 1e6);
+    }
+}
+
 /// Loads a mesh, prints its warnings, applies its world transform.
 pub fn mesh(role: &str, path: &Path, world: &Matrix4<f64>, weld_tolerance: f64) -> anyhow::Result<Mesh> {
+    announce_large(role, path);
     let loaded = load_mesh(path, weld_tolerance)?;
     print_warnings(role, path, &loaded.warnings);
     Ok(loaded.mesh.transformed(world))
@@ -49,6 +61,10 @@ fn available_memory() -> Option<u64> {
 /// work starts rather than being killed in the middle of it. `what` names the setting.
 pub fn check_memory(what: &str, samples: usize) -> anyhow::Result<()> {
     let needed = dina::interface::memory_estimate(samples);
+    // About 9 microseconds a sample on this kind of machine.
+    if samples > 200_000 {
+        eprintln!("building the IBS of {samples} samples: about {:.0} s", samples as f64 * 9e-6);
+    }
     if let Some(free) = available_memory().filter(|&f| needed > f) {
         anyhow::bail!(
             "{what}: an IBS of {samples} samples needs about {:.1} GB of memory and {:.1} GB is available; use fewer samples",

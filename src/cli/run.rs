@@ -266,6 +266,17 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         Some(folder) => InterfaceCache::new(1).with_folder(folder.clone()),
         None => InterfaceCache::new(1),
     };
+    let files = [("target", &target.mesh), ("source", &demo.source.mesh)];
+    if let dina::demo::Anchor::Rigid(a) = &demo.anchor {
+        if let MeshSource::File(p) = &a.mesh {
+            inputs::announce_large("anchor", p);
+        }
+    }
+    for (role, mesh) in files {
+        if let MeshSource::File(p) = mesh {
+            inputs::announce_large(role, p);
+        }
+    }
     let analogy = Analogy::prepare(demo, target, &settings.options, &cache)?;
     for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
         eprintln!("warning: {w}");
