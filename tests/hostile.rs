@@ -462,3 +462,19 @@ fn a_large_mesh_is_announced_before_its_seconds_of_reading() {
     let (_, err) = text(&out);
     assert!(err.contains("reading") && err.contains("big.obj") && err.contains("MB"), "{err}");
 }
+
+#[test]
+fn ctrl_c_stops_a_long_ibs_at_once() {
+    // 10^6 samples per object: about 18 s of Delaunay; Ctrl-C after a second stops it within
+    // a second or two, not at the end.
+    let child = Command::new(bin()).args(["itf", "--samples", "1000000"]).stderr(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let t0 = Instant::now();
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let late = t0.elapsed().as_secs_f64();
+    let (_, err) = text(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(late < 5.0, "stopped {late:.1} s after Ctrl-C: {err}");
+    assert!(err.contains("building the IBS of 2000000 samples") && err.contains("interrupted"), "{err}");
+}

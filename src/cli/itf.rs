@@ -131,7 +131,17 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         .map(|p| Recorder::start(&[Sink::File(p.clone())], "dina", Layout::Interface, 16 << 20))
         .transpose()?;
 
-    let interaction = Interaction::compute(&anchor, &source, &settings)?;
+    let stop = || super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed);
+    let interaction = match Interaction::compute_until(&anchor, &source, &settings, &stop) {
+        Err(dina::interface::IbsError::Stopped) => {
+            return Err(super::Interrupted {
+                step: None,
+                what: "it stopped while building the IBS; nothing was written".into(),
+            }
+            .into())
+        }
+        other => other?,
+    };
     let summary = summary_text(&names, &anchor, &source, &interaction, load_time);
     say!("{}", summary.trim_end());
 

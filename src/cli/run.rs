@@ -265,7 +265,8 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     let cache = match &settings.cache_folder {
         Some(folder) => InterfaceCache::new(1).with_folder(folder.clone()),
         None => InterfaceCache::new(1),
-    };
+    }
+    .with_stop(&INTERRUPTED);
     let files = [("target", &target.mesh), ("source", &demo.source.mesh)];
     if let dina::demo::Anchor::Rigid(a) = &demo.anchor {
         if let MeshSource::File(p) = &a.mesh {
@@ -277,7 +278,16 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
             inputs::announce_large(role, p);
         }
     }
-    let analogy = Analogy::prepare(demo, target, &settings.options, &cache)?;
+    let analogy = match Analogy::prepare(demo, target, &settings.options, &cache) {
+        Err(dina::pipeline::PipelineError::Interface(dina::interface::IbsError::Stopped)) => {
+            return Err(Interrupted {
+                step: None,
+                what: "it stopped while building the demo's IBS; nothing was written".into(),
+            }
+            .into())
+        }
+        other => other?,
+    };
     for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
         eprintln!("warning: {w}");
     }

@@ -56,6 +56,8 @@ pub enum DelaunayError {
     NonFinite,
     #[error("internal inconsistency while inserting point {0}")]
     Internal(usize),
+    #[error("stopped before it was complete")]
+    Stopped,
 }
 
 impl DelaunayError {
@@ -131,6 +133,12 @@ fn c(p: &[f64; 3]) -> Coord3D<f64> {
 impl Delaunay {
     /// Tetrahedralises distinct, finite points.
     pub fn new(input: &[Point3<f64>]) -> Result<Self, DelaunayError> {
+        Self::new_until(input, &|| false)
+    }
+
+    /// [`Self::new`], asking `stop` every few thousand insertions: true gives up
+    /// ([`DelaunayError::Stopped`]), so a user's Ctrl-C does not wait for a million points.
+    pub fn new_until(input: &[Point3<f64>], stop: &dyn Fn() -> bool) -> Result<Self, DelaunayError> {
         if input.iter().any(|p| !p.coords.iter().all(|x| x.is_finite())) {
             return Err(DelaunayError::NonFinite);
         }
@@ -172,6 +180,9 @@ impl Delaunay {
         };
         let mut last = 0u32;
         for i in 0..n_input {
+            if i % 4096 == 0 && stop() {
+                return Err(DelaunayError::Stopped);
+            }
             last = dt.insert(i as u32, last).map_err(|e| e.renumbered(&order))?;
         }
         dt.renumber(&order);

@@ -27,6 +27,8 @@ pub struct InterfaceCache {
     read: AtomicUsize,
     /// Why the folder could not be written (the run goes on without it).
     folder_error: Mutex<Option<String>>,
+    /// Set (by a user's Ctrl-C) to stop an interface being computed.
+    stop: Option<&'static std::sync::atomic::AtomicBool>,
 }
 
 impl Default for InterfaceCache {
@@ -67,7 +69,15 @@ impl InterfaceCache {
             computed: AtomicUsize::new(0),
             read: AtomicUsize::new(0),
             folder_error: Mutex::new(None),
+            stop: None,
         }
+    }
+
+    /// Stops computing an interface soon after `flag` is set (its result is then
+    /// [`IbsError::Stopped`], and nothing is kept).
+    pub fn with_stop(mut self, flag: &'static std::sync::atomic::AtomicBool) -> Self {
+        self.stop = Some(flag);
+        self
     }
 
     /// Also keeps interactions as files in `folder` (created when needed), for later processes.
@@ -104,7 +114,10 @@ impl InterfaceCache {
                 return Ok(Arc::new(it));
             }
         }
-        let it = Interaction::compute(anchor, source, settings)?;
+        let stop = self.stop;
+        let it = Interaction::compute_until(anchor, source, settings, &move || {
+            stop.is_some_and(|f| f.load(Ordering::Relaxed))
+        })?;
         self.computed.fetch_add(1, Ordering::Relaxed);
         if let Some(folder) = &self.folder {
             if let Err(e) = store(folder, key, &it) {

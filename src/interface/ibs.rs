@@ -54,6 +54,8 @@ pub enum IbsError {
     NonFinite,
     #[error("the Voronoi construction failed on this input ({0}); try another seed or sample count")]
     Voronoi(String),
+    #[error("the IBS was stopped before it was complete (interrupted)")]
+    Stopped,
 }
 
 /// Relative size (of the scene's diagonal) below which two samples count as one point.
@@ -62,6 +64,15 @@ const MERGE_EPS: f64 = 1e-9;
 /// Builds the IBS between anchor and source samples, closed by the bounding shell of
 /// [`bounding_shell`].
 pub fn compute_ibs(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<Ibs, IbsError> {
+    compute_ibs_until(anchor, source, &|| false)
+}
+
+/// [`compute_ibs`], giving up ([`IbsError::Stopped`]) soon after `stop` says so.
+pub fn compute_ibs_until(
+    anchor: &[Point3<f64>],
+    source: &[Point3<f64>],
+    stop: &dyn Fn() -> bool,
+) -> Result<Ibs, IbsError> {
     if anchor.is_empty() {
         return Err(IbsError::NoSamples("anchor"));
     }
@@ -81,7 +92,10 @@ pub fn compute_ibs(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<Ibs
     let rep = weld_map(&all, MERGE_EPS * diag);
     let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
     let generators: Vec<Point3<f64>> = kept.iter().map(|&i| all[i]).collect();
-    let dt = Delaunay::new(&generators).map_err(|e| IbsError::Voronoi(e.to_string()))?;
+    let dt = Delaunay::new_until(&generators, stop).map_err(|e| match e {
+        crate::geometry::delaunay::DelaunayError::Stopped => IbsError::Stopped,
+        e => IbsError::Voronoi(e.to_string()),
+    })?;
     let class = |v: u32| -> Option<bool> {
         // Some(true): anchor, Some(false): source, None: shell or enclosing vertex.
         let i = *kept.get(v as usize)?;

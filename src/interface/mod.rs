@@ -64,6 +64,16 @@ const SOURCE_STREAM: u64 = 2;
 impl Interaction {
     /// Samples both surfaces, builds the IBS and extracts the ITF with distances to `source`.
     pub fn compute(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> Result<Self, IbsError> {
+        Self::compute_until(anchor, source, settings, &|| false)
+    }
+
+    /// [`Self::compute`], giving up ([`IbsError::Stopped`]) soon after `stop` says so.
+    pub fn compute_until(
+        anchor: &Mesh,
+        source: &Mesh,
+        settings: &InterfaceSettings,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Self, IbsError> {
         let t0 = Instant::now();
         let anchor_samples =
             sample_surface(anchor, settings.anchor_samples, &mut sampling::rng(settings.seed, ANCHOR_STREAM));
@@ -72,7 +82,7 @@ impl Interaction {
         let t1 = Instant::now();
         // The source's BVH is built on the other core while the Delaunay runs (it is sequential).
         let (ibs, source_distance) = rayon::join(
-            || compute_ibs(&anchor_samples.points, &source_samples.points),
+            || ibs::compute_ibs_until(&anchor_samples.points, &source_samples.points, stop),
             || SurfaceDistance::new(source),
         );
         let ibs = ibs?;
