@@ -478,3 +478,28 @@ fn ctrl_c_stops_a_long_ibs_at_once() {
     assert!(late < 5.0, "stopped {late:.1} s after Ctrl-C: {err}");
     assert!(err.contains("building the IBS of 2000000 samples") && err.contains("interrupted"), "{err}");
 }
+
+#[test]
+fn the_disk_check_uses_the_runs_own_size() {
+    // A 40 MB disk of its own (a tmpfs; mounting needs root, as in CI).
+    let dir = scratch("disk");
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=40m", "tmpfs", dir.to_str().unwrap()])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !mounted {
+        eprintln!("SKIPPED: cannot mount a small tmpfs here (needs root)");
+        return;
+    }
+    let rec = dir.join("run.rrd");
+    // The default run records about 20 MB: it fits in 40 MB.
+    let out = dina(&["run", "--record", rec.to_str().unwrap()]);
+    let ok = out.status.success();
+    let _ = std::fs::remove_file(&rec);
+    // Every iteration's IBS is far more: refused before the work, with the estimate.
+    let big = dina(&["run", "--ibs-every", "1", "--record", rec.to_str().unwrap()]);
+    let _ = Command::new("umount").arg(&dir).status();
+    assert!(ok, "{}", text(&out).1);
+    let (_, err) = text(&big);
+    assert!(!big.status.success() && err.contains("this recording takes about") && err.contains("MB free"), "{err}");
+}
