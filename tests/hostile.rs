@@ -335,19 +335,13 @@ fn an_interpenetrating_demo_is_warned_about_and_empty_contact_is_undefined() {
     let overlapping =
         format!("{}transform = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.01], [0, 0, 0, 1]]{}", &t[..start], &t[end..]);
     let into = write(&d, "into.toml", &overlapping);
-    let json = d.join("into.json");
-    let out = dina(&[
-        "run",
-        &into,
-        "--target",
-        "builtin:mug",
-        "--restarts",
-        "2",
-        "--iterations",
-        "10",
-        "--output",
-        json.to_str().unwrap(),
-    ]);
+    let run = |demo: &str, name: &str| {
+        let json = d.join(format!("{name}.json"));
+        let args = ["run", demo, "--target", "builtin:mug", "--restarts", "2", "--iterations", "10", "--score", "fast"];
+        let out = dina(&[&args[..], &["--output", json.to_str().unwrap()]].concat());
+        (out, json)
+    };
+    let (out, _) = run(&into, "into");
     let (_, err) = text(&out);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("interpenetrate"), "{err}");
@@ -355,21 +349,7 @@ fn an_interpenetrating_demo_is_warned_about_and_empty_contact_is_undefined() {
     let apart =
         format!("{}transform = [[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0.3], [0, 0, 0, 1]]{}", &t[..start], &t[end..]);
     let apart = write(&d, "apart.toml", &apart);
-    let json = d.join("apart.json");
-    let out = dina(&[
-        "run",
-        &apart,
-        "--target",
-        "builtin:mug",
-        "--restarts",
-        "2",
-        "--iterations",
-        "10",
-        "--score",
-        "fast",
-        "--output",
-        json.to_str().unwrap(),
-    ]);
+    let (out, json) = run(&apart, "apart");
     let (stdout, err) = text(&out);
     assert!(out.status.success(), "{err}");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();

@@ -6,22 +6,11 @@
 mod common;
 
 use dina::distance::SurfaceDistance;
-use dina::geometry::{Point3, Vector3};
+use dina::geometry::Vector3;
 use dina::mesh::Mesh;
 use rand::Rng;
 
-/// Winding number of `mesh` around `p` (1 inside a closed outward surface, 0 outside).
-fn winding_number(mesh: &Mesh, p: &Point3<f64>) -> f64 {
-    let mut total = 0.0;
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(t).map(|v| v - p);
-        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
-        let det = a.dot(&b.cross(&c));
-        let den = la * lb * lc + a.dot(&b) * lc + a.dot(&c) * lb + b.dot(&c) * la;
-        total += 2.0 * det.atan2(den);
-    }
-    total / (4.0 * std::f64::consts::PI)
-}
+use common::winding_number;
 
 /// Share of random points in the (slightly enlarged) bounding box where the two tests agree.
 fn agreement(mesh: &Mesh, n: usize, seed: u64) -> (f64, usize) {

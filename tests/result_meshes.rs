@@ -9,18 +9,10 @@ use dina::geometry::Point3;
 use dina::mesh::Mesh;
 use std::process::Command;
 
-/// The generalised winding number of `mesh` at `p` (Van Oosterom and Strackee's solid angle of
-/// each triangle, summed, over 4 pi): 1 inside a closed mesh, 0 outside.
+mod common;
+
 fn winding(mesh: &Mesh, p: &Point3<f64>) -> f64 {
-    let mut sum = 0.0;
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(t).map(|v| v - p);
-        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
-        let num = a.dot(&b.cross(&c));
-        let den = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
-        sum += 2.0 * num.atan2(den);
-    }
-    sum / (4.0 * std::f64::consts::PI)
+    common::winding_number(mesh, p)
 }
 
 fn distance(mesh: &Mesh, p: &Point3<f64>) -> f64 {

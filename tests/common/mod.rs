@@ -41,3 +41,18 @@ pub fn bench_target(target: &str) -> dina::mesh::Mesh {
     }
     .transformed(&t)
 }
+
+/// The generalised winding number of `mesh` at `p` (Van Oosterom and Strackee's solid angle of
+/// each triangle, summed, over 4 pi): 1 inside a closed outward surface, 0 outside. A brute-force
+/// inside test, independent of dina's own.
+pub fn winding_number(mesh: &dina::mesh::Mesh, p: &dina::geometry::Point3<f64>) -> f64 {
+    let mut total = 0.0;
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t).map(|v| v - p);
+        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+        let det = a.dot(&b.cross(&c));
+        let den = la * lb * lc + a.dot(&b) * lc + a.dot(&c) * lb + b.dot(&c) * la;
+        total += 2.0 * det.atan2(den);
+    }
+    total / (4.0 * std::f64::consts::PI)
+}
