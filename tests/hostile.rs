@@ -355,6 +355,16 @@ fn an_interpenetrating_demo_is_warned_about_and_empty_contact_is_undefined() {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert!(v["scores"]["rina"]["f1"].is_null(), "{}", v["scores"]);
     assert!(stdout.contains("contact F1 undefined"), "{stdout}");
+    // dina eval counts such runs apart instead of averaging in a perfect 1.
+    let m = write(
+        &d,
+        "m.toml",
+        &format!("variants = [\"rina\"]\n[[pair]]\ndemo = \"{apart}\"\ntarget = \"builtin:mug\"\n"),
+    );
+    let out = dina(&["eval", &m, "--out", d.join("eval").to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let table = std::fs::read_to_string(d.join("eval/table.md")).unwrap();
+    assert!(table.contains("F1 undefined") && table.contains("| rina | 1 | 0 | 1 | "), "{table}");
 }
 
 #[test]

@@ -448,19 +448,22 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
             mean(&v, |s| s.ibs_difference),
         ];
         md += &format!(
-            "| {n} | {} | {f} | {undefined} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.4} |\n",
+            "| {n} | {} | {f} | {undefined} | {} |\n",
             v.len(),
-            cols[0],
-            cols[1],
-            cols[2],
-            cols[3],
-            cols[4],
-            cols[5]
+            // A mean over no defined run is "n/a", not NaN.
+            cols.iter()
+                .zip([3, 3, 3, 2, 2, 4])
+                .map(|(c, p)| if c.is_finite() { format!("{c:.p$}") } else { "n/a".into() })
+                .collect::<Vec<_>>()
+                .join(" | ")
         );
         csv += &format!(
             "{n},{pairs},{seeds},{},{f},{undefined},{}\n",
             v.len(),
-            cols.iter().map(|c| format!("{c:.6}")).collect::<Vec<_>>().join(",")
+            cols.iter()
+                .map(|c| if c.is_finite() { format!("{c:.6}") } else { String::new() })
+                .collect::<Vec<_>>()
+                .join(",")
         );
     }
     md += "\nVariants: ";
