@@ -37,9 +37,11 @@ impl Default for InterfaceCache {
     }
 }
 
-/// SHA-256 of the inputs of [`Interaction::compute`].
+/// SHA-256 of the inputs of [`Interaction::compute`], and of the dina build that computes it
+/// (so a stored interface never outlives a change of the code that made it).
 pub fn content_hash(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> [u8; 32] {
     let mut h = Sha256::new();
+    h.update(concat!(env!("CARGO_PKG_VERSION"), " ", env!("DINA_GIT_COMMIT")).as_bytes());
     for mesh in [anchor, source] {
         h.update((mesh.vertices.len() as u64).to_le_bytes());
         for v in &mesh.vertices {
