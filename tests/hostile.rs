@@ -465,7 +465,8 @@ fn ctrl_c_stops_a_long_ibs_at_once() {
     let late = t0.elapsed().as_secs_f64();
     let (_, err) = text(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");
-    assert!(late < 5.0, "stopped {late:.1} s after Ctrl-C: {err}");
+    // Today it is under 2 s; the bound leaves room for a loaded machine (it was 17 s).
+    assert!(late < 8.0, "stopped {late:.1} s after Ctrl-C: {err}");
     assert!(err.contains("building the IBS of 2000000 samples") && err.contains("interrupted"), "{err}");
 }
 

@@ -88,6 +88,9 @@ pub fn compute_ibs_until(
     let (lo, hi) = bounding_box(&all).expect("non-empty");
     let diag = (hi - lo).norm().max(f64::MIN_POSITIVE);
 
+    if stop() {
+        return Err(IbsError::Stopped);
+    }
     // Coincident samples: the first one (anchor before source before shell) stands for all.
     let rep = weld_map(&all, MERGE_EPS * diag);
     let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
