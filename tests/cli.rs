@@ -1,17 +1,14 @@
 //! The `dina` binary: bad input gives a clear message and a non-zero exit, never a panic; the
 //! embedded default runs; the export holds what it says; results do not depend on thread count.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::scratch;
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn dina(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dina-test-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

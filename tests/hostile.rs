@@ -2,7 +2,10 @@
 //! binary, as a user would meet it. `DINA_TEST_BIN` runs the cases against another `dina`
 //! binary (an older build, to see which of them it gets wrong).
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::scratch;
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -27,13 +30,6 @@ fn dina_within(args: &[&str], limit: u64) -> Output {
 
 fn dina(args: &[&str]) -> Output {
     dina_within(args, 120)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dina-hostile-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -455,19 +451,20 @@ fn a_large_mesh_is_announced_before_its_seconds_of_reading() {
 
 #[test]
 fn ctrl_c_stops_a_long_ibs_at_once() {
-    // 10^6 samples per object: about 18 s of Delaunay; Ctrl-C after a second stops it within
-    // a second or two, not at the end.
-    let child = Command::new(bin()).args(["itf", "--samples", "1000000"]).stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // 6 x 10^5 samples per object: about 11 s of Delaunay. Ctrl-C once it is under way (after
+    // the samples are drawn and welded, which take about a second) stops it within a second or
+    // two, not at its end.
+    let child = Command::new(bin()).args(["itf", "--samples", "600000"]).stderr(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(3000));
     let t0 = Instant::now();
     assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
     let out = child.wait_with_output().unwrap();
     let late = t0.elapsed().as_secs_f64();
     let (_, err) = text(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");
-    // Today it is under 2 s; the bound leaves room for a loaded machine (it was 17 s).
-    assert!(late < 8.0, "stopped {late:.1} s after Ctrl-C: {err}");
-    assert!(err.contains("building the IBS of 2000000 samples") && err.contains("interrupted"), "{err}");
+    // Under 1 s here; the bound leaves room for a loaded machine (it was 17 s at 10^6).
+    assert!(late < 6.0, "stopped {late:.1} s after Ctrl-C: {err}");
+    assert!(err.contains("building the IBS of 1200000 samples") && err.contains("interrupted"), "{err}");
 }
 
 #[test]

@@ -56,3 +56,11 @@ pub fn winding_number(mesh: &dina::mesh::Mesh, p: &dina::geometry::Point3<f64>) 
     }
     total / (4.0 * std::f64::consts::PI)
 }
+
+/// A fresh scratch folder for one test (emptied if a previous run left it).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dina-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
