@@ -14,7 +14,7 @@ use dina::geometry::{Matrix4, Vector3};
 use dina::interface::cache::{default_folder, InterfaceCache};
 use dina::mesh::write::{check_format, write_mesh};
 use dina::pipeline::report::Report;
-use dina::pipeline::{Analogy, Options};
+use dina::pipeline::{Analogy, Options, Outcome};
 use dina::recorder::bridge::{document, view_of, LossSample, RecordOptions, RunRecording};
 use dina::recorder::{paths, Layout, Level, Recorder, Sink};
 use std::path::{Path, PathBuf};
@@ -267,30 +267,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         None => InterfaceCache::new(1),
     }
     .with_stop(&INTERRUPTED);
-    let files = [("target", &target.mesh), ("source", &demo.source.mesh)];
-    if let dina::demo::Anchor::Rigid(a) = &demo.anchor {
-        if let MeshSource::File(p) = &a.mesh {
-            inputs::announce_large("anchor", p);
-        }
-    }
-    for (role, mesh) in files {
-        if let MeshSource::File(p) = mesh {
-            inputs::announce_large(role, p);
-        }
-    }
-    let analogy = match Analogy::prepare(demo, target, &settings.options, &cache) {
-        Err(dina::pipeline::PipelineError::Interface(dina::interface::IbsError::Stopped)) => {
-            return Err(Interrupted {
-                step: None,
-                what: "it stopped while building the demo's IBS; nothing was written".into(),
-            }
-            .into())
-        }
-        other => other?,
-    };
-    for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
-        eprintln!("warning: {w}");
-    }
+    let analogy = prepare(settings, target, &cache)?;
     let recorder = if settings.sinks.is_empty() {
         None
     } else {
@@ -303,30 +280,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     };
     if let Some(r) = &recorder {
         rec.setup(&analogy);
-        let run_settings = serde_json::json!({
-            "seed": demo.interface.seed,
-            "interface": { "samples": demo.interface.samples },
-            "objective": &demo.objective,
-            "rina": &demo.rina,
-            "dina": analogy.hand.as_ref().map(|_| &demo.dina),
-            "anchor_transform": rows::of(demo.anchor.transform()),
-            "source_transform": rows::of(&demo.source.transform),
-            "target_transform": rows::of(&target.transform),
-            "score": settings.options.score,
-            "ibs_every": settings.record.ibs_every,
-            "ibs_samples": settings.record.ibs_samples,
-            "record_every": settings.record.record_every,
-        });
-        let inputs = [
-            ("demo", demo.path.display().to_string()),
-            ("anchor", demo.anchor.name()),
-            ("source", demo.source.mesh.name()),
-            ("target", settings.target_name.clone()),
-        ];
-        r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
-        // Everything `dina replay` needs to run this again: the settings and the input files.
-        let bundle = Bundle::pack(demo, target, &settings.target_name)?;
-        r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
+        record_provenance(r, settings, target, &analogy)?;
     }
     eprintln!(
         "RINA: {} restarts x {} iterations; ITF {} points ({} used), demo IBS {:.0} ms{}",
@@ -365,28 +319,9 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     let report = Report::new(&analogy, &outcome, &settings.target_name, interrupted.is_some(), ms(t0));
     print_report(&report);
     let json = report.to_json();
-    let o = &settings.outputs;
-    if let Some(path) = &o.json {
-        std::fs::write(path, &json).with_context(|| format!("{}: cannot write the output", path.display()))?;
-        say!("output: {}", path.display());
-    }
-    let comment = format!("dina {}: {} on {}", env!("CARGO_PKG_VERSION"), demo.path.display(), settings.target_name);
-    if let Some(path) = &o.mesh {
-        write_mesh(path, &analogy.final_mesh(&outcome), &format!("{comment}: the final anchor (world)"))?;
-        say!("mesh: {}", path.display());
-    }
-    if let Some(path) = &o.mesh_rina {
-        write_mesh(path, &analogy.rina_mesh(outcome.rigid_pose()), &format!("{comment}: RINA's anchor (world)"))?;
-        say!("RINA mesh: {}", path.display());
-    }
-    if let Some(path) = &o.target {
-        write_mesh(path, &analogy.setup.target, &format!("{comment}: the target (world)"))?;
-        say!("target mesh: {}", path.display());
-    }
-    if let Some(r) = &recorder {
-        r.send(document(paths::RESULT, format!("# result\n```json\n{json}\n```\n")));
-    }
+    write_outputs(settings, &analogy, &outcome, &json)?;
     if let Some(r) = recorder {
+        r.send(document(paths::RESULT, format!("# result\n```json\n{json}\n```\n")));
         r.finish()?;
         for sink in &settings.sinks {
             if let Sink::File(p) = sink {
@@ -398,6 +333,87 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         Some(i) => Err(i.into()),
         None => Ok(recorded.losses),
     }
+}
+
+/// The demo and the target, prepared by the library pipeline; large files are announced first,
+/// and an interrupted IBS is an interruption, not an error.
+fn prepare(settings: &RunSettings, target: &Object, cache: &InterfaceCache) -> anyhow::Result<Analogy> {
+    let demo = &settings.demo;
+    let anchor_mesh = match &demo.anchor {
+        dina::demo::Anchor::Rigid(a) => Some(&a.mesh),
+        dina::demo::Anchor::Hand(_) => None,
+    };
+    for (role, mesh) in [("anchor", anchor_mesh), ("source", Some(&demo.source.mesh)), ("target", Some(&target.mesh))] {
+        if let Some(MeshSource::File(p)) = mesh {
+            inputs::announce_large(role, p);
+        }
+    }
+    let analogy = match Analogy::prepare(demo, target, &settings.options, cache) {
+        Err(dina::pipeline::PipelineError::Interface(dina::interface::IbsError::Stopped)) => {
+            let what = "it stopped while building the demo's IBS; nothing was written".into();
+            return Err(Interrupted { step: None, what }.into());
+        }
+        other => other?,
+    };
+    for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
+        eprintln!("warning: {w}");
+    }
+    Ok(analogy)
+}
+
+/// What ran, on what (`provenance`), and everything `dina replay` needs to run it again: the
+/// settings and the input files (`inputs/replay`).
+fn record_provenance(r: &Recorder, settings: &RunSettings, target: &Object, analogy: &Analogy) -> anyhow::Result<()> {
+    let demo = &settings.demo;
+    let run_settings = serde_json::json!({
+        "seed": demo.interface.seed,
+        "interface": { "samples": demo.interface.samples },
+        "objective": &demo.objective,
+        "rina": &demo.rina,
+        "dina": analogy.hand.as_ref().map(|_| &demo.dina),
+        "anchor_transform": rows::of(demo.anchor.transform()),
+        "source_transform": rows::of(&demo.source.transform),
+        "target_transform": rows::of(&target.transform),
+        "score": settings.options.score,
+        "ibs_every": settings.record.ibs_every,
+        "ibs_samples": settings.record.ibs_samples,
+        "record_every": settings.record.record_every,
+    });
+    let inputs = [
+        ("demo", demo.path.display().to_string()),
+        ("anchor", demo.anchor.name()),
+        ("source", demo.source.mesh.name()),
+        ("target", settings.target_name.clone()),
+    ];
+    r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
+    let bundle = Bundle::pack(demo, target, &settings.target_name)?;
+    r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
+    Ok(())
+}
+
+/// The JSON report and the result meshes, where the flags asked for them.
+fn write_outputs(settings: &RunSettings, analogy: &Analogy, outcome: &Outcome, json: &str) -> anyhow::Result<()> {
+    let o = &settings.outputs;
+    if let Some(path) = &o.json {
+        std::fs::write(path, json).with_context(|| format!("{}: cannot write the output", path.display()))?;
+        say!("output: {}", path.display());
+    }
+    let comment =
+        format!("dina {}: {} on {}", env!("CARGO_PKG_VERSION"), settings.demo.path.display(), settings.target_name);
+    // Each mesh is made only when asked for.
+    if let Some(path) = &o.mesh {
+        write_mesh(path, &analogy.final_mesh(outcome), &format!("{comment}: the final anchor (world)"))?;
+        say!("mesh: {}", path.display());
+    }
+    if let Some(path) = &o.mesh_rina {
+        write_mesh(path, &analogy.rina_mesh(outcome.rigid_pose()), &format!("{comment}: RINA's anchor (world)"))?;
+        say!("RINA mesh: {}", path.display());
+    }
+    if let Some(path) = &o.target {
+        write_mesh(path, &analogy.setup.target, &format!("{comment}: the target (world)"))?;
+        say!("target mesh: {}", path.display());
+    }
+    Ok(())
 }
 
 /// About how many bytes a run's recording takes, at most: measured sizes of each kind of message
