@@ -172,7 +172,7 @@ impl AnalogySetup {
                 let centre = nalgebra::center(&lo, &hi);
                 let radius = 0.5 * (hi - lo).norm() * 1.2;
                 let mut rng = sampling::rng(seed, BPS_STREAM);
-                (0..n)
+                (0..n.min(samples.len()))
                     .map(|_| {
                         // Uniform in the ball: a direction and the cube root of a uniform radius.
                         let d = nalgebra::Vector3::from_fn(|_, _| crate::geometry::pose::standard_normal(&mut rng));

@@ -203,7 +203,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let manifest: Manifest =
         toml::from_str(&text).map_err(|e| anyhow!("{}: {}", manifest_path.display(), e.to_string().trim_end()))?;
     let names: Vec<String> =
-        manifest.variants.clone().unwrap_or_else(|| VARIANTS.iter().map(|v| v.name.to_string()).collect());
+        // By default the variants of the paper's Table 2 (the paper preset is asked for by name).
+        manifest.variants.clone().unwrap_or_else(|| {
+            VARIANTS
+                .iter()
+                .filter(|v| v.preset == dina::demo::preset::Preset::Ours)
+                .map(|v| v.name.to_string())
+                .collect()
+        });
     for n in &names {
         if variant(n).is_none() {
             let known: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();

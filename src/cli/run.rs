@@ -61,6 +61,11 @@ pub struct RunArgs {
     /// the same either way.
     #[arg(long)]
     no_cache: bool,
+    /// The method's settings: `paper` runs it as the paper did (L_ITF over every ITF point, 10
+    /// independent restarts, no screening, pruning or merging), overriding the demo file's;
+    /// `ours` is dina's defaults.
+    #[arg(long)]
+    preset: Option<dina::demo::preset::Preset>,
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
     seed: Option<u64>,
@@ -161,6 +166,9 @@ impl RunSettings {
             Some(path) => Demo::load(path)?,
             None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
         };
+        if let Some(preset) = args.preset {
+            dina::demo::preset::apply(preset, &mut demo);
+        }
         if let Some(seed) = args.seed {
             demo.interface.seed = seed;
         }

@@ -34,6 +34,7 @@
 pub mod bundle;
 pub mod load;
 pub mod parse;
+pub mod preset;
 pub mod write;
 
 pub use load::{AnchorError, DemoHand, LoadedAnchor};
@@ -153,6 +154,17 @@ pub struct Demo {
     pub objective: ObjectiveConfig,
     pub rina: RinaSettings,
     pub dina: DinaSettings,
+    /// The preset its method settings follow (`[method] preset`, or `dina run --preset`).
+    #[serde(default)]
+    pub preset: preset::Preset,
+}
+
+impl Demo {
+    /// The same demo, named by another path.
+    pub fn with_path(mut self, path: &str) -> Self {
+        self.path = path.into();
+        self
+    }
 }
 
 /// The built-in default demo: the built-in hand grasping the built-in can (made by `dina grasp`).

@@ -42,6 +42,13 @@ struct RawDemo {
     #[serde(default)]
     rina: RinaSettings,
     dina: Option<DinaSettings>,
+    method: Option<RawMethod>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMethod {
+    preset: super::preset::Preset,
 }
 
 impl Demo {
@@ -137,7 +144,25 @@ impl Demo {
             objective: raw.objective,
             rina: raw.rina,
             dina: raw.dina.clone().unwrap_or_default(),
+            preset: Default::default(),
         };
+        let mut demo = demo;
+        if let Some(method) = &raw.method {
+            // A setting the preset decides, written beside it, would be silently overridden.
+            let table: toml::Table = toml::from_str(text).unwrap_or_default();
+            let given = |key: &str| {
+                let (section, name) = key.split_once('.').unwrap_or((key, ""));
+                table.get(section).and_then(|s| s.get(name)).is_some()
+            };
+            if method.preset == super::preset::Preset::Paper {
+                if let Some(key) = super::preset::PAPER_KEYS.iter().find(|k| given(k)) {
+                    return Err(invalid(format!(
+                        "{key}: the paper preset sets it ([method] preset = \"paper\"); remove one of them"
+                    )));
+                }
+            }
+            super::preset::apply(method.preset, &mut demo);
+        }
         if raw.dina.is_some() && matches!(demo.anchor, Anchor::Rigid(_)) {
             return Err(invalid("[dina]: the deformable step is for hand anchors; this demo's anchor is rigid (remove [dina], or use hand = ...)".into()));
         }

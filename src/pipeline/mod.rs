@@ -161,6 +161,11 @@ impl Analogy {
         cache: &InterfaceCache,
     ) -> Result<Self, PipelineError> {
         let t0 = Instant::now();
+        let mut demo = demo.clone();
+        if options.variant.preset == crate::demo::preset::Preset::Paper {
+            crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
+        }
+        let demo = &demo;
         let interface = InterfaceSettings {
             anchor_samples: demo.interface.samples,
             source_samples: demo.interface.samples,

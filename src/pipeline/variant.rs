@@ -10,29 +10,42 @@ pub struct Variant {
     pub pen: bool,
     /// DINA after RINA (hand anchors; rigid anchors stop after RINA whatever this says).
     pub deform: bool,
+    /// `Paper` runs the method as the paper did ([`crate::demo::preset`]); `Ours` keeps the
+    /// demo's settings.
+    pub preset: crate::demo::preset::Preset,
     pub about: &'static str,
 }
 
-pub const VARIANTS: [Variant; 7] = {
+pub const VARIANTS: [Variant; 8] = {
     use crate::analogy::PointSelection::*;
+    use crate::demo::preset::Preset::{Ours, Paper};
     [
         Variant {
             name: "dina",
             points: Itf,
             itf: true,
             pen: true,
-            deform: true,
+            deform: true, preset: Ours,
             about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
         },
-        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, about: "RINA alone" },
-        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, about: "only L_ITF" },
-        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, about: "only L_PEN" },
+        Variant {
+            name: "paper",
+            points: Itf,
+            itf: true,
+            pen: true,
+            deform: true,
+            preset: Paper,
+            about: "the paper's method: every ITF point, 10 independent restarts, no screening, pruning or merging, then DINA",
+        },
+        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, preset: Ours, about: "RINA alone" },
+        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, preset: Ours, about: "only L_ITF" },
+        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, preset: Ours, about: "only L_PEN" },
         Variant {
             name: "anchor",
             points: Anchor,
             itf: true,
             pen: true,
-            deform: true,
+            deform: true, preset: Ours,
             about: "all anchor samples instead of the ITF",
         },
         Variant {
@@ -40,7 +53,7 @@ pub const VARIANTS: [Variant; 7] = {
             points: Contact,
             itf: true,
             pen: true,
-            deform: true,
+            deform: true, preset: Ours,
             about: "anchor samples within 2 mm of the source",
         },
         Variant {
@@ -48,7 +61,7 @@ pub const VARIANTS: [Variant; 7] = {
             points: Bps,
             itf: true,
             pen: true,
-            deform: false,
+            deform: false, preset: Ours,
             about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
         },
     ]
