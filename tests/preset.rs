@@ -8,28 +8,23 @@ fn dina(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
 }
 
+/// `dina run` of the built-in rigid demo on the tall mug (30 iterations, no scores) with
+/// `extra` flags: its JSON output.
+fn run_json(dir: &std::path::Path, name: &str, extra: &[&str]) -> serde_json::Value {
+    let json = dir.join(format!("{name}.json"));
+    let base = ["run", DEMO, "--target", "builtin:tall_mug", "--iterations", "30", "--score", "none", "--output"];
+    let out = dina(&[&base[..], &[json.to_str().unwrap()], extra].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+}
+
+const DEMO: &str = "tests/demos/builtin_mug_on_rack.toml";
+
 #[test]
 fn the_paper_preset_uses_every_itf_point_and_plain_restarts() {
     let dir = std::env::temp_dir().join(format!("dina-preset-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let demo = "tests/demos/builtin_mug_on_rack.toml";
-    let json = dir.join("r.json");
-    let out = dina(&[
-        "run",
-        demo,
-        "--target",
-        "builtin:tall_mug",
-        "--preset",
-        "paper",
-        "--iterations",
-        "30",
-        "--score",
-        "none",
-        "--output",
-        json.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = run_json(&dir, "paper", &["--preset", "paper"]);
     let (size, used) = (v["itf_size"].as_u64().unwrap(), v["itf_used"].as_u64().unwrap());
     assert!(size > 200, "an ITF larger than the default's 200 points: {size}");
     assert_eq!(size, used, "L_ITF sums over every ITF point");
@@ -38,22 +33,8 @@ fn the_paper_preset_uses_every_itf_point_and_plain_restarts() {
     // No pruning and no merging: every restart runs until it converges or ends.
     assert!(restarts.iter().all(|r| r["stopped"] == "finished" || r["stopped"] == "converged"), "{restarts:?}");
     // Our defaults stride L_ITF down to 200 points.
-    let ours = dir.join("ours.json");
-    let out = dina(&[
-        "run",
-        demo,
-        "--target",
-        "builtin:tall_mug",
-        "--iterations",
-        "30",
-        "--score",
-        "none",
-        "--output",
-        ours.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ours).unwrap()).unwrap();
-    assert_eq!(v["itf_used"], 200);
+    assert_eq!(run_json(&dir, "ours", &[])["itf_used"], 200);
+
     // The eval variant, from a manifest.
     let root = std::env::current_dir().unwrap();
     let manifest = dir.join("m.toml");
@@ -61,7 +42,7 @@ fn the_paper_preset_uses_every_itf_point_and_plain_restarts() {
         &manifest,
         format!(
             "variants = [\"paper\", \"dina\"]\n[[pair]]\ndemo = \"{}\"\ntarget = \"builtin:tall_mug\"\n",
-            root.join(demo).display()
+            root.join(DEMO).display()
         ),
     )
     .unwrap();
