@@ -61,13 +61,13 @@ pub struct DemoReference {
 }
 
 impl DemoReference {
-    /// `anchor` and `source` as in the demo; `demo` their interaction; `up` the anchor's up axis
-    /// in the demo's world.
-    pub fn new(anchor: &Mesh, source: &Mesh, demo: &Interaction, up: &Vector3<f64>) -> Self {
-        let (a, s) = (SurfaceDistance::new(anchor), SurfaceDistance::new(source));
+    /// `anchor` (its surface, already prepared) and `source` as in the demo; `demo` their
+    /// interaction; `up` the anchor's up axis in the demo's world.
+    pub fn new(anchor: &SurfaceDistance, source: &Mesh, demo: &Interaction, up: &Vector3<f64>) -> Self {
+        let s = SurfaceDistance::new(source);
         Self {
-            contact: contact_vertices(&anchor.vertices, &s, CONTACT_THRESHOLD),
-            penetration_cm3: crate::metrics::penetration_volume(&s, &a, PENETRATION_VOXEL) * 1e6,
+            contact: contact_vertices(&anchor.mesh().vertices, &s, CONTACT_THRESHOLD),
+            penetration_cm3: crate::metrics::penetration_volume(&s, anchor, PENETRATION_VOXEL) * 1e6,
             descriptor: ibs_descriptor(&demo.ibs, &demo.anchor_samples.points, up, IBS_CLIP),
         }
     }
@@ -129,7 +129,7 @@ impl<'a> Scorer<'a> {
         let n = setup.demo.anchor_samples.points.len().max(1);
         Self {
             setup,
-            reference: DemoReference::new(&setup.anchor, &setup.source, &setup.demo, up),
+            reference: DemoReference::new(&setup.anchor_surface, &setup.source, &setup.demo, up),
             target_samples: if with_ibs {
                 crate::sampling::sample_surface(&setup.target, n, &mut crate::sampling::rng(seed, SCORE_STREAM)).points
             } else {

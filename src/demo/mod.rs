@@ -159,14 +159,6 @@ pub struct Demo {
     pub preset: preset::Preset,
 }
 
-impl Demo {
-    /// The same demo, named by another path.
-    pub fn with_path(mut self, path: &str) -> Self {
-        self.path = path.into();
-        self
-    }
-}
-
 /// The built-in default demo: the built-in hand grasping the built-in can (made by `dina grasp`).
 pub const BUILTIN_DEMO: &str = include_str!("../../tests/demos/builtin_hand_on_can.toml");
 

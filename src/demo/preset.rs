@@ -70,7 +70,7 @@ mod tests {
         assert_eq!((d.rina.restarts, d.rina.screen, d.rina.init), (10, 0, RotationInit::Independent));
         assert_eq!((d.rina.prune_ratio, d.rina.merge_translation, d.rina.merge_itf_rms), (0.0, 0.0, 0.0));
         let text = format!("{}\n[method]\npreset = \"paper\"\n", super::super::BUILTIN_RIGID_DEMO);
-        assert_eq!(Demo::parse(&text, "x.toml".as_ref()).unwrap(), d.clone().with_path("x.toml"));
+        assert_eq!(Demo::parse(&text, "x.toml".as_ref()).unwrap(), Demo { path: "x.toml".into(), ..d.clone() });
         let clash = text.replace("[method]", "[rina]\nscreen = 50\n[method]");
         let e = Demo::parse(&clash, "x.toml".as_ref()).unwrap_err().to_string();
         assert!(e.contains("rina.screen") && e.contains("paper"), "{e}");

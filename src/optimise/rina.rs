@@ -317,7 +317,10 @@ impl RestartState {
         if eval.terms.total < self.last_improvement.0 * (1.0 - settings.min_improvement) {
             self.last_improvement = (eval.terms.total, it);
         }
-        self.itf_distance.clone_from(&eval.itf_distance);
+        if settings.merge_itf_rms > 0.0 {
+            // Kept only for merging restarts by their ITF distances.
+            self.itf_distance.clone_from(&eval.itf_distance);
+        }
         observer.rina_iteration(Snapshot {
             restart: self.restart,
             iteration: it,

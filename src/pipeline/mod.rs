@@ -53,8 +53,6 @@ impl Default for Options {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
-    #[error(transparent)]
-    Demo(#[from] crate::demo::DemoError),
     #[error("{0}")]
     Input(String),
     #[error("the demo's interface: {0}")]
@@ -165,7 +163,6 @@ impl Analogy {
         if options.variant.preset == crate::demo::preset::Preset::Paper {
             crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
         }
-        let demo = &demo;
         let interface = InterfaceSettings {
             anchor_samples: demo.interface.samples,
             source_samples: demo.interface.samples,
@@ -186,7 +183,7 @@ impl Analogy {
         setup.select_points(v.points, demo.interface.seed);
         let hand = anchor.hand.map(|h| setup.hand(h));
         Ok(Self {
-            demo: demo.clone(),
+            demo,
             setup,
             hand,
             options: options.clone(),
