@@ -50,6 +50,24 @@ struct ClearanceGrid {
 }
 
 impl ClearanceGrid {
+    /// The nearest node's clearance less the distance to it (a lower bound of the distance to
+    /// the surface, the point being outside when it is positive), or 0 off the grid.
+    fn lower_bound(&self, p: &Point3<f64>) -> f64 {
+        let mut idx = [0usize; 3];
+        let mut node = self.lo;
+        for k in 0..3 {
+            let i = ((p[k] - self.lo[k]) / self.cell).round();
+            if i < 0.0 || i >= self.dims[k] as f64 {
+                return 0.0;
+            }
+            idx[k] = i as usize;
+            node[k] = self.lo[k] + i * self.cell;
+        }
+        let c = self.clearance[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]] as f64;
+        // f32 storage: keep a micrometre of margin.
+        (c - 1e-6 - (p - node).norm()).max(0.0)
+    }
+
     fn surely_outside(&self, p: &Point3<f64>) -> bool {
         let mut idx = [0usize; 3];
         let mut node = self.lo;
@@ -189,6 +207,23 @@ impl SurfaceDistance {
     /// "ask": the point may be outside or inside.
     pub fn surely_outside(&self, p: &Point3<f64>) -> bool {
         self.grid.as_ref().is_some_and(|g| g.surely_outside(p))
+    }
+
+    /// A lower bound of the distance from `p` to the surface when `p` is provably outside (by the
+    /// bounds, then by the clearance grid if there is one), else 0. Cheap: a caller that only
+    /// cares about points nearer than some distance skips the query for the others.
+    pub fn outside_lower_bound(&self, p: &Point3<f64>) -> f64 {
+        let (lo, hi) = self.bounds;
+        let gap = Vector3::new(
+            (lo.x - p.x).max(p.x - hi.x).max(0.0),
+            (lo.y - p.y).max(p.y - hi.y).max(0.0),
+            (lo.z - p.z).max(p.z - hi.z).max(0.0),
+        )
+        .norm();
+        if gap > 0.0 {
+            return gap;
+        }
+        self.grid.as_ref().map_or(0.0, |g| g.lower_bound(p))
     }
 
     /// Moves the vertices (same triangles): the BVH is refitted, not rebuilt, and the normals

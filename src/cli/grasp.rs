@@ -8,7 +8,8 @@ use dina::analogy::surface_centroid;
 use dina::demo::{hand_demo_toml, HandAnchor, HandSource, MeshSource, Object};
 use dina::distance::SurfaceDistance;
 use dina::geometry::{Matrix4, Vector3};
-use dina::grasp::{approach, close_hand, open_pose, GraspSettings};
+use dina::grasp::{grasp, measure, preshape, GraspSettings, GraspType};
+use dina::hand::collision::SelfCollision;
 use dina::hand::kinematics::posed_mesh;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::recorder::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
@@ -32,15 +33,26 @@ pub struct GraspArgs {
     /// Where the palm comes from: a direction x,y,z from the object's centroid.
     #[arg(long, default_value = "1,0,0", allow_hyphen_values = true)]
     from: String,
-    /// Where the fingers point: a direction x,y,z (made perpendicular to --from).
-    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true)]
-    fingers: String,
+    /// Where the fingers point: a direction x,y,z (made perpendicular to --from). Without it the
+    /// hand is tried at 12 rolls about --from and the grasp that best does what its type asks is kept.
+    #[arg(long, allow_hyphen_values = true)]
+    fingers: Option<String>,
+    /// The grasp type (Feix et al.'s GRASP taxonomy): wrap (power grasp, the thumb opposing the
+    /// fingers), pinch (thumb and index), tripod (thumb, index, middle), lateral (thumb on the side
+    /// of the index), hook (fingers only, for handles).
+    #[arg(long, value_enum, default_value = "wrap")]
+    grasp: GraspType,
+    /// How far the fingers press into the object once they touch, millimetres (captured grasps
+    /// penetrate their objects by a few millimetres).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    squeeze_mm: f64,
     /// The hand's placement as a 4x4 rigid transform instead of the automatic approach.
     #[arg(long, allow_hyphen_values = true)]
     hand_transform: Option<String>,
-    /// Gap between hand and object after the approach, millimetres.
-    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
-    clearance_mm: f64,
+    /// Gap between hand and object after the approach, millimetres [default: 1 for wrap, whose
+    /// palm touches the object, 3 for the others].
+    #[arg(long, allow_hyphen_values = true)]
+    clearance_mm: Option<f64>,
     /// The demo file to write.
     #[arg(long, short)]
     output: PathBuf,
@@ -104,10 +116,11 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
         transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,
     };
+    let clearance_mm = args.clearance_mm.unwrap_or(if args.grasp == GraspType::Wrap { 1.0 } else { 3.0 });
     anyhow::ensure!(
-        args.clearance_mm > 0.0 && args.clearance_mm <= 100.0,
+        clearance_mm > 0.0 && clearance_mm <= 100.0,
         "--clearance-mm {}: the palm's gap to the object before the fingers close, in millimetres, must be above 0 and at most 100",
-        args.clearance_mm
+        clearance_mm
     );
     let (mesh, mesh_warnings) = object.mesh(DEFAULT_WELD_TOLERANCE)?;
     for w in mesh_warnings {
@@ -124,10 +137,30 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         Some(p) => Some(Recorder::start(&[Sink::File(p.clone())], "dina-grasp", Layout::Interface, 16 << 20)?),
         None => None,
     };
-    let surface = SurfaceDistance::new(&mesh);
-    let settings = GraspSettings { palm_clearance: args.clearance_mm * 1e-3, ..GraspSettings::default() };
-    let open = open_pose(&model);
-    let placement = match &args.hand_transform {
+    anyhow::ensure!(
+        args.squeeze_mm.is_finite() && (0.0..=10.0).contains(&args.squeeze_mm),
+        "--squeeze-mm {}: how far the fingers press into the object, in millimetres, must be from 0 to 10",
+        args.squeeze_mm
+    );
+    // The clearance grid lets the closing skip hand vertices that are provably far.
+    let surface = SurfaceDistance::new(&mesh).with_clearance_grid(64);
+    let settings = GraspSettings {
+        grasp: args.grasp,
+        palm_clearance: clearance_mm * 1e-3,
+        squeeze: args.squeeze_mm * 1e-3,
+        ..GraspSettings::default()
+    };
+    let from = direction("--from", &args.from)?;
+    let fingers = args.fingers.as_deref().map(|f| direction("--fingers", f)).transpose()?;
+    if let Some(f) = &fingers {
+        anyhow::ensure!(
+            from.normalize().cross(&f.normalize()).norm() >= 1e-6,
+            "--from {} and --fingers {}: parallel directions; the fingers must point across the approach",
+            args.from,
+            args.fingers.as_deref().unwrap_or_default()
+        );
+    }
+    let result = match &args.hand_transform {
         Some(t) => {
             let m = inputs::transform("--hand-transform", Some(t))?;
             anyhow::ensure!(
@@ -135,41 +168,44 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
                 "--hand-transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use --side left for a left hand)"
             );
             let placement = HandAnchor { transform: m, ..anchor.clone() }.placement();
-            let start = posed_mesh(&model, &placement, &open);
+            let collision = SelfCollision::new(&model);
+            let shape = preshape::preshape(&model, args.grasp, &collision)
+                .ok_or_else(|| anyhow!("{}: the hand's skeleton has no palm to grasp with", args.hand))?;
+            let start = posed_mesh(&model, &placement, &shape.articulation);
             let inside = start.vertices.iter().filter(|v| surface.contains(v)).count();
             anyhow::ensure!(
                 inside == 0,
-                "--hand-transform puts {inside} of the open hand's vertices inside the object; place the hand outside it (or leave --hand-transform out and let --from approach)"
+                "--hand-transform puts {inside} of the pre-shaped hand's vertices inside the object; place the hand outside it (or leave --hand-transform out and let --from approach)"
             );
-            placement
+            let theta =
+                dina::grasp::close_hand(&model, &placement, &surface, &shape.articulation, &settings, &collision);
+            measure(&model, &placement, &surface, theta, &collision)
         }
-        None => approach(
-            &model,
-            &open,
-            &surface,
-            &surface_centroid(&mesh),
-            &direction("--from", &args.from)?,
-            &direction("--fingers", &args.fingers)?,
-            settings.palm_clearance,
-        )
-        .ok_or_else(|| {
-            let (from, fingers) = (direction("--from", &args.from), direction("--fingers", &args.fingers));
-            match (from, fingers) {
-                (Ok(f), Ok(u)) if f.normalize().cross(&u.normalize()).norm() < 1e-6 => {
-                    anyhow!("--from {} and --fingers {}: parallel directions; the fingers must point across the approach", args.from, args.fingers)
-                }
-                _ => anyhow!("--from {}: the hand cannot reach {:.0} mm from the object along it (the object is too large for the hand, or it wraps round the approach); try another --from", args.from, args.clearance_mm),
-            }
+        None => grasp(&model, &surface, &surface_centroid(&mesh), &from, fingers.as_ref(), &settings).ok_or_else(|| {
+            anyhow!("--from {}: the hand cannot reach {:.0} mm from the object along it (the object is too large for the hand, or it wraps round the approach); try another --from", args.from, clearance_mm)
         })?,
     };
-    let (theta, touching) = close_hand(&model, &placement, &surface, &open, &settings);
+    let (placement, theta) = (result.placement, result.articulation.clone());
     let posed = posed_mesh(&model, &placement, &theta);
-    let contact = posed.vertices.iter().filter(|v| surface.closest(v).distance <= 0.002).count();
-    let inside = posed.vertices.iter().filter(|v| surface.contains(v)).count();
+    let contact = result.contact_vertices;
     anyhow::ensure!(
-        inside == 0,
-        "the grasp ends with {inside} hand vertices inside the object; no demo written (try another --from, --fingers or --clearance-mm)"
+        result.max_depth <= settings.squeeze + 2e-4,
+        "the grasp ends {:.1} mm inside the object (the squeeze allows {:.1} mm); no demo written (try another --from, --fingers or --clearance-mm)",
+        result.max_depth * 1e3,
+        args.squeeze_mm
     );
+    if let Some(c) = result.self_collisions.first() {
+        bail!(
+            "the grasp puts the {} {:.1} mm into the {} (the hand through itself); no demo written (try another --from, --fingers or --grasp)",
+            c.a,
+            c.depth * 1e3,
+            c.b
+        );
+    }
+    let volume_cm3 = {
+        let hand = SurfaceDistance::new(&posed);
+        dina::metrics::penetration_volume(&surface, &hand, dina::metrics::PENETRATION_VOXEL) * 1e6
+    };
     let mut placement_m = Matrix4::identity();
     placement_m.fixed_view_mut::<3, 3>(0, 0).copy_from(&placement.rotation);
     placement_m.fixed_view_mut::<3, 1>(0, 3).copy_from(&placement.translation);
@@ -179,16 +215,19 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         s if s.starts_with("builtin:") => s.to_string(),
         s => relative_to(Path::new(s), out_dir).display().to_string(),
     };
-    let fingers = ["index", "middle", "pinky", "ring", "thumb"];
-    let touched: Vec<&str> = fingers.iter().zip(&touching).filter(|(_, t)| **t).map(|(f, _)| *f).collect();
+    let touched: Vec<&str> = result.touching.iter().map(|f| f.name()).collect();
+    let missing: Vec<&str> =
+        args.grasp.required().iter().filter(|f| !result.touching.contains(f)).map(|f| f.name()).collect();
     let command: Vec<String> = std::env::args().skip(1).collect();
     let comment = format!(
-        "A grasp authored by `dina grasp` (dina {}): {} on {}.\nMade with: dina {}\nFingers touching: {}; {contact} hand vertices within 2 mm, {inside} inside.",
+        "A {} grasp authored by `dina grasp` (dina {}): {} on {}.\nMade with: dina {}\nFingers touching: {}; {contact} hand vertices within 2 mm; penetration {volume_cm3:.2} cm^3 (5 mm voxels), deepest {:.1} mm.",
+        args.grasp.name(),
         env!("CARGO_PKG_VERSION"),
         args.hand,
         args.object,
         command.join(" "),
         if touched.is_empty() { "none".to_string() } else { touched.join(", ") },
+        result.max_depth * 1e3,
     );
     let pose: Vec<(String, f64)> = model
         .dofs
@@ -222,8 +261,13 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         }
     }
     say!("# dina grasp\n{comment}\ndemo: {}", args.output.display());
-    if touched.is_empty() {
-        eprintln!("warning: no finger reached the object; try another --from / --fingers or a smaller --clearance-mm");
+    if !missing.is_empty() {
+        eprintln!(
+            "warning: a {} grasp touches with the {}, but the {} do not reach the object; try another --from, --fingers or --grasp",
+            args.grasp.name(),
+            args.grasp.required().iter().map(|f| f.name()).collect::<Vec<_>>().join(", "),
+            missing.join(", ")
+        );
     }
     Ok(())
 }

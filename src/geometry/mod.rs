@@ -4,6 +4,7 @@ pub mod delaunay;
 pub mod order;
 pub mod point_triangle;
 pub mod pose;
+pub mod segment_segment;
 pub mod transform;
 pub mod weld;
 

@@ -10,6 +10,7 @@
 //! is the same type with MANO's own PCA pose space and pose blend shapes instead.
 
 pub mod builtin;
+pub mod collision;
 pub mod file;
 pub mod frames;
 pub mod kinematics;
