@@ -14,7 +14,7 @@ use dina::hand::kinematics::posed_mesh;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::recorder::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
 use dina::recorder::{paths, Clock, Layout, Message, Recorder, Sink};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct GraspArgs {
@@ -71,21 +71,6 @@ fn direction(flag: &str, text: &str) -> anyhow::Result<Vector3<f64>> {
         bail!("{flag}: '{text}' must be three finite numbers x,y,z, not all zero");
     }
     Ok(Vector3::new(v[0], v[1], v[2]))
-}
-
-/// `path` relative to `dir` (both made absolute), so the demo file works from anywhere.
-fn relative_to(path: &Path, dir: &Path) -> PathBuf {
-    let (Ok(p), Ok(d)) = (std::fs::canonicalize(path), std::fs::canonicalize(dir)) else { return path.into() };
-    let (pc, dc): (Vec<Component>, Vec<Component>) = (p.components().collect(), d.components().collect());
-    let common = pc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
-    let mut out = PathBuf::new();
-    for _ in common..dc.len() {
-        out.push("..");
-    }
-    for c in &pc[common..] {
-        out.push(c);
-    }
-    out
 }
 
 pub fn run(args: GraspArgs) -> anyhow::Result<()> {
@@ -210,11 +195,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
     placement_m.fixed_view_mut::<3, 3>(0, 0).copy_from(&placement.rotation);
     placement_m.fixed_view_mut::<3, 1>(0, 3).copy_from(&placement.translation);
     let out_dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = |s: &str| match s {
-        "builtin" => s.to_string(),
-        s if s.starts_with("builtin:") => s.to_string(),
-        s => relative_to(Path::new(s), out_dir).display().to_string(),
-    };
+    let name = |s: &str| inputs::name_in_file(s, out_dir);
     let touched: Vec<&str> = result.touching.iter().map(|f| f.name()).collect();
     let missing: Vec<&str> =
         args.grasp.required().iter().filter(|f| !result.touching.contains(f)).map(|f| f.name()).collect();
@@ -236,8 +217,16 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         .filter(|(_, a)| a.abs() > 1e-9)
         .map(|(d, a)| (d.name.clone(), a.to_degrees()))
         .collect();
-    let text =
-        hand_demo_toml(&comment, &name(&args.hand), side, &placement_m, &pose, &name(&args.object), &object.transform);
+    let text = hand_demo_toml(
+        &comment,
+        &name(&args.hand),
+        "",
+        side,
+        &placement_m,
+        &pose,
+        &name(&args.object),
+        &object.transform,
+    );
     std::fs::write(&args.output, text)
         .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
     if let Some(r) = recorder {

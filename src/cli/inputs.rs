@@ -3,7 +3,7 @@
 use anyhow::{anyhow, Context};
 use dina::geometry::{transform::parse_matrix4, Matrix4};
 use dina::mesh::{load::load_mesh, Mesh};
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 /// A 4x4 row-major transform: 16 numbers on the command line, or the path of a file holding them.
 pub fn transform(flag: &str, value: Option<&str>) -> anyhow::Result<Matrix4<f64>> {
@@ -73,4 +73,29 @@ pub fn check_memory(what: &str, samples: usize) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// `path` relative to `dir` (both made absolute), so the demo file works from anywhere.
+pub fn relative_to(path: &Path, dir: &Path) -> PathBuf {
+    let (Ok(p), Ok(d)) = (std::fs::canonicalize(path), std::fs::canonicalize(dir)) else { return path.into() };
+    let (pc, dc): (Vec<Component>, Vec<Component>) = (p.components().collect(), d.components().collect());
+    let common = pc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..dc.len() {
+        out.push("..");
+    }
+    for c in &pc[common..] {
+        out.push(c);
+    }
+    out
+}
+
+/// How a hand or mesh given on the command line is written in a demo file in `dir`: built-in
+/// names as they are, paths relative to the file.
+pub fn name_in_file(s: &str, dir: &Path) -> String {
+    match s {
+        "builtin" => s.to_string(),
+        s if s.starts_with("builtin:") => s.to_string(),
+        s => relative_to(Path::new(s), dir).display().to_string(),
+    }
 }

@@ -10,6 +10,7 @@ macro_rules! say {
 }
 
 mod eval;
+mod fit;
 mod grasp;
 mod inputs;
 mod itf;
@@ -43,6 +44,8 @@ enum Command {
     Run(run::RunArgs),
     /// Author a hand demo: the hand approaches an object and closes its fingers on it.
     Grasp(grasp::GraspArgs),
+    /// Fit a hand to 21 captured keypoints (a keypoints/1 file) and write it as a demo.
+    Fit(fit::FitArgs),
     /// The paper's evaluation over a manifest of demo x target pairs and variants: a table of
     /// contact precision/recall/F1, penetration volume and IBS difference per variant.
     Eval(eval::EvalArgs),
@@ -75,6 +78,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => itf::run(args.into_itf()),
         Command::Run(args) => run::run(args),
         Command::Grasp(args) => grasp::run(args),
+        Command::Fit(args) => fit::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Entities => {

@@ -32,6 +32,7 @@
 //! ```
 
 pub mod bundle;
+pub mod keypoints;
 pub mod load;
 pub mod parse;
 pub mod preset;

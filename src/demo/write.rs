@@ -4,10 +4,13 @@ use crate::geometry::Matrix4;
 
 /// A demo file for a hand anchor (what `dina grasp` writes): `hand` and `source` as they go in
 /// the file (paths relative to it, or built-in names), the hand's placement, its joint angles
-/// in degrees, and a comment (each line prefixed with `# `).
+/// in degrees, and a comment (each line prefixed with `# `); `anchor_lines` go in `[anchor]` as
+/// they are (a MANO hand's `betas`, `pca_components`).
+#[allow(clippy::too_many_arguments)]
 pub fn hand_demo_toml(
     comment: &str,
     hand: &str,
+    anchor_lines: &str,
     side: crate::hand::Side,
     placement: &Matrix4<f64>,
     pose_degrees: &[(String, f64)],
@@ -27,12 +30,12 @@ pub fn hand_demo_toml(
     }
     let side = if side == crate::hand::Side::Left { "left" } else { "right" };
     out += &format!(
-        "\n[anchor]\nhand = {}\nside = \"{side}\"\ntransform = {}\n\n[anchor.pose]\n",
+        "\n[anchor]\nhand = {}\nside = \"{side}\"\n{anchor_lines}transform = {}\n\n[anchor.pose]\n",
         quote(hand),
         matrix(placement)
     );
     for (name, degrees) in pose_degrees {
-        out += &format!("{name} = {degrees:.3}\n");
+        out += &format!("{name} = {degrees:.6}\n");
     }
     out += &format!("\n[source]\nmesh = {}\ntransform = {}\n", quote(source), matrix(source_transform));
     out

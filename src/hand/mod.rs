@@ -12,7 +12,9 @@
 pub mod builtin;
 pub mod collision;
 pub mod file;
+pub mod fit;
 pub mod frames;
+pub mod keypoints;
 pub mod kinematics;
 pub mod mano;
 pub mod mano_rig;

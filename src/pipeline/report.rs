@@ -35,6 +35,10 @@ pub struct Report {
     /// The deformable step (hand anchors): its loss terms before and after, the final hand.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dina: Option<DinaReport>,
+    /// The 21 hand keypoints (a hand anchor), world coordinates, metres, in both orders: of the
+    /// demo's hand, RINA's and DINA's (see `dina::hand::keypoints`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub keypoints: Option<KeypointsReport>,
     /// The paper's metrics (section 4.1) of RINA's result and of DINA's, against the demo.
     pub scores: ScoresReport,
     pub timings_ms: TimingsReport,
@@ -50,6 +54,34 @@ pub struct DinaReport {
     pub pose_degrees: std::collections::BTreeMap<String, f64>,
     /// The final hand in its own terms (joint angles, or MANO's parameters).
     pub hand: HandParameters,
+}
+
+/// One hand's 21 keypoints in each order.
+#[derive(Serialize)]
+pub struct KeypointSet {
+    pub mano: Vec<[f64; 3]>,
+    pub openpose: Vec<[f64; 3]>,
+}
+
+#[derive(Serialize)]
+pub struct KeypointsReport {
+    pub demo: KeypointSet,
+    pub rina: KeypointSet,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dina: Option<KeypointSet>,
+}
+
+/// The keypoints of `model` at `articulation` placed in the world by `world`.
+fn keypoint_set(
+    model: &crate::hand::HandModel,
+    world: &crate::geometry::Matrix4<f64>,
+    articulation: &[f64],
+) -> KeypointSet {
+    use crate::hand::keypoints::{in_order, keypoints, tip_vertices, KeypointOrder};
+    let local = keypoints(model, articulation, &tip_vertices(model));
+    let placed = local.map(|p| crate::geometry::transform::apply(world, &p));
+    let list = |order| in_order(&placed, order).iter().map(|p| [p.x, p.y, p.z]).collect();
+    KeypointSet { mano: list(KeypointOrder::Mano), openpose: list(KeypointOrder::Openpose) }
 }
 
 #[derive(Serialize)]
@@ -97,6 +129,14 @@ impl Report {
             }
             _ => None,
         };
+        let keypoints = analogy.hand.as_ref().map(|h| KeypointsReport {
+            demo: keypoint_set(&h.model, &placement, &h.demo_articulation),
+            rina: keypoint_set(&h.model, &(t * placement), &h.demo_articulation),
+            dina: outcome
+                .dina
+                .as_ref()
+                .map(|d| keypoint_set(&h.model, &(d.pose.rigid.matrix() * placement), &d.pose.articulation)),
+        });
         Self {
             dina_version: env!("CARGO_PKG_VERSION"),
             demo: demo.path.display().to_string(),
@@ -111,6 +151,7 @@ impl Report {
             restarts: outcome.rina.restarts.clone(),
             rina_hand,
             dina,
+            keypoints,
             scores: ScoresReport { rina: outcome.rina_scores, dina: outcome.dina_scores },
             timings_ms: TimingsReport { phases: outcome.timings, total: total_ms },
         }

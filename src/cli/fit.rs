@@ -1,0 +1,237 @@
+//! `dina fit`: a hand demo from 21 captured keypoints (a `keypoints/1` file): any of our hands
+//! fitted to them by least squares ([`dina::hand::fit`]), its contact and penetration with the
+//! object measured, and the demo file written.
+
+use super::inputs;
+use anyhow::{anyhow, bail, Context};
+use clap::{Args, ValueEnum};
+use dina::demo::keypoints::Keypoints;
+use dina::demo::{hand_demo_toml, HandAnchor, HandSource};
+use dina::distance::SurfaceDistance;
+use dina::geometry::Matrix4;
+use dina::hand::fit::{bone_ratios, fit, normalise_bones};
+use dina::hand::keypoints::tip_vertices;
+use dina::hand::kinematics::posed_mesh;
+use dina::hand::Side;
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Normalise {
+    /// When some bone of the capture is more than 5 % longer or shorter than the model's.
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// The hand: `builtin`, a skinned-hand/1 .json file, or a MANO model (.pkl).
+    #[arg(long, default_value = "builtin")]
+    hand: String,
+    /// Which hand, when the keypoints file does not say: right, or left (a right model is mirrored).
+    #[arg(long)]
+    side: Option<String>,
+    /// A MANO hand's shape: up to 10 comma-separated betas.
+    #[arg(long, allow_hyphen_values = true)]
+    betas: Option<String>,
+    /// A MANO hand's PCA pose space size (1 to 45).
+    #[arg(long, default_value_t = dina::hand::mano::DEFAULT_COMPONENTS)]
+    pca_components: usize,
+    /// The keypoints: a keypoints/1 JSON file.
+    #[arg(long)]
+    keypoints: PathBuf,
+    /// The object held (the demo's source): a mesh file or builtin:NAME; default: the
+    /// keypoints file's object.
+    #[arg(long)]
+    object: Option<String>,
+    /// The object's world transform: 16 numbers, row-major, or a file holding them.
+    #[arg(long, allow_hyphen_values = true)]
+    object_transform: Option<String>,
+    /// Normalise the capture's bone lengths to the model's before fitting.
+    #[arg(long, value_enum, default_value = "auto")]
+    normalise: Normalise,
+    /// The demo file to write.
+    #[arg(long, short)]
+    output: PathBuf,
+}
+
+/// Bones more than this far from the model's length (as a ratio) call for normalisation.
+const PROPORTION_TOLERANCE: f64 = 0.05;
+
+pub fn run(args: FitArgs) -> anyhow::Result<()> {
+    let keypoints = Keypoints::load(&args.keypoints).map_err(|e| anyhow!(e))?;
+    for w in &keypoints.warnings {
+        eprintln!("warning: {}: {w}", args.keypoints.display());
+    }
+    let side = match (keypoints.side, args.side.as_deref()) {
+        (Some(s), None) => s,
+        (None, None | Some("right")) => Side::Right,
+        (None, Some("left")) => Side::Left,
+        (Some(s), Some(given)) if given == if s == Side::Left { "left" } else { "right" } => s,
+        (Some(_), Some(given)) => {
+            bail!("--side {given}: the keypoints file {} says the other side", args.keypoints.display())
+        }
+        (None, Some(other)) => bail!("--side: '{other}'; use right or left"),
+    };
+    let (hand, anchor_lines) = match args.hand.as_str() {
+        "builtin" => (HandSource::Builtin, String::new()),
+        p if p.ends_with(".json") => (HandSource::Skinned(PathBuf::from(p)), String::new()),
+        p if p.ends_with(".pkl") => {
+            let betas = match &args.betas {
+                None => Vec::new(),
+                Some(text) => text
+                    .split(',')
+                    .map(|w| w.trim().parse::<f64>())
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|_| anyhow!("--betas '{text}': comma-separated numbers"))?,
+            };
+            anyhow::ensure!(
+                betas.len() <= 10 && betas.iter().all(|b| b.is_finite()),
+                "--betas: at most 10 finite numbers (MANO's shape)"
+            );
+            anyhow::ensure!(
+                (1..=45).contains(&args.pca_components),
+                "--pca-components {}: MANO has 1 to 45",
+                args.pca_components
+            );
+            let lines = format!(
+                "betas = [{}]\npca_components = {}\n",
+                betas.iter().map(|b| format!("{b}")).collect::<Vec<_>>().join(", "),
+                args.pca_components
+            );
+            (HandSource::Mano { path: PathBuf::from(p), betas, components: args.pca_components }, lines)
+        }
+        p => bail!("--hand: '{p}' is neither builtin, a skinned-hand/1 .json file nor a MANO .pkl"),
+    };
+    if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
+        bail!("--betas: only for a MANO (.pkl) hand");
+    }
+    let anchor = HandAnchor { hand, side: Some(side), transform: Matrix4::identity(), pose_degrees: Vec::new() };
+    let (model, warnings) = anchor.model()?;
+    for w in warnings {
+        eprintln!("warning: {}: {w}", args.hand);
+    }
+    // The object: the flag, else the keypoints file's.
+    let (object_name, object_path, object_transform) = match (&args.object, &keypoints.object) {
+        (Some(o), _) => {
+            let m = inputs::transform("--object-transform", args.object_transform.as_deref())?;
+            (o.clone(), o.clone(), m)
+        }
+        (None, Some((path, m))) => {
+            anyhow::ensure!(
+                args.object_transform.is_none(),
+                "--object-transform without --object: the keypoints file gives the object's transform"
+            );
+            (path.display().to_string(), path.display().to_string(), *m)
+        }
+        (None, None) => bail!(
+            "no object: give --object MESH, or an \"object\" in {} (the demo needs the object the hand holds)",
+            args.keypoints.display()
+        ),
+    };
+    let source = dina::demo::Object {
+        mesh: dina::demo::MeshSource::parse(&object_path, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
+        transform: object_transform,
+    };
+    let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
+    for w in mesh_warnings {
+        eprintln!("warning: {object_name}: {w}");
+    }
+
+    let tips = tip_vertices(&model);
+    let ratios = bone_ratios(&model, &tips, &keypoints.mano_order);
+    let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
+    let differ = ratios.iter().any(|r| (r - 1.0).abs() > PROPORTION_TOLERANCE);
+    let normalise = match args.normalise {
+        Normalise::Auto => differ,
+        Normalise::Always => true,
+        Normalise::Never => false,
+    };
+    let targets = if normalise { normalise_bones(&model, &tips, &keypoints.mano_order) } else { keypoints.mano_order };
+    if normalise {
+        say!(
+            "bone lengths: the capture's are {:.0} % to {:.0} % of the model's; normalised to the model's",
+            lo * 100.0,
+            hi * 100.0
+        );
+    }
+    let fitted = fit(&model, &tips, &targets);
+    say!("fit error: mean {:.2} mm, max {:.2} mm", fitted.mean_error() * 1e3, fitted.max_error() * 1e3);
+    if normalise {
+        let raw: Vec<f64> = {
+            let k = dina::hand::keypoints::keypoints(&model, &fitted.articulation, &tips);
+            (0..21).map(|i| (fitted.placement.apply(&k[i]) - keypoints.mano_order[i]).norm()).collect()
+        };
+        say!(
+            "  against the keypoints as captured (before normalisation): mean {:.2} mm, max {:.2} mm",
+            raw.iter().sum::<f64>() / 21.0 * 1e3,
+            raw.iter().copied().fold(0.0, f64::max) * 1e3
+        );
+    }
+    let posed = posed_mesh(&model, &fitted.placement, &fitted.articulation);
+    let surface = SurfaceDistance::new(&mesh);
+    let contact = dina::metrics::contact_vertices(&posed.vertices, &surface, dina::metrics::CONTACT_THRESHOLD);
+    let touching = contact.iter().filter(|c| **c).count();
+    let deepest = posed
+        .vertices
+        .iter()
+        .map(|v| {
+            let c = surface.closest(v);
+            if surface.signed(v, c).inside {
+                c.distance
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max);
+    let volume =
+        dina::metrics::penetration_volume(&surface, &SurfaceDistance::new(&posed), dina::metrics::PENETRATION_VOXEL);
+    say!(
+        "contact: {touching} hand vertices within 2 mm; penetration {:.2} cm^3 (5 mm voxels), deepest {:.1} mm",
+        volume * 1e6,
+        deepest * 1e3
+    );
+    if touching == 0 {
+        eprintln!("warning: the fitted hand does not touch {object_name}; check the object's transform against the keypoints' frame");
+    }
+
+    let mut placement = Matrix4::identity();
+    placement.fixed_view_mut::<3, 3>(0, 0).copy_from(&fitted.placement.rotation);
+    placement.fixed_view_mut::<3, 1>(0, 3).copy_from(&fitted.placement.translation);
+    let out_dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let pose: Vec<(String, f64)> = model
+        .dofs
+        .iter()
+        .zip(&fitted.articulation)
+        .filter(|(_, a)| a.abs() > 1e-12)
+        .map(|(d, a)| (d.name.clone(), if d.angular { a.to_degrees() } else { *a }))
+        .collect();
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let comment = format!(
+        "A hand fitted to captured keypoints by `dina fit` (dina {}): {} to {} ({} order).\nMade with: dina {}\nFit error: mean {:.2} mm, max {:.2} mm{}; {touching} hand vertices within 2 mm of the object, penetration {:.2} cm^3.",
+        env!("CARGO_PKG_VERSION"),
+        args.hand,
+        args.keypoints.display(),
+        keypoints.order.name(),
+        command.join(" "),
+        fitted.mean_error() * 1e3,
+        fitted.max_error() * 1e3,
+        if normalise { " (bones normalised)" } else { "" },
+        volume * 1e6,
+    );
+    let text = hand_demo_toml(
+        &comment,
+        &inputs::name_in_file(&args.hand, out_dir),
+        &anchor_lines,
+        side,
+        &placement,
+        &pose,
+        &inputs::name_in_file(&object_path, out_dir),
+        &object_transform,
+    );
+    std::fs::write(&args.output, text)
+        .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
+    say!("demo: {}", args.output.display());
+    Ok(())
+}

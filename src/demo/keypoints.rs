@@ -1,0 +1,192 @@
+//! `keypoints/1` files: 21 captured hand keypoints, the input of `dina fit`.
+//!
+//! ```json
+//! {
+//!   "format": "keypoints/1",
+//!   "order": "mano",            // or "openpose" (see dina::hand::keypoints)
+//!   "units": "metres",          // or "millimetres"
+//!   "side": "right",            // optional
+//!   "keypoints": [[x, y, z], ...],   // 21 points, world coordinates
+//!   "object": {                 // optional: the object held, its mesh relative to this file
+//!     "mesh": "mug.obj",
+//!     "transform": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+//!   }
+//! }
+//! ```
+
+use crate::geometry::{Matrix4, Point3};
+use crate::hand::keypoints::KeypointOrder;
+use crate::hand::Side;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A parsed `keypoints/1` file: the points in metres, rearranged into the `mano` order.
+#[derive(Clone, Debug)]
+pub struct Keypoints {
+    pub order: KeypointOrder,
+    pub side: Option<Side>,
+    pub mano_order: [Point3<f64>; 21],
+    /// The object's mesh (resolved against the file) and its transform.
+    pub object: Option<(PathBuf, Matrix4<f64>)>,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    format: String,
+    order: String,
+    units: String,
+    #[serde(default)]
+    side: Option<String>,
+    keypoints: Vec<Vec<f64>>,
+    #[serde(default)]
+    object: Option<RawObject>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObject {
+    mesh: String,
+    #[serde(default)]
+    transform: Option<Vec<Vec<f64>>>,
+}
+
+/// A hand span above this (metres, wrist to the furthest keypoint) is not a hand in metres.
+const LARGEST_HAND: f64 = 0.5;
+/// One below this is not a hand in millimetres.
+const SMALLEST_HAND_MM: f64 = 20.0;
+
+impl Keypoints {
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read the keypoints file ({e}); check the path", path.display()))?;
+        Self::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
+        let fail = |m: String| format!("{}: {m}", path.display());
+        let raw: Raw = serde_json::from_str(text).map_err(|e| {
+            // Python's json writes NaN and Infinity, which JSON (and so serde) does not know.
+            if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
+                fail("the keypoints hold NaN or Infinity; each keypoint is 3 finite numbers (a joint the capture lost must be filled in)".into())
+            } else {
+                fail(format!("not a keypoints/1 file: {e} (the format is in the README)"))
+            }
+        })?;
+        if raw.format != "keypoints/1" {
+            return Err(fail(format!("format is '{}'; dina reads 'keypoints/1'", raw.format)));
+        }
+        let order = KeypointOrder::parse(&raw.order)
+            .ok_or_else(|| fail(format!("order '{}': use \"mano\" or \"openpose\"", raw.order)))?;
+        let scale = match raw.units.as_str() {
+            "metres" | "meters" | "m" => 1.0,
+            "millimetres" | "millimeters" | "mm" => 1e-3,
+            other => return Err(fail(format!("units '{other}': use \"metres\" or \"millimetres\""))),
+        };
+        if raw.keypoints.len() != 21 {
+            return Err(fail(format!(
+                "{} keypoints; a hand has 21 (the wrist, 3 joints and a tip per digit)",
+                raw.keypoints.len()
+            )));
+        }
+        let mut points = [Point3::origin(); 21];
+        for (i, p) in raw.keypoints.iter().enumerate() {
+            if p.len() != 3 || p.iter().any(|x| !x.is_finite()) {
+                return Err(fail(format!(
+                    "keypoint {i} ({}) is {p:?}; each keypoint is 3 finite numbers",
+                    order.names()[i]
+                )));
+            }
+            points[i] = Point3::new(p[0], p[1], p[2]) * scale;
+        }
+        let mano_order = crate::hand::keypoints::to_mano_order(&points, order);
+        let span = mano_order.iter().map(|p| (p - mano_order[0]).norm()).fold(0.0, f64::max);
+        let mut warnings = Vec::new();
+        if scale == 1.0 && span > LARGEST_HAND {
+            warnings.push(format!(
+                "the hand spans {span:.1} units from the wrist: these look like millimetres, not metres; set \"units\": \"millimetres\""
+            ));
+        }
+        if scale == 1e-3 && span * 1e3 < SMALLEST_HAND_MM {
+            warnings.push(format!(
+                "the hand spans {:.3} mm from the wrist: these look like metres, not millimetres; set \"units\": \"metres\"",
+                span * 1e3
+            ));
+        }
+        if span == 0.0 {
+            return Err(fail("every keypoint is at the same place".into()));
+        }
+        let side = match raw.side.as_deref() {
+            None => None,
+            Some("right") => Some(Side::Right),
+            Some("left") => Some(Side::Left),
+            Some(other) => return Err(fail(format!("side '{other}': use \"right\" or \"left\""))),
+        };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let object = match raw.object {
+            None => None,
+            Some(o) => {
+                let m = match o.transform {
+                    None => Matrix4::identity(),
+                    Some(rows) => {
+                        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+                        if rows.len() != 4 || rows.iter().any(|r| r.len() != 4) {
+                            return Err(fail("object.transform: 4 rows of 4 numbers (row-major)".into()));
+                        }
+                        let m = Matrix4::from_row_slice(&flat);
+                        crate::geometry::transform::validate_affine(&m)
+                            .map_err(|e| fail(format!("object.transform: {e}")))?;
+                        m
+                    }
+                };
+                Some((base.join(o.mesh), m))
+            }
+        };
+        Ok(Self { order, side, mano_order, object, warnings })
+    }
+}
+
+/// A `keypoints/1` document of `mano_order` points (metres) in `order`.
+pub fn keypoints_json(mano_order: &[Point3<f64>; 21], order: KeypointOrder, side: Side) -> serde_json::Value {
+    let points = crate::hand::keypoints::in_order(mano_order, order);
+    serde_json::json!({
+        "format": "keypoints/1",
+        "order": order.name(),
+        "units": "metres",
+        "side": if side == Side::Left { "left" } else { "right" },
+        "keypoints": points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn doc(order: &str, units: &str, n: usize, scale: f64) -> String {
+        let pts: Vec<[f64; 3]> = (0..n).map(|i| [i as f64 * 0.01 * scale, 0.002 * scale, 0.0]).collect();
+        serde_json::json!({"format": "keypoints/1", "order": order, "units": units, "keypoints": pts}).to_string()
+    }
+
+    #[test]
+    fn reads_both_orders_and_refuses_bad_input() {
+        let p = Path::new("/k/grasp.json");
+        let k = Keypoints::parse(&doc("openpose", "metres", 21, 1.0), p).unwrap();
+        // OpenPose's thumb tip (index 4) is the mano order's 16.
+        assert!((k.mano_order[16].x - 0.04).abs() < 1e-12);
+        assert!(k.warnings.is_empty());
+        let e = Keypoints::parse(&doc("mano", "metres", 20, 1.0), p).unwrap_err();
+        assert!(e.contains("/k/grasp.json") && e.contains("20 keypoints"), "{e}");
+        let e = Keypoints::parse(&doc("coco", "metres", 21, 1.0), p).unwrap_err();
+        assert!(e.contains("order 'coco'"), "{e}");
+        let e = Keypoints::parse(&doc("mano", "metres", 21, 1.0).replace("0.002", "NaN"), p).unwrap_err();
+        assert!(e.contains("NaN") && e.contains("finite"), "{e}");
+        let text = doc("mano", "metres", 21, 1.0).replacen("0.002", "null", 1);
+        assert!(Keypoints::parse(&text, p).is_err());
+        // Millimetres given as metres: warned.
+        let k = Keypoints::parse(&doc("mano", "metres", 21, 1000.0), p).unwrap();
+        assert!(k.warnings[0].contains("millimetres"), "{:?}", k.warnings);
+        let k = Keypoints::parse(&doc("mano", "millimetres", 21, 1000.0), p).unwrap();
+        assert!(k.warnings.is_empty() && (k.mano_order[1].x - 0.01).abs() < 1e-12);
+    }
+}
