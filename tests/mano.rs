@@ -195,3 +195,84 @@ fn a_mano_hand_runs_through_rina_and_dina() {
     assert!(hand_pose.iter().zip(&expect).all(|(a, b)| (a - b).abs() < 1e-12));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn captured_mano_poses_in_every_form_give_the_numpy_hand() {
+    let Some((dir, expected)) = fake_mano("capture") else { return };
+    let c = &expected["capture"];
+    let list = |v: &serde_json::Value| {
+        v.as_array().unwrap().iter().map(|x| format!("{:.17e}", x.as_f64().unwrap())).collect::<Vec<_>>().join(", ")
+    };
+    let want: Vec<Point3<f64>> = c["vertices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| Point3::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap(), p[2].as_f64().unwrap()))
+        .collect();
+    let orient_full = format!("{}, {}", list(&c["global_orient"]), list(&c["full"]));
+    let head = "[anchor]\nhand = \"MANO_RIGHT.pkl\"\npca_components = 45\n";
+    let tail = "[source]\nmesh = \"builtin:ball\"\n";
+    let betas = format!("betas = [{}]\n", list(&c["betas"]));
+    let forms: Vec<(&str, String)> = vec![
+        (
+            "48 axis-angle numbers, flat-hand mean",
+            format!("{head}{betas}[anchor.mano]\nhand_pose = [{orient_full}]\nflat_hand_mean = true\ntransl = [{}]\n{tail}", list(&c["transl"])),
+        ),
+        (
+            "45 numbers relative to the mean, global_orient apart",
+            format!(
+                "{head}{betas}[anchor.mano]\nhand_pose = [{}]\nglobal_orient = [{}]\ntransl = [{}]\n{tail}",
+                list(&c["hand_pose"]),
+                list(&c["global_orient"]),
+                list(&c["transl"])
+            ),
+        ),
+        (
+            "PCA-coded",
+            format!(
+                "{head}{betas}[anchor.mano]\npca = [{}]\nglobal_orient = [{}]\ntransl = [{}]\n{tail}",
+                list(&c["pca45"]),
+                list(&c["global_orient"]),
+                list(&c["transl"])
+            ),
+        ),
+        (
+            ".npz with named keys",
+            format!("{head}[anchor.mano]\nfile = \"capture.npz\"\nhand_pose = \"hand_pose\"\nglobal_orient = \"global_orient\"\ntransl = \"transl\"\nbetas = \"betas\"\n{tail}"),
+        ),
+        (
+            ".json with named keys",
+            format!("{head}[anchor.mano]\nfile = \"capture.json\"\nhand_pose = \"hand_pose\"\nglobal_orient = \"global_orient\"\ntransl = \"transl\"\nbetas = \"betas\"\n{tail}"),
+        ),
+        (
+            ".npz, optimised in the axis-angle space",
+            format!("{head}pose_space = \"axis_angle\"\n[anchor.mano]\nfile = \"capture.npz\"\nhand_pose = \"hand_pose\"\nglobal_orient = \"global_orient\"\ntransl = \"transl\"\nbetas = \"betas\"\n{tail}"),
+        ),
+    ];
+    for (what, text) in forms {
+        let path = dir.join("capture_demo.toml");
+        std::fs::write(&path, &text).unwrap();
+        let demo = dina::demo::Demo::load(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let loaded = demo.anchor.load(1e-6).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let worst = want.iter().zip(&loaded.mesh.vertices).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{what}: vertices differ from numpy by up to {worst} m");
+    }
+    // Bad forms say what is wrong.
+    let bad = [
+        ("[anchor.mano]\nhand_pose = [0.1, 0.2]\n", "hand_pose: 2 numbers"),
+        (
+            "[anchor.mano]\nfile = \"capture.npz\"\nhand_pose = \"poses\"\n",
+            "no float array 'poses'; it has betas, global_orient, hand_pose, transl",
+        ),
+        ("[anchor.mano]\nhand_pose = \"hand_pose\"\n", "no anchor.mano.file"),
+        ("[anchor.mano]\nfile = \"missing.npz\"\nhand_pose = \"hand_pose\"\n", "missing.npz"),
+        ("[anchor.mano]\npca = [1, 2]\nhand_pose = [1, 2, 3]\n", "not both"),
+    ];
+    for (table, expect) in bad {
+        let path = dir.join("bad_demo.toml");
+        std::fs::write(&path, format!("{head}{table}{tail}")).unwrap();
+        let e = dina::demo::Demo::load(&path).unwrap_err().to_string();
+        assert!(e.contains(expect) && e.contains("bad_demo.toml"), "expected {expect:?} in: {e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

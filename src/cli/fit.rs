@@ -100,7 +100,15 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
                 betas.iter().map(|b| format!("{b}")).collect::<Vec<_>>().join(", "),
                 args.pca_components
             );
-            (HandSource::Mano { path: PathBuf::from(p), betas, components: args.pca_components }, lines)
+            (
+                HandSource::Mano {
+                    path: PathBuf::from(p),
+                    betas,
+                    components: args.pca_components,
+                    space: Default::default(),
+                },
+                lines,
+            )
         }
         p => bail!("--hand: '{p}' is neither builtin, a skinned-hand/1 .json file nor a MANO .pkl"),
     };

@@ -64,10 +64,11 @@ impl Bundle {
                 let mut h = h.clone();
                 h.hand = match &h.hand {
                     HandSource::Builtin => HandSource::Builtin,
-                    HandSource::Mano { path, betas, components } => HandSource::Mano {
+                    HandSource::Mano { path, betas, components, space } => HandSource::Mano {
                         path: store(&mut files, "hand.pkl".into(), path)?,
                         betas: betas.clone(),
                         components: *components,
+                        space: *space,
                     },
                     HandSource::Skinned(path) => {
                         // The JSON names its mesh relative to itself: store both.
@@ -150,9 +151,12 @@ impl Bundle {
                 let mut h = h.clone();
                 h.hand = match &h.hand {
                     HandSource::Builtin => HandSource::Builtin,
-                    HandSource::Mano { path, betas, components } => {
-                        HandSource::Mano { path: find(path)?, betas: betas.clone(), components: *components }
-                    }
+                    HandSource::Mano { path, betas, components, space } => HandSource::Mano {
+                        path: find(path)?,
+                        betas: betas.clone(),
+                        components: *components,
+                        space: *space,
+                    },
                     HandSource::Skinned(key) => {
                         let path = find(key)?;
                         let mesh =

@@ -44,11 +44,11 @@ impl HandAnchor {
         let (model, warnings) = match &self.hand {
             HandSource::Builtin => (crate::hand::builtin::builtin_hand(), Vec::new()),
             HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings))?,
-            HandSource::Mano { path, betas, components } => {
+            HandSource::Mano { path, betas, components, space } => {
                 let m =
                     crate::hand::mano::load_mano(path).map_err(|message| HandError { path: path.clone(), message })?;
                 let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                (crate::hand::mano::hand_model(&m, betas, *components, name), Vec::new())
+                (crate::hand::mano::hand_model_in(&m, betas, *space, *components, name), Vec::new())
             }
         };
         match self.side {

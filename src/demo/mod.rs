@@ -34,6 +34,7 @@
 pub mod bundle;
 pub mod keypoints;
 pub mod load;
+pub mod mano_pose;
 pub mod parse;
 pub mod preset;
 pub mod write;
@@ -100,11 +101,14 @@ pub enum HandSource {
     Builtin,
     /// A `skinned-hand/1` JSON file.
     Skinned(PathBuf),
-    /// A MANO model file (`MANO_RIGHT.pkl`), with its shape and PCA pose space's size.
+    /// A MANO model file (`MANO_RIGHT.pkl`), with its shape, the pose space DINA optimises in
+    /// and the PCA space's size.
     Mano {
         path: PathBuf,
         betas: Vec<f64>,
         components: usize,
+        #[serde(default)]
+        space: crate::hand::mano::ManoPoseSpace,
     },
 }
 

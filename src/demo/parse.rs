@@ -28,6 +28,8 @@ struct RawAnchor {
     pca_components: Option<usize>,
     transform: Option<Vec<Vec<f64>>>,
     pose: Option<std::collections::BTreeMap<String, f64>>,
+    pose_space: Option<crate::hand::mano::ManoPoseSpace>,
+    mano: Option<super::mano_pose::RawManoPose>,
 }
 
 #[derive(Deserialize)]
@@ -77,9 +79,11 @@ impl Demo {
                     || raw.anchor.side.is_some()
                     || raw.anchor.betas.is_some()
                     || raw.anchor.pca_components.is_some()
+                    || raw.anchor.pose_space.is_some()
+                    || raw.anchor.mano.is_some()
                 {
                     return Err(invalid(
-                        "anchor.pose, side, betas, pca_components: only a hand anchor has them; remove them or use hand = ..."
+                        "anchor.pose, side, betas, pca_components, pose_space, mano: only a hand anchor has them; remove them or use hand = ..."
                             .into(),
                     ));
                 }
@@ -99,18 +103,28 @@ impl Demo {
                     if betas.len() > 10 || betas.iter().any(|b| !b.is_finite()) {
                         return Err(invalid("anchor.betas: at most 10 finite numbers (MANO's shape)".into()));
                     }
-                    HandSource::Mano { path: base.join(&hand), betas, components }
+                    HandSource::Mano {
+                        path: base.join(&hand),
+                        betas,
+                        components,
+                        space: raw.anchor.pose_space.unwrap_or_default(),
+                    }
                 } else {
                     return Err(invalid(format!(
                         "anchor.hand: '{hand}' is neither \"builtin\" nor a skinned-hand/1 .json file"
                     )));
                 };
                 if !matches!(source, HandSource::Mano { .. })
-                    && (raw.anchor.betas.is_some() || raw.anchor.pca_components.is_some())
+                    && (raw.anchor.betas.is_some()
+                        || raw.anchor.pca_components.is_some()
+                        || raw.anchor.pose_space.is_some()
+                        || raw.anchor.mano.is_some())
                 {
-                    return Err(invalid("anchor.betas, anchor.pca_components: only for MANO (.pkl) hands".into()));
+                    return Err(invalid(
+                        "anchor.betas, pca_components, pose_space, [anchor.mano]: only for MANO (.pkl) hands".into(),
+                    ));
                 }
-                let transform = match raw.anchor.transform {
+                let mut transform = match raw.anchor.transform {
                     None => Matrix4::identity(),
                     Some(rows) => matrix(&rows).map_err(|e| invalid(format!("anchor.transform: {e}")))?,
                 };
@@ -119,7 +133,37 @@ impl Demo {
                         "anchor.transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use a left hand file for a left hand)".into(),
                     ));
                 }
-                let pose_degrees: Vec<(String, f64)> = raw.anchor.pose.unwrap_or_default().into_iter().collect();
+                let mut pose_degrees: Vec<(String, f64)> =
+                    raw.anchor.pose.clone().unwrap_or_default().into_iter().collect();
+                let mut source = source;
+                if let (Some(mano), HandSource::Mano { path: model_path, betas, components, space }) =
+                    (&raw.anchor.mano, &mut source)
+                {
+                    // The pose as captured: resolved against the model itself (its mean, its
+                    // PCA basis and its wrist joint), so the model is read here.
+                    if raw.anchor.pose.is_some() {
+                        return Err(invalid("anchor.pose and [anchor.mano]: give the pose once".into()));
+                    }
+                    let m =
+                        crate::hand::mano::load_mano(model_path).map_err(|e| invalid(format!("anchor.hand: {e}")))?;
+                    let wanted = match raw.anchor.side.as_deref() {
+                        Some("left") => Some(crate::hand::Side::Left),
+                        Some("right") => Some(crate::hand::Side::Right),
+                        _ => None,
+                    };
+                    if wanted.is_some_and(|s| s != m.side) {
+                        return Err(invalid("anchor.side: a captured MANO pose is for the model's own side; a mirrored model has no MANO parameters (use the other side's MANO file)".into()));
+                    }
+                    let inline = raw.anchor.betas.as_deref();
+                    let resolved =
+                        super::mano_pose::resolve(mano, base, &m, inline, *space, *components).map_err(invalid)?;
+                    for w in &resolved.warnings {
+                        eprintln!("warning: {}: {w}", path.display());
+                    }
+                    *betas = resolved.betas;
+                    transform *= resolved.placement;
+                    pose_degrees = resolved.pose;
+                }
                 if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
                     return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
                 }

@@ -350,6 +350,39 @@ impl ManoModel {
     }
 }
 
+/// What DINA optimises a MANO hand in: the first K PCA coefficients (the paper's), or the 45
+/// finger axis-angles themselves (an identity basis: the articulation is F - hands_mean).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ManoPoseSpace {
+    #[default]
+    Pca,
+    AxisAngle,
+}
+
+/// A MANO hand in pose space `space` (`components` counts for the PCA space only).
+pub fn hand_model_in(
+    m: &ManoModel,
+    betas: &[f64],
+    space: ManoPoseSpace,
+    components: usize,
+    name: String,
+) -> super::HandModel {
+    match space {
+        ManoPoseSpace::Pca => hand_model(m, betas, components, name),
+        ManoPoseSpace::AxisAngle => {
+            let identity: Vec<Vec<f64>> =
+                (0..45).map(|k| (0..45).map(|i| if i == k { 1.0 } else { 0.0 }).collect()).collect();
+            let basis = ManoModel { hands_components: identity, ..m.clone() };
+            let mut model = hand_model(&basis, betas, 45, name);
+            for (k, d) in model.dofs.iter_mut().enumerate() {
+                d.name = format!("aa_{k}");
+            }
+            model
+        }
+    }
+}
+
 /// A [`super::HandModel`] for a MANO model with shape `betas` and the first `components` PCA
 /// components as its pose space. Its rest mesh is the pose at zero coefficients (MANO's mean
 /// pose, a relaxed hand).

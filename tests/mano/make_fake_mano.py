@@ -138,10 +138,37 @@ def mano(betas, pca):
     vh = np.concatenate([vp, np.ones((nv, 1))], 1)
     return np.einsum("vab,vb->va", T, vh)[:, :3]
 
+def mano_full(betas, full, orient, transl):
+    """World vertices of the 45 finger axis-angles `full` (the mean included), placed as the MANO
+    layers place them: R(orient) (v - J0) + J0 + transl."""
+    vs = v + shapedirs @ betas
+    J0 = (dense @ vs)[0]
+    pca = np.linalg.lstsq(hands_components.T, full - hands_mean, rcond=None)[0]
+    local = mano(betas, pca)
+    return (local - J0) @ rodrigues(orient).T + J0 + transl
+
 cases = []
 for s in range(3):
     betas = rng.normal(0, 1, 10)
     pca = rng.normal(0, 1, 12)
     cases.append({"betas": betas.tolist(), "pca": pca.tolist(), "vertices": mano(betas, pca).tolist()})
-json.dump({"vertices": nv, "faces": len(f), "cases": cases}, open(os.path.join(out, "expected.json"), "w"))
+# A captured pose: 45 finger axis-angles relative to the mean (flat_hand_mean=False), a global
+# rotation and a translation, stored as a capture tool would (float32 .npz of batch shape
+# (1, n), and JSON), with the vertices they stand for.
+capture_betas = rng.normal(0, 1, 10)
+capture_hand = rng.normal(0, 0.3, 45)
+capture_orient = rng.normal(0, 0.8, 3)
+capture_transl = rng.normal(0, 0.1, 3)
+np.savez(os.path.join(out, "capture.npz"), hand_pose=capture_hand[None].astype(np.float64),
+         global_orient=capture_orient[None], transl=capture_transl[None], betas=capture_betas[None],
+         note=np.array(["not a pose"]))
+json.dump({"hand_pose": capture_hand.tolist(), "global_orient": capture_orient.tolist(),
+           "transl": capture_transl.tolist(), "betas": capture_betas.tolist()},
+          open(os.path.join(out, "capture.json"), "w"))
+full = hands_mean + capture_hand
+capture = {"betas": capture_betas.tolist(), "hand_pose": capture_hand.tolist(), "global_orient": capture_orient.tolist(),
+           "transl": capture_transl.tolist(), "full": full.tolist(), "hands_mean": hands_mean.tolist(),
+           "pca45": np.linalg.lstsq(hands_components.T, full - hands_mean, rcond=None)[0].tolist(),
+           "vertices": mano_full(capture_betas, full, capture_orient, capture_transl).tolist()}
+json.dump({"vertices": nv, "faces": len(f), "cases": cases, "capture": capture}, open(os.path.join(out, "expected.json"), "w"))
 print("ok", nv, len(f))

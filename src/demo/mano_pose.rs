@@ -1,0 +1,247 @@
+//! MANO poses the way capture datasets and the common MANO layers (manopth, smplx) store them,
+//! turned into a demo's hand placement and articulation (`[anchor.mano]` in a demo file).
+//!
+//! ```toml
+//! [anchor]
+//! hand = "MANO_RIGHT.pkl"
+//! pose_space = "pca"           # what DINA optimises: "pca" (the paper's) or "axis_angle"
+//! pca_components = 45
+//! [anchor.mano]
+//! file = "grasp.npz"           # optional: a .npz or .json holding the arrays below
+//! hand_pose = "hand_pose"      # 45 axis-angle numbers (the 15 finger joints), or 48 with the
+//!                              # global rotation first; inline numbers, or a key of `file`
+//! # pca = [...]                # or PCA coefficients (any number), instead of hand_pose
+//! global_orient = [0, 0, 0]    # axis-angle about the wrist joint (if not in a 48-number pose)
+//! transl = [0, 0, 0]
+//! betas = "betas"              # or [anchor] betas
+//! flat_hand_mean = false       # false: the numbers are relative to MANO's mean pose
+//! ```
+//!
+//! The pose the numbers stand for is F = m + h (axis-angle; m = hands_mean, or 0 with
+//! `flat_hand_mean = true`) or F = m + sum_k c_k C_k (PCA), as in the layers; the hand is placed
+//! by v = R(global_orient) (v_local - J_0) + J_0 + transl, J_0 the shaped wrist joint, then by
+//! `[anchor] transform` if given. In the PCA pose space the articulation is the least-squares
+//! PCA code of F (exact with all 45 components; with fewer, F's distance from their span is a
+//! warning); in the axis-angle space it is F - hands_mean itself.
+
+use crate::geometry::{Matrix4, Vector3};
+use crate::hand::mano::{ManoModel, ManoPoseSpace};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A value inline, or the name of an array in the table's `file`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Given {
+    Numbers(Vec<f64>),
+    Key(String),
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawManoPose {
+    pub file: Option<String>,
+    pub hand_pose: Option<Given>,
+    pub pca: Option<Given>,
+    pub global_orient: Option<Given>,
+    pub transl: Option<Given>,
+    pub betas: Option<Given>,
+    #[serde(default)]
+    pub flat_hand_mean: bool,
+}
+
+/// What a MANO pose resolves to.
+#[derive(Clone, Debug)]
+pub struct ResolvedPose {
+    /// The hand model's world placement (before `[anchor] transform`).
+    pub placement: Matrix4<f64>,
+    /// The articulation, by dof name (`pca_k`, or `aa_k` in the axis-angle space).
+    pub pose: Vec<(String, f64)>,
+    pub betas: Vec<f64>,
+    pub warnings: Vec<String>,
+}
+
+/// The arrays of a `.npz` or `.json` file, flattened, by name.
+fn read_arrays(path: &Path) -> Result<BTreeMap<String, Vec<f64>>, String> {
+    let show = path.display();
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("npz") => {
+            let mut npz =
+                npyz::npz::NpzArchive::open(path).map_err(|e| format!("{show}: cannot read it as .npz ({e})"))?;
+            let names: Vec<String> = npz.array_names().map(String::from).collect();
+            let mut out = BTreeMap::new();
+            for name in names {
+                let Some(file) = npz.by_name(&name).map_err(|e| format!("{show}: array '{name}': {e}"))? else {
+                    continue;
+                };
+                let float = match file.dtype() {
+                    npyz::DType::Plain(t) if t.type_char() == npyz::TypeChar::Float => Some(t.size_field()),
+                    _ => None,
+                };
+                let values = match float {
+                    Some(8) => file.into_vec::<f64>(),
+                    Some(4) => file.into_vec::<f32>().map(|v| v.into_iter().map(f64::from).collect()),
+                    _ => continue, // not a float array (strings, ints): not a pose
+                }
+                .map_err(|e| format!("{show}: array '{name}': {e}"))?;
+                out.insert(name, values);
+            }
+            Ok(out)
+        }
+        Some("json") => {
+            let text = std::fs::read_to_string(path).map_err(|e| format!("{show}: cannot read it ({e})"))?;
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| format!("{show}: not JSON ({e})"))?;
+            let serde_json::Value::Object(map) = value else { return Err(format!("{show}: not a JSON object")) };
+            fn flatten(v: &serde_json::Value, out: &mut Vec<f64>) -> bool {
+                match v {
+                    serde_json::Value::Number(n) => n.as_f64().map(|x| out.push(x)).is_some(),
+                    serde_json::Value::Array(a) => a.iter().all(|x| flatten(x, out)),
+                    _ => false,
+                }
+            }
+            Ok(map
+                .iter()
+                .filter_map(|(k, v)| {
+                    let mut out = Vec::new();
+                    flatten(v, &mut out).then(|| (k.clone(), out))
+                })
+                .collect())
+        }
+        _ => Err(format!("{show}: a MANO pose file is .npz or .json")),
+    }
+}
+
+/// Rodrigues: the rotation of axis-angle `r`.
+fn rotation(r: &Vector3<f64>) -> nalgebra::Matrix3<f64> {
+    nalgebra::Rotation3::from_scaled_axis(*r).into_inner()
+}
+
+/// Resolves `raw` for MANO model `m` (file paths relative to `base`); `inline_betas` from
+/// `[anchor] betas`. Errors name the field.
+pub fn resolve(
+    raw: &RawManoPose,
+    base: &Path,
+    m: &ManoModel,
+    inline_betas: Option<&[f64]>,
+    space: ManoPoseSpace,
+    components: usize,
+) -> Result<ResolvedPose, String> {
+    let file = raw.file.as_ref().map(|f| base.join(f));
+    let arrays = match &file {
+        Some(f) => read_arrays(f).map_err(|e| format!("anchor.mano.file: {e}"))?,
+        None => BTreeMap::new(),
+    };
+    let value = |field: &str, given: &Option<Given>| -> Result<Option<Vec<f64>>, String> {
+        let v = match given {
+            None => return Ok(None),
+            Some(Given::Numbers(v)) => v.clone(),
+            Some(Given::Key(key)) => {
+                let Some(f) = &file else {
+                    return Err(format!(
+                        "anchor.mano.{field} = \"{key}\" names an array, but there is no anchor.mano.file"
+                    ));
+                };
+                arrays.get(key).cloned().ok_or_else(|| {
+                    format!(
+                        "anchor.mano.{field}: {} has no float array '{key}'; it has {}",
+                        f.display(),
+                        if arrays.is_empty() {
+                            "none".to_string()
+                        } else {
+                            arrays.keys().cloned().collect::<Vec<_>>().join(", ")
+                        }
+                    )
+                })?
+            }
+        };
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(format!("anchor.mano.{field}: {x} is not a finite number"));
+        }
+        Ok(Some(v))
+    };
+    let three = |field: &str, v: Option<Vec<f64>>| -> Result<Vector3<f64>, String> {
+        match v {
+            None => Ok(Vector3::zeros()),
+            Some(v) if v.len() == 3 => Ok(Vector3::new(v[0], v[1], v[2])),
+            Some(v) => Err(format!("anchor.mano.{field}: {} numbers; it is 3", v.len())),
+        }
+    };
+    let mean: Vec<f64> = if raw.flat_hand_mean { vec![0.0; 45] } else { m.hands_mean.clone() };
+    let mut orient = three("global_orient", value("global_orient", &raw.global_orient)?)?;
+    let hand = value("hand_pose", &raw.hand_pose)?;
+    let pca = value("pca", &raw.pca)?;
+    // F, the 45 finger axis-angles the numbers stand for.
+    let full: Vec<f64> = match (hand, pca) {
+        (Some(_), Some(_)) => return Err("anchor.mano: give hand_pose or pca, not both".into()),
+        (None, None) => return Err("anchor.mano: give hand_pose (axis-angle) or pca (PCA coefficients)".into()),
+        (Some(h), None) => {
+            let h = match h.len() {
+                45 => h,
+                48 => {
+                    if raw.global_orient.is_some() {
+                        return Err("anchor.mano.hand_pose has 48 numbers (the global rotation first) and global_orient is given too; give one of them".into());
+                    }
+                    orient = Vector3::new(h[0], h[1], h[2]);
+                    h[3..].to_vec()
+                }
+                n => {
+                    return Err(format!(
+                        "anchor.mano.hand_pose: {n} numbers; MANO's pose is 45 axis-angle numbers (15 joints x 3), or 48 with the global rotation first"
+                    ))
+                }
+            };
+            (0..45).map(|i| mean[i] + h[i]).collect()
+        }
+        (None, Some(c)) => {
+            if c.is_empty() || c.len() > 45 {
+                return Err(format!("anchor.mano.pca: {} coefficients; MANO has 1 to 45", c.len()));
+            }
+            (0..45)
+                .map(|i| mean[i] + c.iter().zip(&m.hands_components).map(|(c, comp)| c * comp[i]).sum::<f64>())
+                .collect()
+        }
+    };
+    let transl = three("transl", value("transl", &raw.transl)?)?;
+    let betas = match (value("betas", &raw.betas)?, inline_betas) {
+        (Some(_), Some(_)) => return Err("anchor.mano.betas and anchor.betas: give the shape once".into()),
+        (Some(b), None) => b,
+        (None, b) => b.map(|b| b.to_vec()).unwrap_or_default(),
+    };
+    if betas.len() > 10 {
+        return Err(format!("anchor.mano.betas: {} numbers; MANO's shape has at most 10", betas.len()));
+    }
+    // The articulation.
+    let mut warnings = Vec::new();
+    let offset: Vec<f64> = (0..45).map(|i| full[i] - m.hands_mean[i]).collect();
+    let pose: Vec<(String, f64)> = match space {
+        ManoPoseSpace::AxisAngle => offset.iter().enumerate().map(|(k, v)| (format!("aa_{k}"), *v)).collect(),
+        ManoPoseSpace::Pca => {
+            // Least squares: C^T c = F - m over the first K components.
+            let k = components.clamp(1, 45);
+            let c = nalgebra::DMatrix::from_fn(45, k, |i, j| m.hands_components[j][i]);
+            let rhs = nalgebra::DVector::from_column_slice(&offset);
+            let code = c.clone().svd(true, true).solve(&rhs, 1e-12).map_err(|e| format!("anchor.mano: {e}"))?;
+            let residual = (&c * &code - &rhs).norm();
+            if residual > 1e-6 {
+                warnings.push(format!(
+                    "the pose is {residual:.4} rad (axis-angle) from the span of the first {k} PCA components, and DINA starts from the nearest pose in it; use pca_components = 45 or pose_space = \"axis_angle\" to keep it as given"
+                ));
+            }
+            code.iter().enumerate().map(|(j, v)| (format!("pca_{j}"), *v)).collect()
+        }
+    };
+    let limit = crate::hand::mano_rig::PCA_LIMIT;
+    if let Some((name, v)) = pose.iter().find(|(_, v)| v.abs() > limit) {
+        return Err(format!(
+            "anchor.mano: the pose's {name} is {v:.3}, beyond the pose space's limit of {limit} (a pose far from any hand?)"
+        ));
+    }
+    let j0 = Vector3::from(m.joints(&m.shaped(&betas))[0]);
+    let r = rotation(&orient);
+    let mut placement = Matrix4::identity();
+    placement.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    placement.fixed_view_mut::<3, 1>(0, 3).copy_from(&(j0 + transl - r * j0));
+    Ok(ResolvedPose { placement, pose, betas, warnings })
+}
