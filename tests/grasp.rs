@@ -170,3 +170,43 @@ fn hook_touches_with_the_fingers_and_squeeze_presses_in_as_far_as_asked() {
     assert!(passes_through(&model, &crossed).is_some(), "the bone check misses a finger through another");
     assert!(passes_through(&model, &model.rest_articulation()).is_none());
 }
+
+/// The realistic demo set: at least 12 demos over at least 8 YCB objects and 4 grasp types, on
+/// both hands, the thumb touching in all but the hook, measured from the demo files themselves.
+#[test]
+fn the_realistic_demo_set_holds_real_grasps() {
+    let Some(_) = common::shared_data() else { return };
+    let dir = common::root().join("tests/demos/realistic");
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    let (mut objects, mut types, mut hands) =
+        (std::collections::BTreeSet::new(), std::collections::BTreeSet::new(), std::collections::BTreeSet::new());
+    for path in &files {
+        let demo = dina::demo::Demo::load(path).unwrap();
+        let text = std::fs::read_to_string(path).unwrap();
+        let kind = ["wrap", "pinch", "tripod", "lateral", "hook"]
+            .into_iter()
+            .find(|t| text.starts_with(&format!("# A {t} grasp")))
+            .unwrap_or_else(|| panic!("{}: no grasp type in its comment", path.display()));
+        let loaded = demo.anchor.load(1e-6).unwrap();
+        let hand = loaded.hand.unwrap();
+        let (object, _) = demo.source.mesh(1e-6).unwrap();
+        let surface = SurfaceDistance::new(&object);
+        let check = dina::hand::collision::SelfCollision::new(&hand.model);
+        let g = dina::grasp::measure(&hand.model, &hand.placement, &surface, hand.articulation.clone(), &check);
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if kind != "hook" {
+            assert!(g.touching.contains(&Finger::Thumb), "{name}: the thumb does not touch ({:?})", g.touching);
+        }
+        assert!(g.touching.len() >= 2, "{name}: {:?}", g.touching);
+        assert!(g.self_collisions.is_empty(), "{name}: {:?}", g.self_collisions);
+        assert!(passes_through(&hand.model, &hand.articulation).is_none(), "{name}");
+        objects.insert(demo.source.mesh.name());
+        types.insert(kind);
+        hands.insert(hand.model.name.clone());
+    }
+    assert!(
+        files.len() >= 12 && objects.len() >= 8 && types.len() >= 4 && hands.len() >= 2,
+        "{files:?} {objects:?} {types:?} {hands:?}"
+    );
+}

@@ -16,8 +16,8 @@
 //!    ([`crate::hand::collision`]) is refused.
 //!
 //! Without a fingers direction, the hand is tried at 12 rolls about the approach, each with the
-//! grasp point where the pre-shape puts it and a fifth of the palm's length either way along the
-//! fingers, and the grasp that best does what its type asks (its fingers and thumb touching,
+//! grasp point where the pre-shape puts it and 0.2 and 0.4 of the palm's length either way along
+//! the fingers, and the grasp that best does what its type asks (its fingers and thumb touching,
 //! then the most contact) is kept; the candidates are independent and the first best wins, so
 //! the choice does not depend on the thread count.
 
@@ -193,7 +193,7 @@ pub fn grasp(
     };
     let collision = SelfCollision::new(model);
     let shape = preshape::preshape(model, settings.grasp, &collision)?;
-    // The grasp point also slides along the fingers by a fifth of the palm's length either way.
+    // The grasp point also slides along the fingers, by up to 0.4 of the palm's length either way.
     let palm = (model.joints[4] - model.joints[0]).norm();
     let candidates: Vec<(f64, f64)> =
         [0.0, -0.2, 0.2, -0.4, 0.4].iter().flat_map(|&s| rolls.iter().map(move |&r| (r, s * palm))).collect();
