@@ -7,6 +7,7 @@ use super::paths;
 use super::scene::RinaView;
 use super::{Level, Message, Recorder};
 use crate::analogy::{AnalogySetup, HandSetup};
+use crate::distance::SurfaceDistance;
 use crate::geometry::order::{evenly_strided, evenly_strided_indices};
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
@@ -286,6 +287,28 @@ impl RunRecording<'_> {
         let objective = setup.objective();
         let itf_distance = objective.evaluate(&best.pose, &mut crate::objective::Hints::new(&objective)).itf_distance;
         r.send(view.result(&Snapshot { restart: end, iteration: 0, pose: best.pose, terms: best.terms, itf_distance }));
+        // Contact at the result against the demo's (the contact metric's sets), and the scores.
+        use crate::metrics::{contact_vertices, CONTACT_THRESHOLD};
+        let radius = view.radius() * 0.8;
+        let demo_contact =
+            contact_vertices(&setup.anchor.vertices, &SurfaceDistance::new(&setup.source), CONTACT_THRESHOLD);
+        r.send(Message::Batch(vec![
+            Message::Clock(crate::recorder::Clock::Static),
+            super::scene::contact_points(
+                paths::DEMO_CONTACT,
+                &setup.anchor.vertices,
+                &demo_contact,
+                &demo_contact,
+                radius,
+            ),
+        ]));
+        let rina_vertices = analogy.rina_mesh(&best.pose).vertices;
+        let rina_contact = contact_vertices(&rina_vertices, &setup.target_surface, CONTACT_THRESHOLD);
+        r.send(Message::Batch(vec![
+            view.clock_at(end, 0),
+            super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
+        ]));
+        r.send(document(paths::SCORES, scores_markdown(outcome)));
         r.send(view.event(
             end,
             0,
@@ -298,7 +321,7 @@ impl RunRecording<'_> {
         if o.ibs_every > 0 {
             let (a, b) = ibs_inputs(setup, &best.pose, o.ibs_samples);
             if let Ok(ibs) = compute_ibs(&a, &b) {
-                r.send(view.ibs(end, 0, &ibs, &a, ibs_clip(setup)));
+                r.send(view.result_ibs(None, &ibs, &a, ibs_clip(setup)));
             }
         }
         let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
@@ -313,6 +336,11 @@ impl RunRecording<'_> {
             vertices: eval.vertices,
         };
         r.send(view.dina_result(&snapshot, &itf_world));
+        let dina_contact = contact_vertices(&snapshot.vertices, &setup.target_surface, CONTACT_THRESHOLD);
+        r.send(Message::Batch(vec![
+            view.dina_clock_at(d.iterations),
+            super::scene::contact_points(paths::CONTACT, &snapshot.vertices, &dina_contact, &demo_contact, radius),
+        ]));
         r.send(view.dina_event(
             d.iterations,
             Level::Info,
@@ -330,10 +358,36 @@ impl RunRecording<'_> {
         if o.ibs_every > 0 {
             let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples);
             if let Ok(ibs) = compute_ibs(&a, &b) {
-                r.send(view.dina_ibs(d.iterations, &ibs, &a, ibs_clip(setup)));
+                r.send(view.result_ibs(Some(d.iterations), &ibs, &a, ibs_clip(setup)));
             }
         }
     }
+}
+
+/// The scores of RINA's and DINA's results (markdown), with the contact colours' legend.
+fn scores_markdown(outcome: &Outcome) -> String {
+    let line = |name: &str, s: &Option<crate::evaluate::Scores>| match s {
+        None => format!("| {name} | not scored | | | | |\n"),
+        Some(s) => {
+            let f = |x: Option<f64>| x.map_or("undefined".to_string(), |v| format!("{v:.3}"));
+            format!(
+                "| {name} | {} | {} | {} | {:.2} | {} |\n",
+                f(s.f1),
+                f(s.precision),
+                f(s.recall),
+                s.penetration_cm3,
+                s.ibs_difference.map_or("not computed".to_string(), |v| format!("{v:.4}"))
+            )
+        }
+    };
+    let mut md = String::from("# Scores against the demo\n\n| result | contact F1 | precision | recall | V (cm^3) | IBS difference |\n|---|---|---|---|---|---|\n");
+    md += &line("RINA", &outcome.rina_scores);
+    if outcome.dina.is_some() {
+        md += &line("DINA", &outcome.dina_scores);
+    }
+    md += "\n";
+    md += &super::scene::contact_legend();
+    md
 }
 
 /// How far from the objects the recorded IBS reaches: a quarter of the target's size.

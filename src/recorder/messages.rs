@@ -56,6 +56,8 @@ pub enum Message {
     /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
     /// `rotation` given row by row.
     Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },
+    /// Clears an entity from this time on (it disappears from the views until logged again).
+    Clear { entity: String },
     /// Messages logged together, in order, with nothing from other senders in between (so a
     /// batch that starts with a [`Message::Clock`] keeps its own time).
     Batch(Vec<Message>),

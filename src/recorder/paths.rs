@@ -8,6 +8,8 @@ pub const DEMO_ANCHOR: &str = "demo/anchor";
 pub const DEMO_SOURCE: &str = "demo/source";
 pub const DEMO_ITF: &str = "demo/itf";
 pub const DEMO_LEGEND: &str = "demo/legend";
+/// The demo's contact: the anchor's vertices within 2 mm of the source (the metric's ground truth).
+pub const DEMO_CONTACT: &str = "demo/contact";
 
 /// The scene: the analogy in `dina run`, the interaction in `dina itf`.
 pub const WORLD: &str = "world";
@@ -16,12 +18,16 @@ pub const SOURCE: &str = "world/source";
 pub const TARGET: &str = "world/target";
 pub const ITF: &str = "world/itf";
 pub const IBS: &str = "world/ibs";
+/// The IBS of RINA's chosen result and of DINA's: outside `world`, so that at the results the
+/// analogy view shows the hand and its contact; add it to the view to see it.
+pub const RESULT_IBS: &str = "result_ibs";
 pub const LEGEND: &str = "world/legend";
 pub const LEGEND_ITF: &str = "world/legend/itf";
 pub const LEGEND_IBS: &str = "world/legend/ibs";
 pub const SAMPLES_ANCHOR: &str = "world/samples/anchor";
 pub const SAMPLES_SOURCE: &str = "world/samples/source";
-/// `dina grasp`: the hand's vertices touching the object.
+/// The hand's vertices touching the object: in `dina grasp`, all of them; in `dina run`, at
+/// RINA's chosen result and at DINA's, coloured by contact in the result and in the demo.
 pub const CONTACT: &str = "world/contact";
 
 /// Loss time series: `loss/restart_K/TERM` and `loss/dina/TERM`.
@@ -35,6 +41,8 @@ pub const LOG: &str = "log";
 pub const SUMMARY: &str = "summary";
 pub const PROVENANCE: &str = "provenance";
 pub const RESULT: &str = "result";
+/// The scores of RINA's and DINA's results against the demo, and the contact colours' legend.
+pub const SCORES: &str = "scores";
 /// The replay plan (`demo::bundle`): settings and input files.
 pub const REPLAY_PLAN: &str = "inputs/replay";
 
@@ -56,8 +64,8 @@ pub fn absolute(path: &str) -> String {
 /// What a `dina run` recording holds: timeless entities, and entities on the `step` timeline
 /// (with restart 0's and DINA's losses), for checks.
 pub fn run_entities(hand: bool) -> (Vec<String>, Vec<String>) {
-    let fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, TARGET].map(absolute).to_vec();
-    let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG].map(absolute).to_vec();
+    let fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, DEMO_CONTACT, TARGET].map(absolute).to_vec();
+    let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG, CONTACT].map(absolute).to_vec();
     timed.extend(LOSS_TERMS.iter().map(|t| absolute(&restart_loss(0, t))));
     if hand {
         timed.extend(LOSS_TERMS.iter().map(|t| absolute(&dina_loss(t))));

@@ -15,6 +15,41 @@ use crate::mesh::Mesh;
 use crate::optimise::{DinaSnapshot, Snapshot};
 
 pub const ANCHOR_COLOR: [u8; 4] = [150, 165, 190, 255];
+/// Contact colours: in contact in the result and in the demo, in the result only, in the demo only.
+pub const CONTACT_BOTH: [u8; 3] = [40, 200, 80];
+pub const CONTACT_RESULT_ONLY: [u8; 3] = [250, 140, 20];
+pub const CONTACT_DEMO_ONLY: [u8; 3] = [70, 110, 245];
+
+/// A result's contact against the demo's (same anchor vertices): a point on every vertex in
+/// contact in either, coloured by which.
+pub fn contact_points(entity: &str, vertices: &[Point3<f64>], result: &[bool], demo: &[bool], radius: f32) -> Message {
+    let (mut positions, mut colors) = (Vec::new(), Vec::new());
+    for ((v, &r), &d) in vertices.iter().zip(result).zip(demo) {
+        let color = match (r, d) {
+            (true, true) => CONTACT_BOTH,
+            (true, false) => CONTACT_RESULT_ONLY,
+            (false, true) => CONTACT_DEMO_ONLY,
+            (false, false) => continue,
+        };
+        positions.push([v.x as f32, v.y as f32, v.z as f32]);
+        colors.push(color);
+    }
+    Message::Points { entity: entity.into(), positions, colors, radius }
+}
+
+/// The legend of [`contact_points`]' colours, in words (markdown).
+pub fn contact_legend() -> String {
+    let hex = |c: [u8; 3]| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
+    format!(
+        "Contact (`world/contact`, `demo/contact`: anchor vertices within 2 mm of the object):\n\n\
+         - green ({}): in contact in the result and in the demo\n\
+         - orange ({}): in the result only\n\
+         - blue ({}): in the demo only (in the demo view: the demo's contact)\n",
+        hex(CONTACT_BOTH),
+        hex(CONTACT_RESULT_ONLY),
+        hex(CONTACT_DEMO_ONLY)
+    )
+}
 pub const SOURCE_COLOR: [u8; 4] = [225, 160, 90, 255];
 
 fn f32s(points: &[Point3<f64>]) -> Vec<[f32; 3]> {
@@ -158,6 +193,21 @@ impl RinaView {
 
     fn clock(&self, restart: usize, iteration: usize) -> Message {
         Message::Clock(Clock::At(vec![("step", self.step(restart, iteration)), ("iteration", iteration as i64)]))
+    }
+
+    /// The clock at restart `restart`'s iteration (the RINA result is at restart = restarts).
+    pub fn clock_at(&self, restart: usize, iteration: usize) -> Message {
+        self.clock(restart, iteration)
+    }
+
+    /// The clock at DINA's iteration.
+    pub fn dina_clock_at(&self, iteration: usize) -> Message {
+        self.dina_clock(iteration)
+    }
+
+    /// The radius ITF points are drawn with.
+    pub fn radius(&self) -> f32 {
+        self.radius
     }
 
     /// DINA's iteration i comes right after RINA's result.
@@ -318,6 +368,28 @@ impl RinaView {
         clip: f64,
     ) -> Message {
         Message::Batch(vec![self.clock(restart, iteration), ibs_mesh(ibs, anchor_samples, clip)])
+    }
+
+    /// The IBS of a result (RINA's at `dina_iteration = None`, else DINA's at that iteration):
+    /// under [`paths::RESULT_IBS`], `world/ibs` cleared, so that it does not hide the hand.
+    pub fn result_ibs(
+        &self,
+        dina_iteration: Option<usize>,
+        ibs: &crate::interface::Ibs,
+        anchor_samples: &[Point3<f64>],
+        clip: f64,
+    ) -> Message {
+        let clock = match dina_iteration {
+            None => self.clock(self.restarts, 0),
+            Some(i) => self.dina_clock(i),
+        };
+        let mesh = match ibs_mesh(ibs, anchor_samples, clip) {
+            Message::Mesh { vertices, triangles, color, vertex_colors, .. } => {
+                Message::Mesh { entity: paths::RESULT_IBS.into(), vertices, triangles, color, vertex_colors }
+            }
+            other => other,
+        };
+        Message::Batch(vec![clock, Message::Clear { entity: paths::IBS.into() }, mesh])
     }
 
     pub fn event(&self, restart: usize, iteration: usize, level: super::Level, text: String) -> Message {

@@ -200,6 +200,7 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
                         .with_origin(paths::absolute(paths::WORLD))
                         .into(),
                     Tabs::new([
+                        TextDocumentView::new("scores").with_origin(paths::absolute(paths::SCORES)).into(),
                         TextLogView::new("events").with_origin(paths::absolute(paths::LOG)).into(),
                         TextDocumentView::new("provenance").with_origin(paths::absolute(paths::PROVENANCE)).into(),
                         TextDocumentView::new("result").with_origin(paths::absolute(paths::RESULT)).into(),
@@ -395,6 +396,7 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             ]);
             log(&entity, &rerun::Transform3D::from_translation_mat3x3(translation, m))?;
         }
+        Message::Clear { entity } => log(&entity, &rerun::Clear::flat())?,
         Message::Batch(messages) => {
             for m in messages {
                 log_one(rec, is_static, m)?;
