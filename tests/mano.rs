@@ -276,3 +276,18 @@ fn captured_mano_poses_in_every_form_give_the_numpy_hand() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_mano_hand_fits_its_own_keypoints() {
+    let Some((dir, _)) = fake_mano("fit") else { return };
+    let model = mano::load_mano(&dir.join("MANO_RIGHT.pkl")).unwrap();
+    let hand = mano::hand_model(&model, &[0.3, -0.2], 10, "fake".into());
+    let tips = dina::hand::keypoints::tip_vertices(&hand);
+    let theta: Vec<f64> = (0..10).map(|k| 0.8 * ((k as f64) * 1.3).sin()).collect();
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, 1.2, -0.4).into_inner();
+    let t = Vector3::new(0.1, 0.2, -0.3);
+    let targets = dina::hand::keypoints::keypoints(&hand, &theta, &tips).map(|p| Point3::from(r * p.coords + t));
+    let fit = dina::hand::fit::fit(&hand, &tips, &targets);
+    assert!(fit.mean_error() < 1e-4, "MANO fit: mean {} m, max {} m", fit.mean_error(), fit.max_error());
+    std::fs::remove_dir_all(&dir).ok();
+}
