@@ -39,6 +39,10 @@ pub struct RunArgs {
     /// Stream live to a Rerun viewer started from PATH (with --record, both).
     #[arg(long)]
     spawn: bool,
+    /// Stream live to a Rerun viewer (or server) already running, at its gRPC URL, e.g.
+    /// rerun+http://127.0.0.1:9876/proxy (what `rerun` prints when it starts).
+    #[arg(long)]
+    connect: Option<String>,
     /// Write the result as JSON: the anchor's final world transform, every restart's loss terms,
     /// the chosen restart, the hand's final parameters, scores, timings.
     #[arg(long)]
@@ -218,6 +222,9 @@ impl RunSettings {
         }
         if args.spawn {
             sinks.push(Sink::Viewer);
+        }
+        if let Some(url) = args.connect {
+            sinks.push(Sink::Connect(url));
         }
         Ok(Self {
             demo,

@@ -14,6 +14,8 @@ pub enum Sink {
     File(PathBuf),
     /// A Rerun viewer spawned from PATH, streamed to live.
     Viewer,
+    /// A viewer (or `rerun --serve-grpc`, or `rerun --save`) already running, at its gRPC URL.
+    Connect(String),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +28,8 @@ pub enum RecorderError {
     Crashed,
     #[error("--spawn: {0}")]
     NoViewer(String),
+    #[error("--connect {url}: {reason}")]
+    BadViewerUrl { url: String, reason: String },
 }
 
 /// What the recorder did.
@@ -82,7 +86,12 @@ impl Recorder {
         layout: Layout,
         expected: u64,
     ) -> Result<Self, RecorderError> {
-        let mut boxed: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+        // Files and live viewers go to two streams of the same recording: a viewer that goes
+        // away must not keep the files from being finished (a gRPC stream that cannot deliver
+        // blocks its flush for ever).
+        let mut files: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+        let mut live: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+        let mut live_names = Vec::new();
         for sink in sinks {
             match sink {
                 Sink::File(path) => {
@@ -101,29 +110,46 @@ impl Recorder {
                     }
                     let file = rerun::sink::FileSink::new(path)
                         .map_err(|e| RecorderError::Unwritable { path: path.clone(), reason: e.to_string() })?;
-                    boxed.push(Box::new(file));
+                    files.push(Box::new(file));
                 }
-                Sink::Viewer => boxed.push(Box::new(spawn_viewer()?)),
+                Sink::Viewer => {
+                    live.push(Box::new(spawn_viewer()?));
+                    live_names.push("the spawned viewer".to_string());
+                }
+                Sink::Connect(url) => {
+                    live.push(Box::new(connect(url)?));
+                    live_names.push(format!("the viewer at {url}"));
+                }
             }
         }
-        let rec = rerun::RecordingStreamBuilder::new(application)
-            .with_blueprint(blueprint(layout))
-            .set_sinks(boxed)
-            .map_err(|e| RecorderError::Logging(e.to_string()))?;
+        let id = format!(
+            "{application}-{}-{}",
+            std::process::id(),
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0)
+        );
+        let stream = |sinks: Vec<Box<dyn rerun::sink::LogSink>>| {
+            rerun::RecordingStreamBuilder::new(application)
+                .recording_id(id.clone())
+                .with_blueprint(blueprint(layout))
+                .set_sinks(sinks)
+                .map_err(|e| RecorderError::Logging(e.to_string()))
+        };
+        let file_stream = if files.is_empty() { None } else { Some(stream(files)?) };
+        let live_stream = if live.is_empty() { None } else { Some((stream(live)?, live_names.join(" and "))) };
         let (tx, rx) = bounded(CHANNEL_CAPACITY);
         let failure = Arc::new(Mutex::new(None));
         let folders: Vec<PathBuf> = sinks
             .iter()
             .filter_map(|s| match s {
                 Sink::File(p) => Some(folder_of(p)),
-                Sink::Viewer => None,
+                Sink::Viewer | Sink::Connect(_) => None,
             })
             .collect();
         let thread = std::thread::Builder::new()
             .name("dina-recorder".into())
             .spawn({
                 let failure = failure.clone();
-                move || run(rec, rx, &folders, &failure)
+                move || run(file_stream, live_stream, rx, &folders, &failure)
             })
             .map_err(|e| RecorderError::Logging(e.to_string()))?;
         Ok(Self { tx: Some(tx), thread: Some(thread), failure })
@@ -239,6 +265,30 @@ fn spawn_viewer() -> Result<rerun::sink::GrpcSink, RecorderError> {
     }
 }
 
+/// A gRPC sink to a viewer already running. The connection is made in the background: a viewer
+/// that is not there loses the stream (the rerun SDK warns), not the run or its other sinks.
+fn connect(url: &str) -> Result<rerun::sink::GrpcSink, RecorderError> {
+    let bad = |reason: &str| RecorderError::BadViewerUrl { url: url.into(), reason: reason.into() };
+    match url.parse::<rerun::external::re_uri::RedapUri>() {
+        Ok(rerun::external::re_uri::RedapUri::Proxy(uri)) => {
+            // Is anything listening? A run streamed to nobody would wait for it at the end.
+            let host = url.split("://").nth(1).and_then(|r| r.split('/').next()).unwrap_or_default();
+            use std::net::ToSocketAddrs;
+            let addr = host.to_socket_addrs().ok().and_then(|mut a| a.next());
+            let reachable = addr
+                .is_some_and(|a| std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_secs(2)).is_ok());
+            if !reachable {
+                return Err(bad(&format!(
+                    "nothing is listening at {host}; start a viewer first (`rerun`, which prints its URL), or leave out --connect"
+                )));
+            }
+            Ok(rerun::sink::GrpcSink::new(uri))
+        }
+        Ok(_) => Err(bad("not a viewer's proxy URL; it looks like rerun+http://HOST:PORT/proxy")),
+        Err(e) => Err(bad(&format!("{e}; a viewer's URL looks like rerun+http://127.0.0.1:9876/proxy"))),
+    }
+}
+
 /// Creating (and removing) the file up front turns "no such folder" or "read-only disk" into an
 /// error before the work starts rather than after it.
 fn check_writable(path: &Path) -> Result<(), RecorderError> {
@@ -254,15 +304,20 @@ fn check_writable(path: &Path) -> Result<(), RecorderError> {
     Ok(())
 }
 
+/// How long a live viewer gets, at the end, to take the rest of the stream.
+const LIVE_FLUSH: std::time::Duration = std::time::Duration::from_secs(10);
+
 fn run(
-    rec: rerun::RecordingStream,
+    file: Option<rerun::RecordingStream>,
+    live: Option<(rerun::RecordingStream, String)>,
     rx: Receiver<Message>,
     folders: &[PathBuf],
     failure: &Mutex<Option<String>>,
 ) -> Result<RecordingSummary, RecorderError> {
     let mut summary = RecordingSummary::default();
-    let mut is_static = true;
+    let (mut file_static, mut live_static) = (true, true);
     let mut first_error = None;
+    let mut live_error = None;
     for message in rx {
         summary.messages += 1;
         if summary.messages % DISK_CHECK_EVERY == 0 {
@@ -279,12 +334,45 @@ fn run(
                 }
             }
         }
-        if let Err(e) = log_one(&rec, &mut is_static, message) {
-            first_error.get_or_insert(e);
+        match (&file, &live) {
+            (Some(f), Some((l, _))) => {
+                if let Err(e) = log_one(l, &mut live_static, message.clone()) {
+                    live_error.get_or_insert(e);
+                }
+                if let Err(e) = log_one(f, &mut file_static, message) {
+                    first_error.get_or_insert(e);
+                }
+            }
+            (Some(f), None) => {
+                if let Err(e) = log_one(f, &mut file_static, message) {
+                    first_error.get_or_insert(e);
+                }
+            }
+            (None, Some((l, _))) => {
+                if let Err(e) = log_one(l, &mut live_static, message) {
+                    live_error.get_or_insert(e);
+                }
+            }
+            (None, None) => {}
         }
     }
-    let flushed = rec.flush_blocking();
-    drop(rec);
+    let flushed = file.as_ref().map_or(Ok(()), |f| f.flush_blocking());
+    drop(file);
+    if let Some((l, name)) = live {
+        match l.flush_with_timeout(LIVE_FLUSH) {
+            Ok(()) => drop(l),
+            Err(e) => {
+                eprintln!(
+                    "warning: {name} did not take the whole stream ({e}); the recording file, if any, is complete"
+                );
+                // Dropping it would wait for the viewer for ever; the process ends soon anyway.
+                std::mem::forget(l);
+            }
+        }
+        if let Some(e) = live_error {
+            eprintln!("warning: streaming to {name}: {e}");
+        }
+    }
     if let Some(e) = first_error {
         return Err(RecorderError::Logging(e.to_string()));
     }
