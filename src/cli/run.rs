@@ -286,7 +286,12 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     let recorder = if settings.sinks.is_empty() {
         None
     } else {
-        Some(Recorder::start(&settings.sinks, "dina", Layout::Analogy, recording_estimate(&analogy, &settings.record))?)
+        Some(Recorder::start(
+            &settings.sinks,
+            "dina",
+            Layout::Analogy { restarts: analogy.demo.rina.restarts, hand: analogy.hand.is_some() },
+            recording_estimate(&analogy, &settings.record),
+        )?)
     };
     let rec = RunRecording {
         recorder: recorder.as_ref(),

@@ -309,6 +309,13 @@ impl RunRecording<'_> {
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
         r.send(document(paths::SCORES, scores_markdown(outcome)));
+        // Every restart's final total, one bar each (a restart that never ran: 0).
+        let finals: Vec<f64> =
+            outcome.rina.restarts.iter().map(|x| if x.terms.total.is_finite() { x.terms.total } else { 0.0 }).collect();
+        r.send(Message::Batch(vec![
+            view.clock_at(end, 0),
+            Message::Bars { entity: paths::RINA_FINAL.into(), values: finals },
+        ]));
         r.send(view.event(
             end,
             0,

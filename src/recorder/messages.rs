@@ -16,8 +16,9 @@ pub enum Clock {
 pub enum Layout {
     /// `dina itf`: the interface in 3D beside the summary.
     Interface,
-    /// `dina run`: the demo beside the analogy, the losses and the event log.
-    Analogy,
+    /// `dina run`: the demo beside the analogy, the losses per phase and the event log;
+    /// `restarts` RINA restarts, `hand` whether DINA runs.
+    Analogy { restarts: usize, hand: bool },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,6 +57,8 @@ pub enum Message {
     /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
     /// `rotation` given row by row.
     Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },
+    /// A bar chart (one bar per value, in order).
+    Bars { entity: String, values: Vec<f64> },
     /// Clears an entity from this time on (it disappears from the views until logged again).
     Clear { entity: String },
     /// Messages logged together, in order, with nothing from other senders in between (so a

@@ -32,6 +32,8 @@ pub const CONTACT: &str = "world/contact";
 
 /// Loss time series: `loss/restart_K/TERM` and `loss/dina/TERM`.
 pub const LOSS: &str = "loss";
+/// Every RINA restart's final total loss, one bar per restart, at RINA's result.
+pub const RINA_FINAL: &str = "rina_final";
 /// The loss terms recorded per phase, in order.
 pub const LOSS_TERMS: [&str; 3] = ["L_ITF", "L_PEN", "total"];
 

@@ -130,6 +130,8 @@ impl Recorder {
         let stream = |sinks: Vec<Box<dyn rerun::sink::LogSink>>| {
             rerun::RecordingStreamBuilder::new(application)
                 .recording_id(id.clone())
+                // An explicit id turns the properties (the start time) off; both streams send them.
+                .send_properties(true)
                 .with_blueprint(blueprint(layout))
                 .set_sinks(sinks)
                 .map_err(|e| RecorderError::Logging(e.to_string()))
@@ -201,9 +203,7 @@ impl Drop for Recorder {
 
 /// The viewer layout sent with the recording.
 fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
-        Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
-    };
+    use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView, Vertical};
     match layout {
         Layout::Interface => Blueprint::new(
             Horizontal::new([
@@ -212,13 +212,13 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
             ])
             .with_column_shares([3.0, 1.0]),
         ),
-        Layout::Analogy => Blueprint::new(
+        Layout::Analogy { restarts, hand } => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
                     Spatial3DView::new("demo (ITF coloured by distance)")
                         .with_origin(paths::absolute(paths::DEMO))
                         .into(),
-                    TimeSeriesView::new("losses").with_origin(paths::absolute(paths::LOSS)).into(),
+                    Tabs::new(loss_views(restarts, hand)).into(),
                 ])
                 .into(),
                 Vertical::new([
@@ -245,6 +245,28 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
                 .with_play_state(rerun::blueprint::components::PlayState::Following),
         ),
     }
+}
+
+/// The loss plots, one tab each: RINA's total per restart, every restart's final loss as a bar,
+/// DINA's terms, and every series together.
+fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLike> {
+    use rerun::blueprint::{BarChartView, TimeSeriesView};
+    let mut views: Vec<rerun::blueprint::ContainerLike> = vec![
+        TimeSeriesView::new("RINA: total per restart")
+            .with_origin(paths::absolute(paths::LOSS))
+            .with_contents((0..restarts).map(|k| paths::absolute(&paths::restart_loss(k, "total"))))
+            .into(),
+        BarChartView::new("RINA: final loss per restart").with_origin(paths::absolute(paths::RINA_FINAL)).into(),
+    ];
+    if hand {
+        views.push(
+            TimeSeriesView::new("DINA: L_ITF, L_PEN, total")
+                .with_origin(paths::absolute(&format!("{}/dina", paths::LOSS)))
+                .into(),
+        );
+    }
+    views.push(TimeSeriesView::new("all losses").with_origin(paths::absolute(paths::LOSS)).into());
+    views
 }
 
 /// Starts a viewer from PATH and connects to it; a clear error when there is none.
@@ -485,6 +507,7 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             log(&entity, &rerun::Transform3D::from_translation_mat3x3(translation, m))?;
         }
         Message::Clear { entity } => log(&entity, &rerun::Clear::flat())?,
+        Message::Bars { entity, values } => log(&entity, &rerun::BarChart::new(values))?,
         Message::Batch(messages) => {
             for m in messages {
                 log_one(rec, is_static, m)?;
