@@ -29,6 +29,7 @@ pub mod metrics;
 pub mod objective;
 pub mod optimise;
 pub mod pipeline;
+pub mod plots;
 #[cfg(feature = "viewer")]
 pub mod recorder;
 pub mod sampling;

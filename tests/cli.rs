@@ -356,6 +356,15 @@ fn eval_runs_resumes_shards_and_merges() {
     assert!(table.contains("| rina | 2 | 0 |") && table.contains("| only_pen | 2 | 0 |"), "{table}");
     let lines = std::fs::read_to_string(d.join("all/results.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 4);
+    // The plots: valid SVG, one series per variant.
+    for plot in ["plot_f1.svg", "plot_penetration.svg", "plot_ibs.svg", "plot_f1_vs_size.svg"] {
+        let svg = std::fs::read_to_string(d.join("all").join(plot)).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{plot}");
+        assert_eq!(svg.matches("class=\"series\"").count(), 2, "{plot}");
+        for v in ["rina", "only_pen"] {
+            assert_eq!(svg.matches(&format!("data-name=\"{v}\"")).count(), 1, "{plot}: {v}");
+        }
+    }
     // A rerun finds everything done.
     let (_, err) = run(&["eval", &manifest, "--out", &out("all")]);
     assert!(err.contains("0 jobs to run"), "{err}");

@@ -98,7 +98,18 @@ struct Record {
     /// The result mesh (`--keep-meshes`), relative to the output folder.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     mesh: Option<String>,
+    /// The target's size over the demo's source's (each the largest distance of a vertex from
+    /// its centroid, which no pose changes).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    size_ratio: Option<f64>,
     seconds: f64,
+}
+
+/// The largest distance of a vertex from the vertices' centroid.
+fn radius(mesh: &dina::mesh::Mesh) -> f64 {
+    let n = mesh.vertices.len().max(1) as f64;
+    let c = mesh.vertices.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / n;
+    mesh.vertices.iter().map(|p| (p.coords - c).norm()).fold(0.0, f64::max)
 }
 
 /// The target's random pose for a pair and seed: uniform rotation, up to 20 cm away.
@@ -338,6 +349,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             Err(e) => (None, Some(format!("{e:#}"))),
         };
         let mesh = (args.keep_meshes && scores.is_some()).then_some(mesh_name);
+        let size_ratio = files.as_ref().ok().and_then(|f| {
+            let scale = p.scale.unwrap_or(1.0);
+            let (t, s) = (radius(&f.target) * scale, radius(&f.source));
+            (s > 0.0).then(|| t / s)
+        });
         let record = Record {
             key: key(*k, p, *seed, v),
             pair: *k,
@@ -348,6 +364,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             scores,
             error,
             mesh,
+            size_ratio,
             seconds: t0.elapsed().as_secs_f64(),
         };
         // One write of the whole line: a crash leaves at most one torn line, at the end.
@@ -406,6 +423,50 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             results.display()
         );
     }
+    Ok(())
+}
+
+/// The SVG plots beside the tables: the distribution of F1, V and the IBS difference per
+/// variant, and F1 against the target's size over the source's.
+fn write_plots(out: &Path, records: &[Record], names: &[String]) -> anyhow::Result<()> {
+    use dina::plots::{ecdf, scatter, Series};
+    let series = |f: &dyn Fn(&Record, &Scores) -> Option<f64>| -> Vec<Series<f64>> {
+        names
+            .iter()
+            .map(|n| Series {
+                name: n.clone(),
+                data: records
+                    .iter()
+                    .filter(|r| &r.variant == n)
+                    .filter_map(|r| r.scores.as_ref().and_then(|s| f(r, s)))
+                    .collect(),
+            })
+            .collect()
+    };
+    let plots = [
+        ("plot_f1.svg", ecdf("Contact F1 per variant", "contact F1 (2 mm)", &series(&|_, s| s.f1))),
+        (
+            "plot_penetration.svg",
+            ecdf("Penetration volume per variant", "V (cm^3, 5 mm voxels)", &series(&|_, s| Some(s.penetration_cm3))),
+        ),
+        ("plot_ibs.svg", ecdf("IBS difference per variant", "IBS difference", &series(&|_, s| s.ibs_difference))),
+    ];
+    for (name, svg) in plots {
+        std::fs::write(out.join(name), svg).with_context(|| format!("{}: cannot write", out.join(name).display()))?;
+    }
+    let points: Vec<Series<(f64, f64)>> = names
+        .iter()
+        .map(|n| Series {
+            name: n.clone(),
+            data: records
+                .iter()
+                .filter(|r| &r.variant == n)
+                .filter_map(|r| Some((r.size_ratio?, r.scores.as_ref()?.f1?)))
+                .collect(),
+        })
+        .collect();
+    let svg = scatter("F1 against the target's size", "target size / source size", "contact F1", &points);
+    std::fs::write(out.join("plot_f1_vs_size.svg"), svg)?;
     Ok(())
 }
 
@@ -478,6 +539,7 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
     md += ".\n";
     std::fs::write(out.join("table.md"), &md)?;
     std::fs::write(out.join("table.csv"), &csv)?;
+    write_plots(out, records, &names)?;
     say!("{md}");
     say!("results: {}, table: {}", out.join("results.jsonl").display(), out.join("table.md").display());
     Ok(())
