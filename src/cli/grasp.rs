@@ -234,6 +234,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         r.send(Message::Clock(Clock::Static));
         r.send(mesh_message(paths::ANCHOR, &posed, ANCHOR_COLOR));
         r.send(mesh_message(paths::SOURCE, &mesh, SOURCE_COLOR));
+        r.send(Message::Cameras(vec![(paths::WORLD, dina::recorder::scene::camera(&posed.vertices, &mesh.vertices))]));
         r.send(Message::Points {
             entity: paths::CONTACT.into(),
             positions: near.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),

@@ -155,6 +155,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         for m in scene::itf_scene(&anchor, &source, &interaction, &clearance, summary.clone()) {
             recorder.send(m);
         }
+        recorder.send(Message::Cameras(vec![(paths::WORLD, scene::camera(&anchor.vertices, &source.vertices))]));
         let settings = serde_json::json!({
             "anchor_samples": settings.anchor_samples,
             "source_samples": settings.source_samples,

@@ -309,6 +309,11 @@ impl RunRecording<'_> {
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
         r.send(document(paths::SCORES, scores_markdown(outcome)));
+        // The cameras: the demo's on its hand and source, the analogy's on the result.
+        let demo_eye = super::scene::camera(&setup.anchor.vertices, &setup.source.vertices);
+        let final_vertices = analogy.final_mesh(outcome).vertices;
+        let world_eye = super::scene::camera(&final_vertices, &setup.target.vertices);
+        r.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
         // Every restart's final total, one bar each (a restart that never ran: 0).
         let finals: Vec<f64> =
             outcome.rina.restarts.iter().map(|x| if x.terms.total.is_finite() { x.terms.total } else { 0.0 }).collect();

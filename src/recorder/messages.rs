@@ -21,6 +21,14 @@ pub enum Layout {
     Analogy { restarts: usize, hand: bool },
 }
 
+/// A 3D view's camera: where the eye is, the point it looks at, and which way is up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Eye {
+    pub position: [f32; 3],
+    pub target: [f32; 3],
+    pub up: [f32; 3],
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
     Info,
@@ -57,6 +65,9 @@ pub enum Message {
     /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
     /// `rotation` given row by row.
     Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },
+    /// The cameras of the 3D views, by the entity each view shows (its origin, e.g. `demo`,
+    /// `world`): the layout is sent again with them.
+    Cameras(Vec<(&'static str, Eye)>),
     /// A bar chart (one bar per value, in order).
     Bars { entity: String, values: Vec<f64> },
     /// Clears an entity from this time on (it disappears from the views until logged again).

@@ -15,5 +15,5 @@ pub mod read;
 pub mod scene;
 mod thread;
 
-pub use messages::{Clock, Layout, Level, Message};
+pub use messages::{Clock, Eye, Layout, Level, Message};
 pub use thread::{Recorder, RecorderError, RecordingSummary, Sink};

@@ -20,6 +20,30 @@ pub const CONTACT_BOTH: [u8; 3] = [40, 200, 80];
 pub const CONTACT_RESULT_ONLY: [u8; 3] = [250, 140, 20];
 pub const CONTACT_DEMO_ONLY: [u8; 3] = [70, 110, 245];
 
+/// A camera on an anchor and the object it holds: from the anchor's side (the anchor in front of
+/// the object), turned a little to the side and above, far enough for the whole interaction to
+/// be in view. "Above" is
+/// world +z made perpendicular to the line of sight (+y when they are parallel).
+pub fn camera(anchor: &[Point3<f64>], object: &[Point3<f64>]) -> super::Eye {
+    use nalgebra::Vector3;
+    let centroid = |v: &[Point3<f64>]| v.iter().map(|p| p.coords).sum::<Vector3<f64>>() / v.len().max(1) as f64;
+    let (lo, hi) = bounding_box(anchor.iter().chain(object)).unwrap_or_default();
+    let center = (lo.coords + hi.coords) * 0.5;
+    let radius = ((hi - lo).norm() * 0.5).max(1e-3);
+    let dir = (centroid(anchor) - centroid(object)).try_normalize(1e-9).unwrap_or_else(Vector3::x);
+    let up = [Vector3::z(), Vector3::y()]
+        .into_iter()
+        .find_map(|u| (u - dir * u.dot(&dir)).try_normalize(1e-3))
+        .unwrap_or_else(Vector3::y);
+    // Turned 40 degrees to the side: the anchor stays in front, and the contact between the two
+    // comes into view at its edge.
+    let side = up.cross(&dir);
+    let view = (dir * 40f64.to_radians().cos() + side * 40f64.to_radians().sin()).normalize();
+    let eye = center + view * (2.0 * radius) + up * (0.6 * radius);
+    let f = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+    super::Eye { position: f(eye), target: f(center), up: f(up) }
+}
+
 /// A result's contact against the demo's (same anchor vertices): a point on every vertex in
 /// contact in either, coloured by which.
 pub fn contact_points(entity: &str, vertices: &[Point3<f64>], result: &[bool], demo: &[bool], radius: f32) -> Message {

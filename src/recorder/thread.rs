@@ -128,13 +128,14 @@ impl Recorder {
             std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0)
         );
         let stream = |sinks: Vec<Box<dyn rerun::sink::LogSink>>| {
-            rerun::RecordingStreamBuilder::new(application)
+            let rec = rerun::RecordingStreamBuilder::new(application)
                 .recording_id(id.clone())
                 // An explicit id turns the properties (the start time) off; both streams send them.
                 .send_properties(true)
-                .with_blueprint(blueprint(layout))
                 .set_sinks(sinks)
-                .map_err(|e| RecorderError::Logging(e.to_string()))
+                .map_err(|e| RecorderError::Logging(e.to_string()))?;
+            send_blueprint(&rec, application, layout, &[]).map_err(RecorderError::Logging)?;
+            Ok::<_, RecorderError>(rec)
         };
         let file_stream = if files.is_empty() { None } else { Some(stream(files)?) };
         let live_stream = if live.is_empty() { None } else { Some((stream(live)?, live_names.join(" and "))) };
@@ -151,7 +152,7 @@ impl Recorder {
             .name("dina-recorder".into())
             .spawn({
                 let failure = failure.clone();
-                move || run(file_stream, live_stream, rx, &folders, &failure)
+                move || run(file_stream, live_stream, rx, &folders, &failure, (application, layout))
             })
             .map_err(|e| RecorderError::Logging(e.to_string()))?;
         Ok(Self { tx: Some(tx), thread: Some(thread), failure })
@@ -201,13 +202,65 @@ impl Drop for Recorder {
     }
 }
 
-/// The viewer layout sent with the recording.
-fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TextLogView, Vertical};
-    match layout {
+/// Sends the viewer layout on `rec`'s blueprint stream, with a camera (`EyeControls3D`) for each
+/// 3D view whose origin `cameras` names. The Rust SDK has no setter for a view's camera, but a
+/// blueprint is Rerun data: the layout is turned into its messages (through a memory stream), the
+/// camera rows are added at `view/ID/EyeControls3D` as the Python SDK writes them, and all of it
+/// is sent as one blueprint, made active.
+fn send_blueprint(
+    rec: &rerun::RecordingStream,
+    application: &'static str,
+    layout: Layout,
+    cameras: &[(&'static str, super::Eye)],
+) -> Result<(), String> {
+    use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg, StoreKind};
+    use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+    let (blueprint, views) = blueprint(layout);
+    let (memory, storage) = rerun::RecordingStreamBuilder::new(application).memory().map_err(|e| e.to_string())?;
+    blueprint
+        .send(&memory, rerun::blueprint::BlueprintActivation { make_active: true, make_default: true })
+        .map_err(|e| e.to_string())?;
+    memory.flush_blocking().map_err(|e| e.to_string())?;
+    let mut msgs: Vec<LogMsg> =
+        storage.take().into_iter().filter(|m| m.store_id().kind() == StoreKind::Blueprint).collect();
+    let store = msgs.first().map(|m| m.store_id().clone()).ok_or("the layout made no blueprint")?;
+    for (origin, view) in views {
+        let Some((_, eye)) = cameras.iter().find(|(o, _)| *o == origin) else { continue };
+        let controls =
+            EyeControls3D::new().with_position(eye.position).with_look_target(eye.target).with_eye_up(eye.up);
+        let timepoint = [(rerun::external::re_log_types::Timeline::new_sequence("blueprint"), 0)];
+        let chunk = re_chunk::Chunk::builder(format!("{view}/EyeControls3D"))
+            .with_archetype(re_chunk::RowId::new(), timepoint, &controls)
+            .build()
+            .map_err(|e| e.to_string())?;
+        msgs.push(LogMsg::ArrowMsg(store.clone(), chunk.to_arrow_msg().map_err(|e| e.to_string())?));
+    }
+    rec.send_blueprint(msgs, BlueprintActivationCommand { blueprint_id: store, make_active: true, make_default: true });
+    Ok(())
+}
+
+/// A 3D view, and its blueprint path (for its camera).
+fn view3d(
+    name: &str,
+    origin: &'static str,
+    views: &mut Vec<(&'static str, String)>,
+) -> rerun::blueprint::ContainerLike {
+    let view: rerun::blueprint::ContainerLike =
+        rerun::blueprint::Spatial3DView::new(name).with_origin(paths::absolute(origin)).into();
+    if let rerun::blueprint::ContainerLike::View(v) = &view {
+        views.push((origin, v.blueprint_path().to_string()));
+    }
+    view
+}
+
+/// The viewer layout sent with the recording, and the blueprint path of each 3D view by origin.
+fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str, String)>) {
+    use rerun::blueprint::{Blueprint, Horizontal, Tabs, TextDocumentView, TextLogView, Vertical};
+    let mut views = Vec::new();
+    let blueprint = match layout {
         Layout::Interface => Blueprint::new(
             Horizontal::new([
-                Spatial3DView::new("interface (IBS, ITF)").with_origin(paths::absolute(paths::WORLD)).into(),
+                view3d("interface (IBS, ITF)", paths::WORLD, &mut views),
                 TextDocumentView::new("summary").with_origin(paths::absolute(paths::SUMMARY)).into(),
             ])
             .with_column_shares([3.0, 1.0]),
@@ -215,16 +268,12 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
         Layout::Analogy { restarts, hand } => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
-                    Spatial3DView::new("demo (ITF coloured by distance)")
-                        .with_origin(paths::absolute(paths::DEMO))
-                        .into(),
+                    view3d("demo (ITF coloured by distance)", paths::DEMO, &mut views),
                     Tabs::new(loss_views(restarts, hand)).into(),
                 ])
                 .into(),
                 Vertical::new([
-                    Spatial3DView::new("analogy (ITF coloured by error)")
-                        .with_origin(paths::absolute(paths::WORLD))
-                        .into(),
+                    view3d("analogy (ITF coloured by error)", paths::WORLD, &mut views),
                     Tabs::new([
                         TextDocumentView::new("scores").with_origin(paths::absolute(paths::SCORES)).into(),
                         TextLogView::new("events").with_origin(paths::absolute(paths::LOG)).into(),
@@ -244,7 +293,8 @@ fn blueprint(layout: Layout) -> rerun::blueprint::Blueprint {
                 .with_timeline("step")
                 .with_play_state(rerun::blueprint::components::PlayState::Following),
         ),
-    }
+    };
+    (blueprint, views)
 }
 
 /// The loss plots, one tab each: RINA's total per restart, every restart's final loss as a bar,
@@ -335,6 +385,7 @@ fn run(
     rx: Receiver<Message>,
     folders: &[PathBuf],
     failure: &Mutex<Option<String>>,
+    (application, layout): (&'static str, Layout),
 ) -> Result<RecordingSummary, RecorderError> {
     let mut summary = RecordingSummary::default();
     let (mut file_static, mut live_static) = (true, true);
@@ -355,6 +406,15 @@ fn run(
                     });
                 }
             }
+        }
+        if let Message::Cameras(cameras) = &message {
+            // The layout again, with the cameras: it replaces the one sent at the start.
+            for rec in file.iter().chain(live.iter().map(|(l, _)| l)) {
+                if let Err(e) = send_blueprint(rec, application, layout, cameras) {
+                    eprintln!("warning: the recording's cameras: {e}");
+                }
+            }
+            continue;
         }
         match (&file, &live) {
             (Some(f), Some((l, _))) => {
@@ -508,6 +568,8 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
         }
         Message::Clear { entity } => log(&entity, &rerun::Clear::flat())?,
         Message::Bars { entity, values } => log(&entity, &rerun::BarChart::new(values))?,
+        // Handled by the recorder loop (the layout is sent again).
+        Message::Cameras(_) => {}
         Message::Batch(messages) => {
             for m in messages {
                 log_one(rec, is_static, m)?;
