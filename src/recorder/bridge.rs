@@ -314,6 +314,13 @@ impl RunRecording<'_> {
         let final_vertices = analogy.final_mesh(outcome).vertices;
         let world_eye = super::scene::camera(&final_vertices, &setup.target.vertices);
         r.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
+        // The winner, marked where it reached its best in the per-restart plot.
+        r.send(Message::Batch(vec![
+            Message::Clock(crate::recorder::Clock::Static),
+            Message::MarkerSeries { entity: paths::CHOSEN.into(), name: format!("chosen: restart {}", best.restart) },
+            view.clock_at(best.restart, best.best_iteration),
+            Message::Scalar { entity: paths::CHOSEN.into(), value: best.terms.total },
+        ]));
         // Every restart's final total, one bar each (a restart that never ran: 0).
         let finals: Vec<f64> =
             outcome.rina.restarts.iter().map(|x| if x.terms.total.is_finite() { x.terms.total } else { 0.0 }).collect();

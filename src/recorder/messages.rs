@@ -68,6 +68,8 @@ pub enum Message {
     /// The cameras of the 3D views, by the entity each view shows (its origin, e.g. `demo`,
     /// `world`): the layout is sent again with them.
     Cameras(Vec<(&'static str, Eye)>),
+    /// A time series drawn as markers (not a line), under `name` in the legend.
+    MarkerSeries { entity: String, name: String },
     /// A bar chart (one bar per value, in order).
     Bars { entity: String, values: Vec<f64> },
     /// Clears an entity from this time on (it disappears from the views until logged again).

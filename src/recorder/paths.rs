@@ -32,6 +32,9 @@ pub const CONTACT: &str = "world/contact";
 
 /// Loss time series: `loss/restart_K/TERM` and `loss/dina/TERM`.
 pub const LOSS: &str = "loss";
+/// The chosen restart's best total, one point at the step where that restart reached it (it
+/// marks the winner in the RINA plot; outside `loss`, which holds the losses replay compares).
+pub const CHOSEN: &str = "chosen_restart";
 /// Every RINA restart's final total loss, one bar per restart, at RINA's result.
 pub const RINA_FINAL: &str = "rina_final";
 /// The loss terms recorded per phase, in order.

@@ -304,7 +304,11 @@ fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLik
     let mut views: Vec<rerun::blueprint::ContainerLike> = vec![
         TimeSeriesView::new("RINA: total per restart")
             .with_origin(paths::absolute(paths::LOSS))
-            .with_contents((0..restarts).map(|k| paths::absolute(&paths::restart_loss(k, "total"))))
+            .with_contents(
+                (0..restarts)
+                    .map(|k| paths::absolute(&paths::restart_loss(k, "total")))
+                    .chain([paths::absolute(paths::CHOSEN)]),
+            )
             .into(),
         BarChartView::new("RINA: final loss per restart").with_origin(paths::absolute(paths::RINA_FINAL)).into(),
     ];
@@ -568,6 +572,13 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
         }
         Message::Clear { entity } => log(&entity, &rerun::Clear::flat())?,
         Message::Bars { entity, values } => log(&entity, &rerun::BarChart::new(values))?,
+        Message::MarkerSeries { entity, name } => log(
+            &entity,
+            &rerun::SeriesPoints::new()
+                .with_markers([rerun::components::MarkerShape::Diamond])
+                .with_marker_sizes([6.0])
+                .with_names([name]),
+        )?,
         // Handled by the recorder loop (the layout is sent again).
         Message::Cameras(_) => {}
         Message::Batch(messages) => {
