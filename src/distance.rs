@@ -69,19 +69,7 @@ impl ClearanceGrid {
     }
 
     fn surely_outside(&self, p: &Point3<f64>) -> bool {
-        let mut idx = [0usize; 3];
-        let mut node = self.lo;
-        for k in 0..3 {
-            let i = ((p[k] - self.lo[k]) / self.cell).round();
-            if i < 0.0 || i >= self.dims[k] as f64 {
-                return false;
-            }
-            idx[k] = i as usize;
-            node[k] = self.lo[k] + i * self.cell;
-        }
-        let c = self.clearance[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]] as f64;
-        // f32 storage: keep a micrometre of margin.
-        (p - node).norm() < c - 1e-6
+        self.lower_bound(p) > 0.0
     }
 }
 

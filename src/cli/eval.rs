@@ -430,41 +430,29 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 /// variant, and F1 against the target's size over the source's.
 fn write_plots(out: &Path, records: &[Record], names: &[String]) -> anyhow::Result<()> {
     use dina::plots::{ecdf, scatter, Series};
-    let series = |f: &dyn Fn(&Record, &Scores) -> Option<f64>| -> Vec<Series<f64>> {
+    // One series per variant, of what `f` finds in each of its records.
+    fn per_variant<T>(records: &[Record], names: &[String], f: impl Fn(&Record) -> Option<T>) -> Vec<Series<T>> {
         names
             .iter()
             .map(|n| Series {
                 name: n.clone(),
-                data: records
-                    .iter()
-                    .filter(|r| &r.variant == n)
-                    .filter_map(|r| r.scores.as_ref().and_then(|s| f(r, s)))
-                    .collect(),
+                data: records.iter().filter(|r| &r.variant == n).filter_map(&f).collect(),
             })
             .collect()
-    };
+    }
+    let series = |f: fn(&Scores) -> Option<f64>| per_variant(records, names, |r| r.scores.as_ref().and_then(f));
     let plots = [
-        ("plot_f1.svg", ecdf("Contact F1 per variant", "contact F1 (2 mm)", &series(&|_, s| s.f1))),
+        ("plot_f1.svg", ecdf("Contact F1 per variant", "contact F1 (2 mm)", &series(|s| s.f1))),
         (
             "plot_penetration.svg",
-            ecdf("Penetration volume per variant", "V (cm^3, 5 mm voxels)", &series(&|_, s| Some(s.penetration_cm3))),
+            ecdf("Penetration volume per variant", "V (cm^3, 5 mm voxels)", &series(|s| Some(s.penetration_cm3))),
         ),
-        ("plot_ibs.svg", ecdf("IBS difference per variant", "IBS difference", &series(&|_, s| s.ibs_difference))),
+        ("plot_ibs.svg", ecdf("IBS difference per variant", "IBS difference", &series(|s| s.ibs_difference))),
     ];
     for (name, svg) in plots {
         std::fs::write(out.join(name), svg).with_context(|| format!("{}: cannot write", out.join(name).display()))?;
     }
-    let points: Vec<Series<(f64, f64)>> = names
-        .iter()
-        .map(|n| Series {
-            name: n.clone(),
-            data: records
-                .iter()
-                .filter(|r| &r.variant == n)
-                .filter_map(|r| Some((r.size_ratio?, r.scores.as_ref()?.f1?)))
-                .collect(),
-        })
-        .collect();
+    let points = per_variant(records, names, |r| Some((r.size_ratio?, r.scores.as_ref()?.f1?)));
     let svg = scatter("F1 against the target's size", "target size / source size", "contact F1", &points);
     std::fs::write(out.join("plot_f1_vs_size.svg"), svg)?;
     Ok(())

@@ -179,20 +179,10 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     }
     let posed = posed_mesh(&model, &fitted.placement, &fitted.articulation);
     let surface = SurfaceDistance::new(&mesh);
-    let contact = dina::metrics::contact_vertices(&posed.vertices, &surface, dina::metrics::CONTACT_THRESHOLD);
-    let touching = contact.iter().filter(|c| **c).count();
-    let deepest = posed
-        .vertices
-        .iter()
-        .map(|v| {
-            let c = surface.closest(v);
-            if surface.signed(v, c).inside {
-                c.distance
-            } else {
-                0.0
-            }
-        })
-        .fold(0.0, f64::max);
+    // What the fitted hand touches and how deep it goes, measured as `dina grasp` measures it.
+    let check = dina::hand::collision::SelfCollision::new(&model);
+    let measured = dina::grasp::measure(&model, &fitted.placement, &surface, fitted.articulation.clone(), &check);
+    let (touching, deepest) = (measured.contact_vertices, measured.max_depth);
     let volume =
         dina::metrics::penetration_volume(&surface, &SurfaceDistance::new(&posed), dina::metrics::PENETRATION_VOXEL);
     say!(

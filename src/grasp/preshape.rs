@@ -117,13 +117,6 @@ fn pads_meet(model: &HandModel, base: &[f64], pads: &[Finger], collision: &SelfC
     (best.1, best.2)
 }
 
-/// The rest pose with the thumb swung out: the pre-shape of the fingers-only approach.
-pub fn open_pose(model: &HandModel) -> Vec<f64> {
-    let mut theta = model.rest_articulation();
-    thumb_out(model, &mut theta);
-    theta
-}
-
 const TUCKED: [f64; 3] = [75.0, 100.0, 60.0];
 
 /// Each digit that goes through another or the palm is brought back towards the rest pose (its
