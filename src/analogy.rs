@@ -10,7 +10,7 @@ use crate::hand::HandModel;
 use crate::interface::Interaction;
 use crate::mesh::Mesh;
 use crate::objective::articulated::{ArticulatedObjective, SurfacePoint};
-use crate::objective::{ObjectiveConfig, RigidObjective};
+use crate::objective::{ObjectiveConfig, RigidObjective, Weights};
 use crate::sampling::{self, sample_surface};
 use std::sync::Arc;
 
@@ -33,6 +33,19 @@ pub struct AnalogySetup {
     itf_demo: Vec<f64>,
     /// For each point of L_ITF, the anchor sample it is (None for points off the surface, BPS).
     point_samples: Vec<Option<usize>>,
+    /// DINA's ITF points (`objective.dina_max_itf_points`): indices into `demo.itf`, positions,
+    /// demo distances, samples.
+    pub dina_itf_used: Vec<usize>,
+    dina_itf_points: Vec<Point3<f64>>,
+    dina_itf_demo: Vec<f64>,
+    dina_point_samples: Vec<Option<usize>>,
+}
+
+/// An even stride of at most `n` ITF points, in z-order (neighbours in space close in memory).
+fn strided_itf(demo: &Interaction, n: usize) -> Vec<usize> {
+    let strided = evenly_strided_indices(demo.itf.len(), n);
+    let points: Vec<Point3<f64>> = strided.iter().map(|&i| demo.itf.points[i]).collect();
+    z_order(&points).into_iter().map(|k| strided[k]).collect()
 }
 
 /// Which anchor points carry the distance features (the paper's Table 2): the ITF (ours), all
@@ -93,15 +106,18 @@ impl AnalogySetup {
             &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, TARGET_STREAM)).points,
         );
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
-        let strided = evenly_strided_indices(demo.itf.len(), objective.max_itf_points);
-        let points: Vec<Point3<f64>> = strided.iter().map(|&i| demo.itf.points[i]).collect();
-        let itf_used: Vec<usize> = z_order(&points).into_iter().map(|k| strided[k]).collect();
+        let itf_used = strided_itf(&demo, objective.max_itf_points);
+        let dina_itf_used = strided_itf(&demo, objective.dina_max_itf_points);
         let anchor_points = spatially_ordered(&evenly_strided(&anchor.vertices, objective.pen_anchor_points));
         Self {
             itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
             itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
             point_samples: itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
             itf_used,
+            dina_itf_points: dina_itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
+            dina_itf_demo: dina_itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
+            dina_point_samples: dina_itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
+            dina_itf_used,
             // The anchor is the same for every target of a demo: its clearance grid pays off.
             anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
             target_surface: SurfaceDistance::new(&target),
@@ -119,6 +135,11 @@ impl AnalogySetup {
     /// The ITF points L_ITF uses, as placed in the demo, and their demo distances to the source.
     pub fn itf_points(&self) -> (&[Point3<f64>], &[f64]) {
         (&self.itf_points, &self.itf_demo)
+    }
+
+    /// The ITF points DINA's L_ITF uses, as placed in the demo, and their demo distances.
+    pub fn dina_itf_points(&self) -> (&[Point3<f64>], &[f64]) {
+        (&self.dina_itf_points, &self.dina_itf_demo)
     }
 
     pub fn objective(&self) -> RigidObjective<'_> {
@@ -186,6 +207,11 @@ impl AnalogySetup {
         self.itf_points = points;
         self.point_samples = owners;
         self.itf_used = Vec::new();
+        // The variants compare point sets: DINA uses the same one.
+        self.dina_itf_demo.clone_from(&self.itf_demo);
+        self.dina_itf_points.clone_from(&self.itf_points);
+        self.dina_point_samples.clone_from(&self.point_samples);
+        self.dina_itf_used = Vec::new();
     }
 
     /// Attaches the hand whose demo-pose mesh is `self.anchor`.
@@ -193,9 +219,9 @@ impl AnalogySetup {
         let crate::demo::DemoHand { model, placement, articulation: demo_articulation } = hand;
         let samples = &self.demo.anchor_samples;
         let itf = self
-            .point_samples
+            .dina_point_samples
             .iter()
-            .zip(&self.itf_points)
+            .zip(&self.dina_itf_points)
             .map(|(owner, p)| match owner {
                 Some(s) => SurfacePoint { triangle: samples.triangle[*s], barycentric: samples.barycentric[*s] },
                 // An off-surface point (BPS) can only follow the deformation through the nearest
@@ -213,17 +239,27 @@ impl AnalogySetup {
         HandSetup { model, placement, demo_articulation, itf, pen_vertices }
     }
 
+    /// DINA's L_ITF weight relative to RINA's: RINA's point count over DINA's, so that a denser
+    /// DINA sample keeps RINA's balance of L_ITF against L_PEN.
+    pub fn dina_itf_scale(&self) -> f64 {
+        if self.dina_itf_points.is_empty() {
+            1.0
+        } else {
+            self.itf_points.len() as f64 / self.dina_itf_points.len() as f64
+        }
+    }
+
     /// The DINA objective: L_ITF + L_PEN on the deformable hand.
     pub fn articulated_objective<'a>(&'a self, hand: &'a HandSetup, regulariser: f64) -> ArticulatedObjective<'a> {
         ArticulatedObjective {
             hand: &hand.model,
             placement: hand.placement,
             itf: &hand.itf,
-            itf_demo: &self.itf_demo,
+            itf_demo: &self.dina_itf_demo,
             pen_vertices: &hand.pen_vertices,
             target: &self.target_surface,
             target_samples: &self.target_samples,
-            weights: self.objective.weights,
+            weights: Weights { itf: self.objective.weights.itf * self.dina_itf_scale(), ..self.objective.weights },
             regulariser,
             demo_articulation: &hand.demo_articulation,
         }

@@ -469,10 +469,10 @@ fn ctrl_c_stops_a_long_ibs_at_once() {
 
 #[test]
 fn the_disk_check_uses_the_runs_own_size() {
-    // A 40 MB disk of its own (a tmpfs; mounting needs root, as in CI).
+    // A 64 MB disk of its own (a tmpfs; mounting needs root, as in CI).
     let dir = scratch("disk");
     let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=40m", "tmpfs", dir.to_str().unwrap()])
+        .args(["-t", "tmpfs", "-o", "size=64m", "tmpfs", dir.to_str().unwrap()])
         .output()
         .is_ok_and(|o| o.status.success());
     if !mounted {
@@ -480,7 +480,8 @@ fn the_disk_check_uses_the_runs_own_size() {
         return;
     }
     let rec = dir.join("run.rrd");
-    // The default run records about 20 MB: it fits in 40 MB.
+    // The default run records about 18 MB (estimated at most 37 MB, DINA's 400 iterations all
+    // recorded): it fits in 64 MB.
     let out = dina(&["run", "--record", rec.to_str().unwrap()]);
     let ok = out.status.success();
     let _ = std::fs::remove_file(&rec);

@@ -67,7 +67,44 @@ struct Manifest {
     seeds: Vec<u64>,
     #[serde(default)]
     variants: Option<Vec<String>>,
+    #[serde(default)]
     pair: Vec<PairEntry>,
+    /// Targets against a library of demos (`dina run --demos`): one job per seed, variant
+    /// `library`.
+    #[serde(default)]
+    library: Vec<LibraryEntry>,
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+struct LibraryEntry {
+    /// Folders of demo files, or demo files.
+    demos: Vec<String>,
+    target: String,
+    #[serde(default)]
+    scale: Option<f64>,
+    /// Leave out the demos whose source is the target's file: their analogy would be a
+    /// self-analogy (default true).
+    #[serde(default = "yes")]
+    leave_out_own: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One demo's place in a library job's ranking.
+#[derive(Serialize, Deserialize, Clone)]
+struct Ranked {
+    demo: String,
+    score_mm: Option<f64>,
+    /// The L_ITF part of the score alone, mm, and the IBS difference of the result (other
+    /// candidate rankings, kept to compare them).
+    #[serde(default)]
+    itf_mm: Option<f64>,
+    #[serde(default)]
+    ibs_difference: Option<f64>,
+    f1: Option<f64>,
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -102,6 +139,9 @@ struct Record {
     /// its centroid, which no pose changes).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     size_ratio: Option<f64>,
+    /// A library job's ranking, best first (`demo` is the winner).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    ranking: Option<Vec<Ranked>>,
     seconds: f64,
 }
 
@@ -146,6 +186,75 @@ fn target_transform(k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<Matrix
         transform *= Matrix4::new_scaling(s);
     }
     Ok(transform)
+}
+
+/// One library job: every demo of the library (less the target's own, when asked) on the
+/// target in its random pose; the winner's scores, the ranking and the winner's path.
+fn library_job(
+    base: &Path,
+    index: usize,
+    l: &LibraryEntry,
+    seed: u64,
+    cache: &InterfaceCache,
+) -> anyhow::Result<(Option<Scores>, Vec<Ranked>, String)> {
+    let mut files = Vec::new();
+    for d in &l.demos {
+        let spec = base.join(d);
+        files.extend(super::library::demo_files(&spec.display().to_string())?);
+    }
+    let target_path = MeshSource::parse(&l.target, base).map_err(|m| anyhow!("library {index}: target: {m}"))?;
+    let same_file = |a: &Path, b: &Path| a.canonicalize().ok().is_some_and(|a| b.canonicalize().ok() == Some(a));
+    let mut demos = Vec::new();
+    for f in files {
+        let mut demo = Demo::load(&f)?;
+        let own = match (&demo.source.mesh, &target_path) {
+            (MeshSource::File(a), MeshSource::File(b)) => same_file(a, b),
+            (a, b) => a == b,
+        };
+        if l.leave_out_own && own {
+            continue;
+        }
+        demo.interface.seed = seed;
+        demos.push(demo);
+    }
+    anyhow::ensure!(!demos.is_empty(), "library {index}: no demo left (all were of the target itself?)");
+    let mut transform = target_pose(index, seed);
+    if let Some(s) = l.scale {
+        anyhow::ensure!(s > 0.0 && s.is_finite(), "library {index}: scale must be a positive number");
+        transform *= Matrix4::new_scaling(s);
+    }
+    let target = Object { mesh: target_path, transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    let library = dina::pipeline::library::run_library(
+        &demos,
+        &target,
+        &Options::default(),
+        cache,
+        &dina::optimise::Silent,
+        &|_| {},
+    );
+    let ranking = library
+        .ranking
+        .iter()
+        .map(|&k| {
+            let e = &library.entries[k];
+            let result = e.result.as_ref().ok();
+            let scores = result.and_then(|(_, o)| o.final_scores());
+            Ranked {
+                demo: e.demo.path.display().to_string(),
+                score_mm: e.score.map(|s| s * 1000.0),
+                itf_mm: result.map(|(a, o)| {
+                    let itf = o.dina.as_ref().map_or(o.rina.best().terms.itf, |d| d.terms.itf);
+                    let weight = if o.dina.is_some() { a.setup.dina_itf_scale() } else { 1.0 };
+                    itf * weight / a.setup.itf_points().0.len().max(1) as f64 * 1000.0
+                }),
+                ibs_difference: scores.and_then(|s| s.ibs_difference),
+                f1: scores.and_then(|s| s.f1),
+            }
+        })
+        .collect();
+    let winner = library.winner().ok_or_else(|| anyhow!("library {index}: every demo failed"))?;
+    let scores = winner.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied());
+    Ok((scores, ranking, winner.demo.path.display().to_string()))
 }
 
 /// A results file that ends in a torn line (a crash while writing) is repaired before anything
@@ -223,13 +332,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 .collect()
         });
     for n in &names {
-        if variant(n).is_none() {
-            let known: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
-            bail!("{}: variant '{n}' unknown; the variants are {}", manifest_path.display(), known.join(", "));
+        if let Err(e) = variant(n) {
+            bail!("{}: {e}", manifest_path.display());
         }
     }
     let m = manifest_path.display();
-    anyhow::ensure!(!manifest.pair.is_empty(), "{m}: no [[pair]] entries");
+    anyhow::ensure!(
+        !manifest.pair.is_empty() || !manifest.library.is_empty(),
+        "{m}: no [[pair]] or [[library]] entries"
+    );
     anyhow::ensure!(!manifest.seeds.is_empty(), "{m}: seeds = []: give at least one seed (or leave seeds out for [0])");
     let duplicate = |items: Vec<String>| {
         let mut seen = std::collections::BTreeSet::new();
@@ -284,12 +395,26 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let key = |k: usize, p: &PairEntry, seed: u64, v: &str| {
         format!("{k}|{}|{}|{}|{seed}|{v}", p.demo, p.target, p.scale.unwrap_or(1.0))
     };
+    let pair_jobs = jobs.len();
     let todo: Vec<_> = jobs
         .into_iter()
         .enumerate()
         .filter(|(i, _)| i % shards == shard)
         .map(|(_, j)| j)
         .filter(|(k, p, seed, v)| !done.contains(&key(*k, p, *seed, v)))
+        .collect();
+    // Library jobs are numbered after the pairs' (for the shards and the targets' poses).
+    let library_key =
+        |j: usize, l: &LibraryEntry, seed: u64| format!("L{j}|{}|{}|{seed}|library", l.target, l.scale.unwrap_or(1.0));
+    let library_todo: Vec<(usize, LibraryEntry, u64)> = manifest
+        .library
+        .iter()
+        .enumerate()
+        .flat_map(|(j, l)| manifest.seeds.iter().map(move |&seed| (j, l.clone(), seed)))
+        .enumerate()
+        .filter(|(i, _)| (pair_jobs + i) % shards == shard)
+        .map(|(_, job)| job)
+        .filter(|(j, l, seed)| !done.contains(&library_key(*j, l, *seed)))
         .collect();
     eprintln!(
         "dina eval: {} pairs x {} seeds x {} variants; {} jobs to run in this shard ({} already done)",
@@ -306,7 +431,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             .open(&results)
             .with_context(|| format!("{}: cannot write", results.display()))?,
     );
-    let progress = indicatif::ProgressBar::new(todo.len() as u64).with_style(
+    let progress = indicatif::ProgressBar::new((todo.len() + library_todo.len()) as u64).with_style(
         indicatif::ProgressStyle::with_template("eval {bar:40} {pos}/{len} jobs, {eta} left")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
@@ -334,8 +459,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             // The seed draws the target's pose, the demo's samples and RINA's restarts.
             demo.interface.seed = *seed;
             let target = f.target.transformed(&target_transform(*k, p, *seed)?);
-            let options =
-                Options { variant: variant(v).ok_or_else(|| anyhow!("unknown variant"))?, ..Options::default() };
+            let options = Options { variant: variant(v).map_err(|e| anyhow!(e))?, ..Options::default() };
             let analogy = Analogy::from_loaded(&demo, f.anchor.clone(), f.source.clone(), target, &options, &cache)?;
             let outcome = analogy.run(&dina::optimise::Silent);
             if args.keep_meshes {
@@ -365,9 +489,42 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             error,
             mesh,
             size_ratio,
+            ranking: None,
             seconds: t0.elapsed().as_secs_f64(),
         };
         // One write of the whole line: a crash leaves at most one torn line, at the end.
+        let line = serde_json::to_string(&record).unwrap_or_default() + "\n";
+        let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+        if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
+            write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
+        }
+        progress.inc(1);
+    });
+    library_todo.par_iter().for_each(|(j, l, seed)| {
+        if INTERRUPTED.load(Ordering::Relaxed) {
+            return;
+        }
+        let t0 = std::time::Instant::now();
+        let index = manifest.pair.len() + j;
+        let result = library_job(&base, index, l, *seed, &cache);
+        let (scores, error, ranking, winner) = match result {
+            Ok((s, ranking, winner)) => (s, None, Some(ranking), winner),
+            Err(e) => (None, Some(format!("{e:#}")), None, String::new()),
+        };
+        let record = Record {
+            key: library_key(*j, l, *seed),
+            pair: index,
+            demo: winner,
+            target: l.target.clone(),
+            seed: *seed,
+            variant: "library".into(),
+            scores,
+            error,
+            mesh: None,
+            size_ratio: None,
+            ranking,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
         let line = serde_json::to_string(&record).unwrap_or_default() + "\n";
         let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
         if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
@@ -471,8 +628,21 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
     let pairs = records.iter().map(|r| r.pair).collect::<std::collections::BTreeSet<_>>().len();
     let seeds = records.iter().map(|r| r.seed).collect::<std::collections::BTreeSet<_>>().len();
     let names: Vec<String> = match order {
-        Some(o) => o.to_vec(),
-        None => VARIANTS.iter().map(|v| v.name.to_string()).filter(|n| by.contains_key(n)).collect(),
+        // The manifest's variants, then its library jobs' row.
+        Some(o) => {
+            let mut names = o.to_vec();
+            if records.iter().any(|r| r.variant == "library") {
+                names.push("library".into());
+            }
+            names
+        }
+        // The known variants in their order, then those with settings (`dina@starts=3`).
+        None => {
+            let mut names: Vec<String> =
+                VARIANTS.iter().map(|v| v.name.to_string()).filter(|n| by.contains_key(n)).collect();
+            names.extend(by.keys().filter(|n| !names.contains(n)).cloned().collect::<Vec<_>>());
+            names
+        }
     };
     // Means over the runs where the measure is defined (an F1 with no demo contact is not).
     let mean = |v: &[&Scores], f: fn(&Scores) -> Option<f64>| {
@@ -523,6 +693,9 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
         );
     }
     md += "\nVariants: ";
+    if names.iter().any(|n| n == "library") {
+        md += "`library` a target against a library of demos (dina's defaults from every demo, the winner by the lowest final objective per ITF point, scored against its own demo); ";
+    }
     md += &VARIANTS.iter().map(|v| format!("`{}` {}", v.name, v.about)).collect::<Vec<_>>().join("; ");
     md += ".\n";
     std::fs::write(out.join("table.md"), &md)?;

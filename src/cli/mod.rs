@@ -14,6 +14,7 @@ mod fit;
 mod grasp;
 mod inputs;
 mod itf;
+mod library;
 mod provenance;
 mod replay;
 mod run;

@@ -25,74 +25,82 @@ use std::time::Instant;
 pub struct RunArgs {
     /// Demo file (TOML, see the README). Omit it for the built-in demo (the built-in hand
     /// grasping a can).
-    demo: Option<PathBuf>,
+    pub(super) demo: Option<PathBuf>,
+    /// A library of demos instead of one: a folder (its .toml files) or a comma-separated list
+    /// of demo files. The analogy runs from every demo on --target, and the results are ranked
+    /// (see the README); --output, --output-mesh and --record then hold the winner and the ranking.
+    #[arg(long, conflicts_with = "demo")]
+    pub(super) demos: Option<String>,
+    /// With --demos: write every demo's result (its JSON and its final mesh) into this folder.
+    #[arg(long, requires = "demos")]
+    pub(super) output_all: Option<PathBuf>,
     /// Target mesh (.obj, .ply, .stl) or `builtin:NAME`. Default with the built-in demo:
     /// builtin:slim_can, turned and moved away.
     #[arg(long)]
-    target: Option<String>,
+    pub(super) target: Option<String>,
     /// Target's world transform: 16 numbers, row-major, or a file holding them.
     #[arg(long, allow_hyphen_values = true)]
-    target_transform: Option<String>,
+    pub(super) target_transform: Option<String>,
     /// Write a Rerun recording (.rrd).
     #[arg(long)]
-    record: Option<PathBuf>,
+    pub(super) record: Option<PathBuf>,
     /// Stream live to a Rerun viewer started from PATH (with --record, both).
     #[arg(long)]
-    spawn: bool,
+    pub(super) spawn: bool,
     /// Stream live to a Rerun viewer (or server) already running, at its gRPC URL, e.g.
     /// rerun+http://127.0.0.1:9876/proxy (what `rerun` prints when it starts).
     #[arg(long)]
-    connect: Option<String>,
+    pub(super) connect: Option<String>,
     /// Write the result as JSON: the anchor's final world transform, every restart's loss terms,
     /// the chosen restart, the hand's final parameters, scores, timings.
     #[arg(long)]
-    output: Option<PathBuf>,
+    pub(super) output: Option<PathBuf>,
     /// Write the final anchor (posed and, for a hand, deformed), world coordinates (.obj, .ply).
     #[arg(long)]
-    output_mesh: Option<PathBuf>,
+    pub(super) output_mesh: Option<PathBuf>,
     /// Write the anchor where RINA put it, world coordinates (.obj, .ply).
     #[arg(long)]
-    output_mesh_rina: Option<PathBuf>,
+    pub(super) output_mesh_rina: Option<PathBuf>,
     /// Write the target, world coordinates (.obj, .ply).
     #[arg(long)]
-    output_target: Option<PathBuf>,
+    pub(super) output_target: Option<PathBuf>,
     /// Score the results against the demo: none, fast (contact and penetration) or all (also
     /// the IBS difference).
     #[arg(long, default_value = "all")]
-    score: ScoreLevel,
+    pub(super) score: ScoreLevel,
     /// Compute the demo's interface (IBS and ITF) even when the interface cache holds it. The
     /// cache is the folder $DINA_CACHE_DIR (default ~/.cache/dina/interfaces); the result is
     /// the same either way.
     #[arg(long)]
-    no_cache: bool,
+    pub(super) no_cache: bool,
     /// The method's settings: `paper` runs it as the paper did (L_ITF over every ITF point, 10
     /// independent restarts, no screening, pruning or merging), overriding the demo file's;
     /// `ours` is dina's defaults.
     #[arg(long)]
-    preset: Option<dina::demo::preset::Preset>,
+    pub(super) preset: Option<dina::demo::preset::Preset>,
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
-    seed: Option<u64>,
+    pub(super) seed: Option<u64>,
     /// Overrides the demo's rina.restarts.
     #[arg(long)]
-    restarts: Option<usize>,
+    pub(super) restarts: Option<usize>,
     /// Overrides the demo's rina.iterations.
     #[arg(long)]
-    iterations: Option<usize>,
+    pub(super) iterations: Option<usize>,
     /// Record the IBS of the current interaction every K-th iteration of each restart and of
     /// DINA (0: never). Each costs about 10 ms against well under 1 ms for an optimiser
     /// iteration, and about 150 kB of recording, so the default is every 20th; it is computed
     /// off the optimiser's threads.
     #[arg(long, default_value_t = 20)]
-    ibs_every: usize,
+    pub(super) ibs_every: usize,
     /// Samples per object for the recorded per-iteration IBS (the demo's own IBS uses the demo's
     /// sample count).
     #[arg(long, default_value_t = 1200)]
-    ibs_samples: usize,
+    pub(super) ibs_samples: usize,
     /// Record every K-th iteration of each restart and of DINA (the pose, ITF, deformed hand
     /// and losses), for long runs; 1 records every iteration.
     #[arg(long, default_value_t = 1)]
-    record_every: usize,
+    pub(super) record_every: usize,
 }
 
 /// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
@@ -141,7 +149,7 @@ pub struct RunSettings {
 }
 
 /// An output file's folder must exist before the work starts, not be found missing after it.
-fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> anyhow::Result<()> {
+pub(super) fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> anyhow::Result<()> {
     let Some(p) = path else { return Ok(()) };
     let folder = p.parent().filter(|f| !f.as_os_str().is_empty()).unwrap_or(Path::new("."));
     anyhow::ensure!(
@@ -259,6 +267,9 @@ impl RunSettings {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    if args.demos.is_some() {
+        return super::library::run(args);
+    }
     execute(&RunSettings::from_args(args)?).map(|_| ())
 }
 
@@ -469,7 +480,7 @@ fn ms(t0: Instant) -> f64 {
     t0.elapsed().as_secs_f64() * 1000.0
 }
 
-fn print_report(report: &Report) {
+pub(super) fn print_report(report: &Report) {
     say!("# dina run\n- demo: {}\n- target: {}", report.demo, report.target);
     for r in &report.restarts {
         if r.never_ran() {

@@ -28,13 +28,14 @@
 //! restarts = 10
 //!
 //! [dina]                       # optional: the deformable step (hand anchors only)
-//! iterations = 200
+//! iterations = 400
 //! ```
 
 pub mod bundle;
 pub mod keypoints;
 pub mod load;
 pub mod mano_pose;
+pub mod overrides;
 pub mod parse;
 pub mod preset;
 pub mod write;

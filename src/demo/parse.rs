@@ -214,7 +214,7 @@ impl Demo {
         Ok(demo)
     }
 
-    fn check(&self) -> Result<(), String> {
+    pub(crate) fn check(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
             if v > 0.0 && v.is_finite() {
                 Ok(())
@@ -240,8 +240,12 @@ impl Demo {
         if r.restarts == 0 || r.iterations == 0 {
             return Err("rina.restarts and rina.iterations must be at least 1".into());
         }
-        if self.objective.max_itf_points == 0 || r.screen_points == 0 || r.round == 0 {
-            return Err("objective.max_itf_points, rina.screen_points and rina.round must be at least 1".into());
+        if self.objective.max_itf_points == 0
+            || self.objective.dina_max_itf_points == 0
+            || r.screen_points == 0
+            || r.round == 0
+        {
+            return Err("objective.max_itf_points, objective.dina_max_itf_points, rina.screen_points and rina.round must be at least 1".into());
         }
         if r.patience == 0 || self.dina.patience == 0 {
             return Err("rina.patience and dina.patience must be at least 1 (0 would stop after one iteration)".into());
@@ -256,8 +260,8 @@ impl Demo {
         non_negative("rina.merge_rotation_deg", r.merge_rotation_deg)?;
         non_negative("rina.merge_itf_rms", r.merge_itf_rms)?;
         let d = &self.dina;
-        if d.iterations == 0 {
-            return Err("dina.iterations must be at least 1".into());
+        if d.iterations == 0 || d.starts == 0 {
+            return Err("dina.iterations and dina.starts must be at least 1".into());
         }
         positive("dina.lr_rotation", d.lr_rotation)?;
         positive("dina.lr_translation", d.lr_translation)?;

@@ -31,8 +31,9 @@ impl std::str::FromStr for Preset {
 }
 
 /// The settings a preset decides, as `table.key` (a demo file may not set them beside it).
-pub const PAPER_KEYS: [&str; 7] = [
+pub const PAPER_KEYS: [&str; 8] = [
     "objective.max_itf_points",
+    "objective.dina_max_itf_points",
     "rina.restarts",
     "rina.init",
     "rina.screen",
@@ -45,7 +46,9 @@ pub const PAPER_KEYS: [&str; 7] = [
 pub fn apply(preset: Preset, demo: &mut Demo) {
     demo.preset = preset;
     if preset == Preset::Paper {
-        demo.objective.max_itf_points = usize::MAX;
+        // Every point (u32::MAX rather than usize::MAX, which TOML cannot hold).
+        demo.objective.max_itf_points = u32::MAX as usize;
+        demo.objective.dina_max_itf_points = u32::MAX as usize;
         let r = &mut demo.rina;
         r.restarts = 10;
         r.init = RotationInit::Independent;
@@ -66,7 +69,10 @@ mod tests {
         let mut d = Demo::parse(super::super::BUILTIN_RIGID_DEMO, "builtin.toml".as_ref()).unwrap();
         apply(Preset::Paper, &mut d);
         assert_eq!(d.preset, Preset::Paper);
-        assert_eq!(d.objective.max_itf_points, usize::MAX);
+        assert_eq!(
+            (d.objective.max_itf_points, d.objective.dina_max_itf_points),
+            (u32::MAX as usize, u32::MAX as usize)
+        );
         assert_eq!((d.rina.restarts, d.rina.screen, d.rina.init), (10, 0, RotationInit::Independent));
         assert_eq!((d.rina.prune_ratio, d.rina.merge_translation, d.rina.merge_itf_rms), (0.0, 0.0, 0.0));
         let text = format!("{}\n[method]\npreset = \"paper\"\n", super::super::BUILTIN_RIGID_DEMO);

@@ -32,11 +32,21 @@ pub struct ObjectiveConfig {
     /// At most this many ITF points enter L_ITF (an even stride over the ITF when it is
     /// larger): the cost of the optimisation is linear in it.
     pub max_itf_points: usize,
+    /// The same for DINA, which runs once where RINA runs many restarts, and so can afford a
+    /// denser ITF. Its L_ITF is scaled by (RINA's points / DINA's) so that its balance
+    /// against L_PEN is RINA's: a denser sample of the same sum, not a heavier term.
+    pub dina_max_itf_points: usize,
 }
 
 impl Default for ObjectiveConfig {
     fn default() -> Self {
-        Self { weights: Weights::default(), pen_anchor_points: 2000, pen_target_samples: 2000, max_itf_points: 200 }
+        Self {
+            weights: Weights::default(),
+            pen_anchor_points: 2000,
+            pen_target_samples: 2000,
+            max_itf_points: 200,
+            dina_max_itf_points: 800,
+        }
     }
 }
 

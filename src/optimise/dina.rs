@@ -1,10 +1,15 @@
 //! DINA, the deformable step (paper section 3.2, "Rigid-to-deformable optimization"): from
 //! RINA's best rigid pose, the global pose and the hand's articulation are optimised together on
 //! L_ITF + L_PEN. Joint limits hold at every iteration (each step is projected back into them).
-//! One sequential run: the same result on any thread count.
+//! One sequential run per start: the same result on any thread count.
+//!
+//! Beyond the paper (which starts from RINA's single best pose), DINA can start from the best K
+//! distinct RINA results ([`distinct_starts`]) and keep the start that ends lowest on the same
+//! objective: RINA's ranking is made with the demo's articulation, and a basin that is second
+//! for the rigid hand can be first once the fingers move.
 
 use super::adam::{cosine_schedule, Adam};
-use super::observer::{DinaSnapshot, Observer};
+use super::observer::{Buffered, DinaSnapshot, Observer};
 use crate::geometry::Vector3;
 use crate::objective::articulated::{ArticulatedHints, ArticulatedObjective, HandPose};
 use crate::objective::LossTerms;
@@ -28,19 +33,23 @@ pub struct DinaSettings {
     /// Weight of sum (theta - theta_demo)^2 (radians squared) added to the objective. 0, as the
     /// paper, which argues the two-step optimisation replaces such a regulariser (Figure 4).
     pub regulariser: f64,
+    /// Beyond the paper: DINA runs from this many distinct RINA results (the best first; fewer
+    /// when RINA found fewer) and keeps the lowest final objective. 1 is the paper's method.
+    pub starts: usize,
 }
 
 impl Default for DinaSettings {
     fn default() -> Self {
         Self {
-            iterations: 200,
+            iterations: 400,
             lr_rotation: 0.01,
             lr_translation: 0.001,
             lr_articulation: 0.04,
             lr_final_fraction: 0.05,
-            patience: 40,
+            patience: 80,
             min_improvement: 1e-5,
             regulariser: 0.0,
+            starts: 1,
         }
     }
 }
@@ -54,6 +63,90 @@ pub struct DinaResult {
     pub terms: LossTerms,
     pub best_iteration: usize,
     pub iterations: usize,
+    /// The RINA restart the kept result started from.
+    pub from_restart: usize,
+    /// Every start tried (one entry per start; the kept one is `from_restart`'s).
+    pub starts: Vec<DinaStart>,
+}
+
+/// One DINA start: the RINA restart it began at, and its objective before and after.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DinaStart {
+    pub restart: usize,
+    pub start_total: f64,
+    pub total: f64,
+    pub iterations: usize,
+}
+
+/// The RINA restarts DINA starts from: the `k` best that ran (lowest objective first, ties to
+/// the lower index), each farther than `translation` (metres) or `rotation_deg` from every one
+/// already taken, and none that RINA merged into a better one (it describes the same
+/// interaction). Always holds RINA's best first.
+pub fn distinct_starts(
+    restarts: &[crate::optimise::RestartResult],
+    k: usize,
+    translation: f64,
+    rotation_deg: f64,
+) -> Vec<usize> {
+    use crate::optimise::StopReason;
+    let mut order: Vec<usize> = (0..restarts.len()).filter(|&i| restarts[i].terms.total.is_finite()).collect();
+    order.sort_by(|&a, &b| restarts[a].terms.total.total_cmp(&restarts[b].terms.total).then(a.cmp(&b)));
+    let mut picked: Vec<usize> = Vec::new();
+    for i in order {
+        if picked.len() >= k.max(1) {
+            break;
+        }
+        let (p, merged) = (&restarts[i].pose, restarts[i].stopped == StopReason::Merged);
+        let near = picked.iter().any(|&j| {
+            let q = &restarts[j].pose;
+            (p.translation - q.translation).norm() <= translation && p.rotation_error(q) <= rotation_deg.to_radians()
+        });
+        if picked.is_empty() || (!near && !merged) {
+            picked.push(i);
+        }
+    }
+    picked
+}
+
+/// DINA from several starts (`(restart, pose)`, best first), side by side; the lowest final
+/// objective wins, ties to the earlier start. With one start this is [`run_dina`] itself. The
+/// observer sees the winner's iterations only, once all have ended.
+pub fn run_dina_starts(
+    objective: &ArticulatedObjective,
+    starts: &[(usize, HandPose)],
+    settings: &DinaSettings,
+    observer: &dyn Observer,
+) -> DinaResult {
+    use rayon::prelude::*;
+    let summary = |restart: usize, r: &DinaResult| DinaStart {
+        restart,
+        start_total: r.start_terms.total,
+        total: r.terms.total,
+        iterations: r.iterations,
+    };
+    if let [(restart, start)] = starts {
+        let mut r = run_dina(objective, start.clone(), settings, observer);
+        r.from_restart = *restart;
+        r.starts = vec![summary(*restart, &r)];
+        return r;
+    }
+    let runs: Vec<(DinaResult, Buffered)> = starts
+        .par_iter()
+        .map(|(restart, start)| {
+            let buffer = Buffered::new(observer);
+            let mut r = run_dina(objective, start.clone(), settings, &buffer);
+            r.from_restart = *restart;
+            (r, buffer)
+        })
+        .collect();
+    let best = (0..runs.len())
+        .min_by(|&a, &b| runs[a].0.terms.total.total_cmp(&runs[b].0.terms.total).then(a.cmp(&b)))
+        .unwrap_or(0);
+    let all: Vec<DinaStart> = runs.iter().map(|(r, _)| summary(r.from_restart, r)).collect();
+    let (mut kept, buffer) = runs.into_iter().nth(best).expect("at least one start");
+    buffer.replay();
+    kept.starts = all;
+    kept
 }
 
 pub fn run_dina(
@@ -112,5 +205,53 @@ pub fn run_dina(
         terms: best.2,
         best_iteration: best.3,
         iterations,
+        from_restart: 0,
+        starts: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distinct_starts;
+    use crate::geometry::pose::RigidPose;
+    use crate::geometry::{Point3, Vector3};
+    use crate::objective::LossTerms;
+    use crate::optimise::{RestartResult, StopReason};
+
+    fn restart(k: usize, total: f64, x: f64, stopped: StopReason) -> RestartResult {
+        let pose = RigidPose {
+            rotation: nalgebra::UnitQuaternion::identity(),
+            translation: Vector3::new(x, 0.0, 0.0),
+            pivot: Point3::origin(),
+        };
+        RestartResult {
+            restart: k,
+            initial: pose,
+            pose,
+            terms: LossTerms { total, ..LossTerms::default() },
+            best_iteration: 0,
+            iterations: if total.is_finite() { 10 } else { 0 },
+            stopped,
+        }
+    }
+
+    #[test]
+    fn starts_are_the_best_distinct_restarts() {
+        use StopReason::*;
+        let r = [
+            restart(0, 3.0, 0.0, Finished),
+            restart(1, 1.0, 0.1, Finished),
+            restart(2, 1.5, 0.1005, Converged), // within 1 mm of restart 1: the same pose
+            restart(3, 2.0, 0.3, Merged),       // merged into a better one by RINA
+            restart(4, f64::INFINITY, 0.5, Stopped), // never ran
+            restart(5, 2.5, 0.2, Pruned),
+        ];
+        assert_eq!(distinct_starts(&r, 1, 0.001, 1.0), vec![1]);
+        assert_eq!(distinct_starts(&r, 3, 0.001, 1.0), vec![1, 5, 0]);
+        assert_eq!(distinct_starts(&r, 10, 0.001, 1.0), vec![1, 5, 0]);
+        // A turn beyond the angle threshold is distinct even at the same position.
+        let mut turned = r.clone();
+        turned[2].pose.rotation = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 5f64.to_radians());
+        assert_eq!(distinct_starts(&turned, 2, 0.001, 1.0), vec![1, 2]);
     }
 }

@@ -7,4 +7,4 @@ pub mod dina;
 pub mod observer;
 pub mod rina;
 
-pub use observer::{DinaSnapshot, Observer, RestartResult, Silent, Snapshot, StopReason};
+pub use observer::{Buffered, DinaSnapshot, Observer, RestartResult, Silent, Snapshot, StopReason};

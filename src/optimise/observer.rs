@@ -88,8 +88,52 @@ pub trait Observer: Sync {
     fn should_stop(&self) -> bool {
         false
     }
+    /// False when the iterations are thrown away (recording off): the optimisers then skip
+    /// keeping them for later.
+    fn wants_iterations(&self) -> bool {
+        true
+    }
 }
 
 /// An observer that ignores everything (recording off).
 pub struct Silent;
-impl Observer for Silent {}
+impl Observer for Silent {
+    fn wants_iterations(&self) -> bool {
+        false
+    }
+}
+
+/// Keeps one DINA run's iterations, to pass on to `inner` once it is known to be the one kept
+/// (several DINA starts run side by side; only the winner's path is shown). Stopping is asked
+/// of `inner` at once.
+pub struct Buffered<'a> {
+    pub inner: &'a dyn Observer,
+    pub snapshots: std::sync::Mutex<Vec<DinaSnapshot>>,
+}
+
+impl<'a> Buffered<'a> {
+    pub fn new(inner: &'a dyn Observer) -> Self {
+        Self { inner, snapshots: std::sync::Mutex::new(Vec::new()) }
+    }
+
+    /// Passes the kept iterations on, in order.
+    pub fn replay(self) {
+        for s in self.snapshots.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            self.inner.dina_iteration(s);
+        }
+    }
+}
+
+impl Observer for Buffered<'_> {
+    fn dina_iteration(&self, snapshot: DinaSnapshot) {
+        if self.inner.wants_iterations() {
+            self.snapshots.lock().unwrap_or_else(|e| e.into_inner()).push(snapshot);
+        }
+    }
+    fn should_stop(&self) -> bool {
+        self.inner.should_stop()
+    }
+    fn wants_iterations(&self) -> bool {
+        self.inner.wants_iterations()
+    }
+}

@@ -13,6 +13,7 @@
 //! println!("{:?}", outcome.final_scores());
 //! ```
 
+pub mod library;
 pub mod report;
 pub mod variant;
 
@@ -28,7 +29,7 @@ use crate::interface::{IbsError, InterfaceSettings};
 use crate::mesh::load::DEFAULT_WELD_TOLERANCE;
 use crate::mesh::Mesh;
 use crate::objective::articulated::HandPose;
-use crate::optimise::dina::{run_dina, DinaResult};
+use crate::optimise::dina::{distinct_starts, run_dina_starts, DinaResult};
 use crate::optimise::rina::{run_rina, RinaResult};
 use crate::optimise::Observer;
 use std::time::{Duration, Instant};
@@ -163,6 +164,9 @@ impl Analogy {
         if options.variant.preset == crate::demo::preset::Preset::Paper {
             crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
         }
+        for o in &options.variant.overrides {
+            o.apply(&mut demo).map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
+        }
         let interface = InterfaceSettings {
             anchor_samples: demo.interface.samples,
             source_samples: demo.interface.samples,
@@ -205,10 +209,28 @@ impl Analogy {
     /// DINA (section 3.2): from a rigid pose and the demo's articulation, the hand's pose and
     /// articulation together. `None` for a rigid anchor.
     pub fn dina(&self, from: &RigidPose, observer: &dyn Observer) -> Option<DinaResult> {
+        self.dina_from(&[(0, *from)], observer)
+    }
+
+    /// DINA from RINA's result: from its `dina.starts` best distinct restarts (the paper: its
+    /// best one), keeping the lowest final objective.
+    pub fn dina_after(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<DinaResult> {
+        let r = &self.demo.rina;
+        let picked = distinct_starts(&rina.restarts, self.demo.dina.starts, r.merge_translation, r.merge_rotation_deg);
+        let starts: Vec<(usize, RigidPose)> = picked.iter().map(|&k| (k, rina.restarts[k].pose)).collect();
+        self.dina_from(&starts, observer)
+    }
+
+    /// DINA from each `(restart, rigid pose)` with the demo's articulation; the lowest final
+    /// objective is kept.
+    pub fn dina_from(&self, starts: &[(usize, RigidPose)], observer: &dyn Observer) -> Option<DinaResult> {
         let hand = self.hand.as_ref()?;
         let objective = self.setup.articulated_objective(hand, self.demo.dina.regulariser);
-        let start = HandPose { rigid: *from, articulation: hand.demo_articulation.clone() };
-        Some(run_dina(&objective, start, &self.demo.dina, observer))
+        let starts: Vec<(usize, HandPose)> = starts
+            .iter()
+            .map(|(k, rigid)| (*k, HandPose { rigid: *rigid, articulation: hand.demo_articulation.clone() }))
+            .collect();
+        Some(run_dina_starts(&objective, &starts, &self.demo.dina, observer))
     }
 
     /// The scorer of this analogy's results (the demo's reference computed once).
@@ -242,7 +264,7 @@ impl Analogy {
         let ((dina, dina_ms), (rina_scores, score_ms)) = rayon::join(
             || {
                 let t = Instant::now();
-                let d = if self.deforms() && !observer.should_stop() { self.dina(&from, observer) } else { None };
+                let d = if self.deforms() && !observer.should_stop() { self.dina_after(&rina, observer) } else { None };
                 (d, ms(t.elapsed()))
             },
             || {

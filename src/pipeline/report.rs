@@ -22,6 +22,8 @@ pub struct Report {
     /// ITF points of the demo, and how many of them L_ITF uses.
     pub itf_size: usize,
     pub itf_used: usize,
+    /// ITF points DINA's L_ITF uses (`objective.dina_max_itf_points`).
+    pub dina_itf_used: usize,
     /// The anchor's final world transform after RINA (row-major 4x4): the demo anchor's
     /// transform composed with the rigid analogy T.
     pub anchor_transform: [[f64; 4]; 4],
@@ -145,6 +147,7 @@ impl Report {
             interrupted,
             itf_size: analogy.setup.demo.itf.len(),
             itf_used: analogy.setup.itf_points().0.len(),
+            dina_itf_used: analogy.setup.dina_itf_points().0.len(),
             anchor_transform: rows::of(&(t * placement)),
             rigid_transform: rows::of(&t),
             chosen_restart: outcome.rina.best,

@@ -2,7 +2,7 @@
 //! distance features, which loss terms are on, and whether DINA follows RINA.
 
 /// One setting of the pipeline, as the paper's Table 2 compares them.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
     pub name: &'static str,
     pub points: crate::analogy::PointSelection,
@@ -14,6 +14,8 @@ pub struct Variant {
     /// demo's settings.
     pub preset: crate::demo::preset::Preset,
     pub about: &'static str,
+    /// Settings applied on top of the demo's (`NAME@dina.starts=3,...`).
+    pub overrides: Vec<crate::demo::overrides::Override>,
 }
 
 pub const VARIANTS: [Variant; 8] = {
@@ -26,7 +28,7 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
+            overrides: Vec::new(), about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
         },
         Variant {
             name: "paper",
@@ -35,18 +37,18 @@ pub const VARIANTS: [Variant; 8] = {
             pen: true,
             deform: true,
             preset: Paper,
-            about: "the paper's method: every ITF point, 10 independent restarts, no screening, pruning or merging, then DINA",
+            overrides: Vec::new(), about: "the paper's method: every ITF point, 10 independent restarts, no screening, pruning or merging, then DINA",
         },
-        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, preset: Ours, about: "RINA alone" },
-        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, preset: Ours, about: "only L_ITF" },
-        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, preset: Ours, about: "only L_PEN" },
+        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, preset: Ours, overrides: Vec::new(), about: "RINA alone" },
+        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, preset: Ours, overrides: Vec::new(), about: "only L_ITF" },
+        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, preset: Ours, overrides: Vec::new(), about: "only L_PEN" },
         Variant {
             name: "anchor",
             points: Anchor,
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            about: "all anchor samples instead of the ITF",
+            overrides: Vec::new(), about: "all anchor samples instead of the ITF",
         },
         Variant {
             name: "contact",
@@ -54,7 +56,7 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            about: "anchor samples within 2 mm of the source",
+            overrides: Vec::new(), about: "anchor samples within 2 mm of the source",
         },
         Variant {
             name: "bps",
@@ -62,19 +64,30 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: false, preset: Ours,
-            about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
+            overrides: Vec::new(), about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
         },
     ]
 };
 
-pub fn variant(name: &str) -> Option<Variant> {
-    VARIANTS.iter().copied().find(|v| v.name == name)
+/// The variant named `spec`: a name of [`VARIANTS`], optionally with demo settings after `@`
+/// (`dina@dina.starts=3,objective.max_itf_points=2000`, see [`crate::demo::overrides`]).
+pub fn variant(spec: &str) -> Result<Variant, String> {
+    let (name, settings) = spec.split_once('@').unwrap_or((spec, ""));
+    let mut v = VARIANTS.iter().find(|v| v.name == name).cloned().ok_or_else(|| {
+        let known: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+        format!(
+            "variant '{name}' unknown; the variants are {}, optionally with settings after @ (dina@dina.starts=3)",
+            known.join(", ")
+        )
+    })?;
+    v.overrides = crate::demo::overrides::parse_list(settings).map_err(|e| format!("variant '{spec}': {e}"))?;
+    Ok(v)
 }
 
 impl Default for Variant {
     /// Ours, the paper's method: `dina`.
     fn default() -> Self {
-        VARIANTS[0]
+        VARIANTS[0].clone()
     }
 }
 

@@ -81,6 +81,7 @@ pub fn view_of(analogy: &Analogy) -> RinaView {
     RinaView {
         itf_points: points.to_vec(),
         itf_demo: demo.to_vec(),
+        dina_itf_demo: setup.dina_itf_points().1.to_vec(),
         steps_per_restart: analogy.demo.rina.iterations,
         restarts: analogy.demo.rina.restarts,
         hand_triangles: analogy.hand.as_ref().map(|h| Arc::new(h.model.rest.triangles.clone())),
@@ -442,4 +443,62 @@ fn dina_ibs_inputs(
 /// A document message.
 pub fn document(entity: &str, markdown: String) -> Message {
     Message::Document { entity: entity.into(), markdown }
+}
+
+/// A demo library's results (`dina run --demos`): the target with the winner's result, every
+/// demo's result in its own entity beside the same target, the ranking and the scores (mm) as
+/// bars in rank order. All timeless: a library run has no iterations to scrub.
+pub fn library_messages(library: &crate::pipeline::library::Library, target: &crate::mesh::Mesh) -> Message {
+    use super::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
+    const TARGET_COLOR: [u8; 4] = [SOURCE_COLOR[0], SOURCE_COLOR[1], SOURCE_COLOR[2], 160];
+    let mut batch = vec![
+        Message::Clock(super::Clock::Static),
+        mesh_message(paths::LIBRARY_WINNER_TARGET, target, SOURCE_COLOR),
+        mesh_message(paths::LIBRARY_TARGET, target, TARGET_COLOR),
+    ];
+    let mut scores = Vec::new();
+    for (rank, &k) in library.ranking.iter().enumerate() {
+        let entry = &library.entries[k];
+        let Ok((analogy, outcome)) = &entry.result else { continue };
+        let mesh = analogy.final_mesh(outcome);
+        let winner = rank == 0;
+        let color = if winner { ANCHOR_COLOR } else { [ANCHOR_COLOR[0], ANCHOR_COLOR[1], ANCHOR_COLOR[2], 110] };
+        batch.push(mesh_message(&paths::library_demo(rank + 1, &demo_name(&entry.demo)), &mesh, color));
+        if winner {
+            batch.push(mesh_message(paths::LIBRARY_WINNER_ANCHOR, &mesh, ANCHOR_COLOR));
+        }
+        scores.push(entry.score.unwrap_or(f64::NAN) * 1000.0);
+    }
+    batch.push(Message::Bars { entity: paths::LIBRARY_SCORES.into(), values: scores });
+    batch.push(document(paths::LIBRARY_RANKING, library_ranking_markdown(library)));
+    Message::Batch(batch)
+}
+
+/// A demo's short name: its file name without the extension.
+pub fn demo_name(demo: &crate::demo::Demo) -> String {
+    demo.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| demo.path.display().to_string())
+}
+
+/// The ranking as a markdown table: rank, demo, score (mean ITF error, mm), the final result's
+/// contact F1 and penetration against its own demo, or the demo's error.
+pub fn library_ranking_markdown(library: &crate::pipeline::library::Library) -> String {
+    let mut md = String::from(
+        "# demo library: ranking\n\nScore: the final objective per ITF point (the mean ITF distance error, with L_PEN at the optimiser's weight), mm; lower is better. F1 and V are each result's against its own demo.\n\n| rank | demo | score (mm) | F1 | V (cm^3) |\n|---|---|---|---|---|\n",
+    );
+    for (rank, &k) in library.ranking.iter().enumerate() {
+        let e = &library.entries[k];
+        let name = demo_name(&e.demo);
+        let mark = if rank == 0 && e.score.is_some() { " (winner)" } else { "" };
+        match &e.result {
+            Ok((_, outcome)) => {
+                let s = outcome.final_scores();
+                let f1 = s.and_then(|s| s.f1).map_or("n/a".into(), |f| format!("{f:.3}"));
+                let v = s.map_or("n/a".into(), |s| format!("{:.2}", s.penetration_cm3));
+                let score = e.score.map_or("n/a".into(), |s| format!("{:.3}", s * 1000.0));
+                md += &format!("| {} | {name}{mark} | {score} | {f1} | {v} |\n", rank + 1);
+            }
+            Err(error) => md += &format!("| {} | {name} | failed: {} | | |\n", rank + 1, error.replace('|', "/")),
+        }
+    }
+    md
 }

@@ -19,6 +19,8 @@ pub enum Layout {
     /// `dina run`: the demo beside the analogy, the losses per phase and the event log;
     /// `restarts` RINA restarts, `hand` whether DINA runs.
     Analogy { restarts: usize, hand: bool },
+    /// `dina run --demos`: the winner beside every demo's result, the ranking and the scores.
+    Library,
 }
 
 /// A 3D view's camera: where the eye is, the point it looks at, and which way is up.

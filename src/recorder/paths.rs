@@ -51,6 +51,23 @@ pub const SCORES: &str = "scores";
 /// The replay plan (`demo::bundle`): settings and input files.
 pub const REPLAY_PLAN: &str = "inputs/replay";
 
+/// `dina run --demos`: the target with the winning demo's result, every demo's result in its
+/// own entity (`library/demos/RANK_NAME/anchor`, beside the same target), the ranking as a
+/// document and the scores as bars in rank order.
+pub const LIBRARY_WINNER: &str = "library/winner";
+pub const LIBRARY_WINNER_ANCHOR: &str = "library/winner/anchor";
+pub const LIBRARY_WINNER_TARGET: &str = "library/winner/target";
+pub const LIBRARY_DEMOS: &str = "library/demos";
+pub const LIBRARY_TARGET: &str = "library/demos/target";
+pub const LIBRARY_RANKING: &str = "library/ranking";
+pub const LIBRARY_SCORES: &str = "library/scores";
+
+/// `library/demos/RANK_NAME/anchor` (rank from 1).
+pub fn library_demo(rank: usize, name: &str) -> String {
+    let name: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+    format!("{LIBRARY_DEMOS}/{rank:02}_{name}/anchor")
+}
+
 /// `loss/restart_K/TERM`.
 pub fn restart_loss(restart: usize, term: &str) -> String {
     format!("{LOSS}/restart_{restart}/{term}")
@@ -76,6 +93,13 @@ pub fn run_entities(hand: bool) -> (Vec<String>, Vec<String>) {
         timed.extend(LOSS_TERMS.iter().map(|t| absolute(&dina_loss(t))));
     }
     (fixed, timed)
+}
+
+/// What a `dina run --demos` recording holds, all timeless.
+pub fn library_entities() -> Vec<String> {
+    [LIBRARY_WINNER_ANCHOR, LIBRARY_WINNER_TARGET, LIBRARY_TARGET, LIBRARY_RANKING, LIBRARY_SCORES]
+        .map(absolute)
+        .to_vec()
 }
 
 /// What a `dina itf` (or `dina demo`) recording holds, all timeless.

@@ -203,6 +203,8 @@ fn rows(m: &nalgebra::Matrix3<f64>) -> [[f32; 3]; 3] {
 pub struct RinaView {
     pub itf_points: Vec<Point3<f64>>,
     pub itf_demo: Vec<f64>,
+    /// DINA's ITF points' demo distances (a denser set than RINA's, see `dina_max_itf_points`).
+    pub dina_itf_demo: Vec<f64>,
     pub steps_per_restart: usize,
     pub restarts: usize,
     pub radius: f32,
@@ -264,8 +266,12 @@ impl RinaView {
 
     fn deformed(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Vec<Message> {
         let scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
-        let colors =
-            s.itf_distance.iter().zip(&self.itf_demo).map(|(d, d0)| scale.color((d - d0).abs() * 1000.0)).collect();
+        let colors = s
+            .itf_distance
+            .iter()
+            .zip(&self.dina_itf_demo)
+            .map(|(d, d0)| scale.color((d - d0).abs() * 1000.0))
+            .collect();
         let mut out = vec![Message::Transform {
             entity: paths::ANCHOR.into(),
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],

@@ -293,6 +293,24 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
                 .with_timeline("step")
                 .with_play_state(rerun::blueprint::components::PlayState::Following),
         ),
+        Layout::Library => Blueprint::new(
+            Horizontal::new([
+                view3d("the winner", paths::LIBRARY_WINNER, &mut views),
+                Vertical::new([
+                    view3d("every demo's result (hide some in the blueprint panel)", paths::LIBRARY_DEMOS, &mut views),
+                    Tabs::new([
+                        TextDocumentView::new("ranking").with_origin(paths::absolute(paths::LIBRARY_RANKING)).into(),
+                        rerun::blueprint::BarChartView::new("score per demo, in rank order (mm)")
+                            .with_origin(paths::absolute(paths::LIBRARY_SCORES))
+                            .into(),
+                    ])
+                    .into(),
+                ])
+                .with_row_shares([2.0, 1.0])
+                .into(),
+            ])
+            .with_column_shares([1.3, 1.0]),
+        ),
     };
     (blueprint, views)
 }

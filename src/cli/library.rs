@@ -1,0 +1,206 @@
+//! `dina run --demos DIR_OR_LIST --target MESH`: the analogy from every demo of a library on one
+//! target, ranked ([`dina::pipeline::library`]); the winner's result is written as `dina run`
+//! writes one, with the ranking beside it.
+
+use super::run::{check_output, print_report, RunArgs};
+use super::INTERRUPTED;
+use anyhow::{anyhow, bail, Context};
+use dina::demo::{Demo, MeshSource, Object};
+use dina::interface::cache::{default_folder, InterfaceCache};
+use dina::mesh::write::write_mesh;
+use dina::pipeline::library::{run_library, target_mesh, Library};
+use dina::pipeline::report::Report;
+use dina::pipeline::Options;
+use dina::recorder::bridge::{demo_name, library_messages, library_ranking_markdown};
+use dina::recorder::{Layout, Recorder, Sink};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+
+/// The demo files of `--demos`: a folder's `.toml` files (sorted by name), or a comma-separated
+/// list of files.
+pub fn demo_files(spec: &str) -> anyhow::Result<Vec<PathBuf>> {
+    let path = Path::new(spec);
+    let files: Vec<PathBuf> = if path.is_dir() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+            .with_context(|| format!("--demos {spec}: cannot read the folder"))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        anyhow::ensure!(!files.is_empty(), "--demos {spec}: the folder holds no demo files (.toml)");
+        files
+    } else {
+        let files: Vec<PathBuf> = spec.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().into()).collect();
+        anyhow::ensure!(!files.is_empty(), "--demos: give a folder of demo files or a comma-separated list of them");
+        for f in &files {
+            anyhow::ensure!(
+                f.is_file(),
+                "--demos: {}: no such demo file (give a folder, or a comma-separated list of .toml files)",
+                f.display()
+            );
+        }
+        files
+    };
+    Ok(files)
+}
+
+/// An observer that only stops on Ctrl-C.
+struct StopOnInterrupt;
+impl dina::optimise::Observer for StopOnInterrupt {
+    fn should_stop(&self) -> bool {
+        INTERRUPTED.load(Ordering::Relaxed)
+    }
+    fn wants_iterations(&self) -> bool {
+        false
+    }
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let t0 = std::time::Instant::now();
+    let spec = args.demos.as_deref().unwrap_or_default();
+    let mut demos = Vec::new();
+    // Every demo file is read and checked before any work starts.
+    for f in demo_files(spec)? {
+        let mut demo = Demo::load(&f)?;
+        if let Some(preset) = args.preset {
+            dina::demo::preset::apply(preset, &mut demo);
+        }
+        if let Some(seed) = args.seed {
+            demo.interface.seed = seed;
+        }
+        if let Some(r) = args.restarts {
+            anyhow::ensure!(r >= 1, "--restarts must be at least 1");
+            demo.rina.restarts = r;
+        }
+        if let Some(i) = args.iterations {
+            anyhow::ensure!(i >= 1, "--iterations must be at least 1");
+            demo.rina.iterations = i;
+        }
+        demos.push(demo);
+    }
+    let name =
+        args.target.clone().ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
+    let transform = super::inputs::transform("--target-transform", args.target_transform.as_deref())?;
+    let mesh = MeshSource::parse(&name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?;
+    check_output("--output", &args.output, false)?;
+    check_output("--output-mesh", &args.output_mesh, true)?;
+    check_output("--output-mesh-rina", &args.output_mesh_rina, true)?;
+    check_output("--output-target", &args.output_target, true)?;
+    if let Some(dir) = &args.output_all {
+        std::fs::create_dir_all(dir).with_context(|| format!("--output-all {}: cannot create", dir.display()))?;
+    }
+    anyhow::ensure!(
+        !args.spawn && args.connect.is_none(),
+        "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
+    );
+    let options = Options { score: args.score, ..Options::default() };
+    let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
+    for w in warnings {
+        eprintln!("warning: {name}: {w}");
+    }
+    let cache = match (args.no_cache, default_folder()) {
+        (false, Some(folder)) => InterfaceCache::new(demos.len()).with_folder(folder),
+        _ => InterfaceCache::new(demos.len()),
+    }
+    .with_stop(&INTERRUPTED);
+    eprintln!("dina run --demos: {} demos on {name}", demos.len());
+    let progress = indicatif::ProgressBar::new(demos.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("library {bar:40} {pos}/{len} demos, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let library = run_library(&demos, &target, &options, &cache, &StopOnInterrupt, &|_| progress.inc(1));
+    progress.finish_and_clear();
+    let interrupted = INTERRUPTED.load(Ordering::Relaxed);
+    say!("{}", library_ranking_markdown(&library));
+    for e in library.entries.iter().filter(|e| e.result.is_err()) {
+        eprintln!("warning: {}: {}", e.demo.path.display(), e.result.as_ref().err().map_or("", |s| s.as_str()));
+    }
+    let total_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    write_outputs(&args, &library, &name, interrupted, total_ms)?;
+    if let Some(path) = &args.record {
+        let r = Recorder::start(&[Sink::File(path.clone())], "dina", Layout::Library, 64 << 20)?;
+        r.send(library_messages(&library, &target));
+        r.finish()?;
+        say!("recording: {}", path.display());
+    }
+    if interrupted {
+        return Err(super::run::Interrupted {
+            step: None,
+            what: "the ranking above and the outputs hold the results reached until then".into(),
+        }
+        .into());
+    }
+    match library.winner() {
+        Some(_) => Ok(()),
+        None => bail!("every demo of the library failed (their errors above)"),
+    }
+}
+
+/// The ranking as JSON (each demo's score, its final scores and its error), then the winner's
+/// outputs, as `dina run` writes them.
+fn write_outputs(
+    args: &RunArgs,
+    library: &Library,
+    target: &str,
+    interrupted: bool,
+    total_ms: f64,
+) -> anyhow::Result<()> {
+    let ranking: Vec<serde_json::Value> = library
+        .ranking
+        .iter()
+        .enumerate()
+        .map(|(rank, &k)| {
+            let e = &library.entries[k];
+            serde_json::json!({
+                "rank": rank + 1,
+                "demo": e.demo.path.display().to_string(),
+                "score_mm": e.score.map(|s| s * 1000.0),
+                "scores": e.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied()),
+                "error": e.result.as_ref().err(),
+            })
+        })
+        .collect();
+    let winner = library.winner();
+    if let Some(dir) = &args.output_all {
+        for (rank, &k) in library.ranking.iter().enumerate() {
+            let e = &library.entries[k];
+            let Ok((analogy, outcome)) = &e.result else { continue };
+            let stem = dir.join(format!("{:02}_{}", rank + 1, demo_name(&e.demo)));
+            let report = Report::new(analogy, outcome, target, interrupted, total_ms);
+            std::fs::write(stem.with_extension("json"), report.to_json())
+                .with_context(|| format!("{}: cannot write", stem.with_extension("json").display()))?;
+            let comment = format!("dina {}: {} on {target}", env!("CARGO_PKG_VERSION"), e.demo.path.display());
+            write_mesh(&stem.with_extension("obj"), &analogy.final_mesh(outcome), &comment)?;
+        }
+        say!("every demo's result: {}", dir.display());
+    }
+    let Some(w) = winner else { return Ok(()) };
+    let Ok((analogy, outcome)) = &w.result else { return Ok(()) };
+    let report = Report::new(analogy, outcome, target, interrupted, total_ms);
+    print_report(&report);
+    if let Some(path) = &args.output {
+        let json = serde_json::json!({
+            "target": target,
+            "winner": w.demo.path.display().to_string(),
+            "score": "the final objective per ITF point of L_ITF, mm (lower is better)",
+            "ranking": ranking,
+            "result": serde_json::from_str::<serde_json::Value>(&report.to_json())?,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("{}: cannot write the output", path.display()))?;
+        say!("output: {}", path.display());
+    }
+    let comment =
+        format!("dina {}: {} on {target} (the library's winner)", env!("CARGO_PKG_VERSION"), w.demo.path.display());
+    if let Some(path) = &args.output_mesh {
+        write_mesh(path, &analogy.final_mesh(outcome), &format!("{comment}: the final anchor (world)"))?;
+        say!("mesh: {}", path.display());
+    }
+    if let Some(path) = &args.output_mesh_rina {
+        write_mesh(path, &analogy.rina_mesh(outcome.rigid_pose()), &format!("{comment}: RINA's anchor (world)"))?;
+    }
+    if let Some(path) = &args.output_target {
+        write_mesh(path, &analogy.setup.target, &format!("{comment}: the target (world)"))?;
+    }
+    Ok(())
+}

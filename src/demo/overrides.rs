@@ -1,0 +1,117 @@
+//! Method settings given on top of a demo's: `SECTION.FIELD=VALUE`, with SECTION one of the demo
+//! file's `[interface]`, `[objective]`, `[rina]` or `[dina]` tables and VALUE a TOML value
+//! (`dina.starts=3`, `objective.max_itf_points=2000`). The eval variants `NAME@KEY=VALUE,...`
+//! use them to compare settings on one benchmark. Checked as the demo file's own fields are.
+
+use super::Demo;
+use serde::{de::DeserializeOwned, Serialize};
+
+/// One `SECTION.FIELD=VALUE` setting.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    pub section: String,
+    pub field: String,
+    pub value: toml::Value,
+}
+
+impl Override {
+    /// Parses `SECTION.FIELD=VALUE` and checks it against the defaults of that section.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (key, value) = text
+            .split_once('=')
+            .ok_or_else(|| format!("'{text}': a setting is SECTION.FIELD=VALUE, e.g. dina.starts=3"))?;
+        let (section, field) = key
+            .trim()
+            .split_once('.')
+            .ok_or_else(|| format!("'{key}': name the section and the field, e.g. dina.starts"))?;
+        let value = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .ok_or_else(|| {
+                format!("'{text}': the value '{value}' is not a TOML value (a number, true/false or a quoted string)")
+            })?;
+        let o = Self { section: section.into(), field: field.into(), value };
+        // Checked once against the defaults, so a typo fails before any run.
+        o.apply(&mut builtin())?;
+        Ok(o)
+    }
+
+    /// Sets the field on `demo`, then checks the demo's settings as its file would be.
+    pub fn apply(&self, demo: &mut Demo) -> Result<(), String> {
+        match self.section.as_str() {
+            "interface" => demo.interface = self.set(&demo.interface)?,
+            "objective" => demo.objective = self.set(&demo.objective)?,
+            "rina" => demo.rina = self.set(&demo.rina)?,
+            "dina" => demo.dina = self.set(&demo.dina)?,
+            s => {
+                return Err(format!(
+                    "'{s}.{}': no section '{s}'; the sections are interface, objective, rina, dina",
+                    self.field
+                ))
+            }
+        }
+        demo.check().map_err(|e| format!("{}.{} = {}: {e}", self.section, self.field, self.value))
+    }
+
+    /// The section with this field set, through its TOML form (so the field's name and type are
+    /// checked by the same code that reads demo files).
+    fn set<T: Serialize + DeserializeOwned>(&self, section: &T) -> Result<T, String> {
+        let name = format!("{}.{}", self.section, self.field);
+        let mut table = toml::Table::try_from(section).map_err(|e| format!("{name}: {e}"))?;
+        if !table.contains_key(&self.field) {
+            let known: Vec<&String> = table.keys().collect();
+            return Err(format!(
+                "'{name}': no such setting; [{}] has {}",
+                self.section,
+                known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
+            ));
+        }
+        table.insert(self.field.clone(), self.value.clone());
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("{name} = {}: {}", self.value, e.message()))
+    }
+}
+
+/// The built-in demo, whose settings are the defaults.
+fn builtin() -> Demo {
+    Demo::parse(super::BUILTIN_DEMO, std::path::Path::new("builtin:demo")).expect("the built-in demo parses")
+}
+
+/// Parses a comma-separated list of settings.
+pub fn parse_list(text: &str) -> Result<Vec<Override>, String> {
+    text.split(',').filter(|s| !s.trim().is_empty()).map(Override::parse).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sets_a_field_and_checks_it() {
+        let mut demo = builtin();
+        Override::parse("dina.starts=3").unwrap().apply(&mut demo).unwrap();
+        assert_eq!(demo.dina.starts, 3);
+        let list = parse_list("objective.max_itf_points=2000,objective.lambda=1.5").unwrap();
+        for o in &list {
+            o.apply(&mut demo).unwrap();
+        }
+        assert_eq!((demo.objective.max_itf_points, demo.objective.weights.lambda), (2000, 1.5));
+    }
+
+    #[test]
+    fn refuses_what_a_demo_file_would() {
+        for (text, says) in [
+            ("dina.start=3", "no such setting"),
+            ("dina.starts=0", "at least 1"),
+            ("dina.starts=three", "not a TOML value"),
+            ("dina.starts=1.5", "dina.starts"),
+            ("hand.starts=1", "no section"),
+            ("starts=1", "name the section"),
+            ("dina.starts", "SECTION.FIELD=VALUE"),
+        ] {
+            let e = Override::parse(text).unwrap_err();
+            assert!(e.contains(says), "{text}: {e}");
+        }
+    }
+}

@@ -1,0 +1,101 @@
+//! A library of demos against one target (beyond the paper, whose discussion names choosing the
+//! best of several demonstrations as future work): the analogy from every demo, side by side,
+//! ranked by a score that compares across demos.
+//!
+//! The score is the *mean ITF error*: the final objective divided by the number of ITF points
+//! L_ITF summed over (RINA's count, to which DINA's denser sum is scaled). The raw objective
+//! grows with the ITF's size, so a demo with a large interface would always lose; per point,
+//! L_ITF is the mean distance error of the interface in metres, the same unit for every demo,
+//! and L_PEN (a sum over a fixed number of test points per object, the same for every demo)
+//! comes in at the weight the optimiser gave it against that many ITF points. It never uses a
+//! measure of the evaluation (contact F1, penetration volume), which would make the ranking
+//! the score it is judged by.
+
+use super::{Analogy, Options, Outcome, PipelineError};
+use crate::demo::{Demo, Object};
+use crate::interface::cache::InterfaceCache;
+use crate::mesh::Mesh;
+use crate::optimise::Observer;
+use rayon::prelude::*;
+
+/// One demo's analogy on the library's target.
+pub struct Entry {
+    pub demo: Demo,
+    pub result: Result<(Analogy, Outcome), String>,
+    /// The mean ITF error (metres; lower is better), `None` for a demo that failed.
+    pub score: Option<f64>,
+}
+
+/// Every demo's analogy on one target, and their ranking.
+pub struct Library {
+    pub entries: Vec<Entry>,
+    /// Indices into `entries`, best first (demos that failed last, in their order).
+    pub ranking: Vec<usize>,
+}
+
+impl Library {
+    /// The best demo's entry (`None` when every demo failed).
+    pub fn winner(&self) -> Option<&Entry> {
+        self.ranking.first().map(|&k| &self.entries[k]).filter(|e| e.score.is_some())
+    }
+}
+
+/// The final objective per ITF point of L_ITF (see the module's documentation).
+pub fn library_score(analogy: &Analogy, outcome: &Outcome) -> f64 {
+    let total = match &outcome.dina {
+        Some(d) => d.terms.total,
+        None => outcome.rina.best().terms.total,
+    };
+    total / analogy.setup.itf_points().0.len().max(1) as f64
+}
+
+/// Runs the analogy of every demo on `target` (world coordinates, loaded once for all), in
+/// parallel, and ranks them by [`library_score`] (ties to the earlier demo). A demo that fails
+/// (its files, its interface) is kept with its error and ranked last. The result does not depend
+/// on the thread count: each analogy is deterministic and the ranking uses only their results.
+pub fn run_library(
+    demos: &[Demo],
+    target: &Mesh,
+    options: &Options,
+    cache: &InterfaceCache,
+    observer: &dyn Observer,
+    on_done: &(dyn Fn(&Entry) + Sync),
+) -> Library {
+    let entries: Vec<Entry> = demos
+        .par_iter()
+        .map(|demo| {
+            let result = prepare(demo, target, options, cache).map(|analogy| {
+                let outcome = analogy.run(observer);
+                (analogy, outcome)
+            });
+            let score = result.as_ref().ok().map(|(a, o)| library_score(a, o)).filter(|s| s.is_finite());
+            let entry = Entry { demo: demo.clone(), result: result.map_err(|e| e.to_string()), score };
+            on_done(&entry);
+            entry
+        })
+        .collect();
+    let mut ranking: Vec<usize> = (0..entries.len()).collect();
+    ranking.sort_by(|&a, &b| {
+        let key = |k: usize| entries[k].score.unwrap_or(f64::INFINITY);
+        key(a).total_cmp(&key(b)).then(a.cmp(&b))
+    });
+    Library { entries, ranking }
+}
+
+/// One demo prepared against the shared target mesh.
+fn prepare(demo: &Demo, target: &Mesh, options: &Options, cache: &InterfaceCache) -> Result<Analogy, PipelineError> {
+    let weld = options.weld_tolerance;
+    let anchor =
+        demo.anchor.load(weld).map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
+    let (source, warnings) =
+        demo.source.mesh(weld).map_err(|e| PipelineError::Input(format!("{}: source: {e}", demo.path.display())))?;
+    let mut analogy = Analogy::from_loaded(demo, anchor, source, target.clone(), options, cache)?;
+    analogy.warnings.extend(warnings.into_iter().map(|w| format!("{} (source): {w}", demo.path.display())));
+    Ok(analogy)
+}
+
+/// The target mesh of a library run, world coordinates.
+pub fn target_mesh(target: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
+    let (mesh, warnings) = target.mesh(weld).map_err(|e| PipelineError::Input(format!("target: {e}")))?;
+    Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+}
