@@ -86,3 +86,25 @@ fn a_library_of_realistic_demos_ranks_and_does_not_depend_on_threads() {
     let mesh = |t: &str| std::fs::read_to_string(dir.join(format!("winner-{t}.obj"))).unwrap();
     assert_eq!(mesh("1"), mesh("2"), "the same winning mesh");
 }
+
+#[test]
+fn a_library_run_checks_its_inputs_first() {
+    let dir = common::scratch("library-inputs");
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} should fail");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let empty = dir.to_str().unwrap();
+    let e = run(&["run", "--demos", empty, "--target", "builtin:slim_can"]);
+    assert!(e.contains(empty) && e.contains("holds no demo files"), "{e}");
+    let demo = format!("{}/tests/demos/builtin_hand_on_can.toml", env!("CARGO_MANIFEST_DIR"));
+    let e = run(&["run", "--demos", &format!("{demo},{empty}/missing.toml"), "--target", "builtin:slim_can"]);
+    assert!(e.contains("missing.toml") && e.contains("no such demo file"), "{e}");
+    let e = run(&["run", "--demos", &demo]);
+    assert!(e.contains("--target"), "{e}");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[anchor]\nmesh = 3\n").unwrap();
+    let e = run(&["run", "--demos", &format!("{demo},{}", bad.display()), "--target", "builtin:slim_can"]);
+    assert!(e.contains("bad.toml"), "a broken demo file is named before any work: {e}");
+}

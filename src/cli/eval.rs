@@ -87,6 +87,16 @@ struct LibraryEntry {
     /// self-analogy (default true).
     #[serde(default = "yes")]
     leave_out_own: bool,
+    /// Names the library in the table (`library:NAME`); libraries of the same name average
+    /// together (default: `library`).
+    #[serde(default)]
+    name: Option<String>,
+}
+
+impl LibraryEntry {
+    fn variant(&self) -> String {
+        self.name.as_ref().map_or("library".into(), |n| format!("library:{n}"))
+    }
 }
 
 fn yes() -> bool {
@@ -404,8 +414,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .filter(|(k, p, seed, v)| !done.contains(&key(*k, p, *seed, v)))
         .collect();
     // Library jobs are numbered after the pairs' (for the shards and the targets' poses).
-    let library_key =
-        |j: usize, l: &LibraryEntry, seed: u64| format!("L{j}|{}|{}|{seed}|library", l.target, l.scale.unwrap_or(1.0));
+    let library_key = |j: usize, l: &LibraryEntry, seed: u64| {
+        format!("L{j}|{}|{}|{seed}|{}", l.target, l.scale.unwrap_or(1.0), l.variant())
+    };
     let library_todo: Vec<(usize, LibraryEntry, u64)> = manifest
         .library
         .iter()
@@ -517,7 +528,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             demo: winner,
             target: l.target.clone(),
             seed: *seed,
-            variant: "library".into(),
+            variant: l.variant(),
             scores,
             error,
             mesh: None,
@@ -631,9 +642,9 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
         // The manifest's variants, then its library jobs' row.
         Some(o) => {
             let mut names = o.to_vec();
-            if records.iter().any(|r| r.variant == "library") {
-                names.push("library".into());
-            }
+            let libraries: std::collections::BTreeSet<&String> =
+                records.iter().map(|r| &r.variant).filter(|v| v.starts_with("library")).collect();
+            names.extend(libraries.into_iter().cloned());
             names
         }
         // The known variants in their order, then those with settings (`dina@starts=3`).
@@ -693,8 +704,8 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
         );
     }
     md += "\nVariants: ";
-    if names.iter().any(|n| n == "library") {
-        md += "`library` a target against a library of demos (dina's defaults from every demo, the winner by the lowest final objective per ITF point, scored against its own demo); ";
+    if names.iter().any(|n| n.starts_with("library")) {
+        md += "`library` (and `library:NAME`) a target against a library of demos (dina's defaults from every demo, the winner by the lowest final objective per ITF point, scored against its own demo); ";
     }
     md += &VARIANTS.iter().map(|v| format!("`{}` {}", v.name, v.about)).collect::<Vec<_>>().join("; ");
     md += ".\n";

@@ -112,6 +112,16 @@ impl Bundle {
                 origin.display()
             )));
         }
+        let mut value = value;
+        // Plans recorded before DINA had its own ITF sample ran DINA on RINA's points: they
+        // replay as they ran.
+        if let Some(objective) = value.pointer_mut("/demo/objective").and_then(|o| o.as_object_mut()) {
+            if !objective.contains_key("dina_max_itf_points") {
+                if let Some(n) = objective.get("max_itf_points").cloned() {
+                    objective.insert("dina_max_itf_points".into(), n);
+                }
+            }
+        }
         serde_json::from_value(value)
             .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))
     }

@@ -46,8 +46,8 @@ impl Default for DinaSettings {
             lr_translation: 0.001,
             lr_articulation: 0.04,
             lr_final_fraction: 0.05,
-            patience: 80,
-            min_improvement: 1e-5,
+            patience: 40,
+            min_improvement: 1e-3,
             regulariser: 0.0,
             starts: 1,
         }
