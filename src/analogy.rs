@@ -261,6 +261,7 @@ impl AnalogySetup {
             target_samples: &self.target_samples,
             weights: Weights { itf: self.objective.weights.itf * self.dina_itf_scale(), ..self.objective.weights },
             regulariser,
+            regulariser_l1: 0.0,
             demo_articulation: &hand.demo_articulation,
         }
     }

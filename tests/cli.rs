@@ -381,3 +381,10 @@ fn eval_runs_resumes_shards_and_merges() {
     assert_fails(&["eval", &bad, "--out", &out("bad")], &["bad.toml", "nope", "dina"]);
     assert_fails(&["eval", &out("absent.toml")], &["absent.toml", "cannot read"]);
 }
+
+#[test]
+fn run_variant_is_checked_before_any_work() {
+    assert_fails(&["run", "--variant", "nope"], &["--variant", "'nope' unknown", "one_step"]);
+    assert_fails(&["run", "--variant", "one_step"], &["--variant", "one_step@0.1"]);
+    assert_fails(&["run", "--variant", "dina@dina.nope=1"], &["--variant", "dina.nope", "no such setting"]);
+}

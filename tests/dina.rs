@@ -56,7 +56,9 @@ fn gradients_through_the_skinning_match_finite_differences() {
     // that L_ITF and both penetration terms are active.
     let c = case(|s| s.clone(), 0, &InterfaceCache::default());
     let hand = c.hand.as_ref().unwrap();
-    let objective = c.setup.articulated_objective(hand, 0.3);
+    // Both pulls to the demo's articulation: DINA's optional L2 and the one-step baseline's L1.
+    let mut objective = c.setup.articulated_objective(hand, 0.3);
+    objective.regulariser_l1 = 0.2;
     let mut articulation = hand.demo_articulation.clone();
     for (k, a) in articulation.iter_mut().enumerate() {
         *a += 0.05 * ((k as f64) * 1.3).sin();
@@ -126,4 +128,35 @@ fn on_a_smaller_target_dina_beats_rina() {
     }
     eprintln!("contact F1 (RINA, DINA) per seed, target x0.8: {scores:.3?}");
     assert!(dina_sum > rina_sum, "mean F1: DINA {} vs RINA {}", dina_sum / 10.0, rina_sum / 10.0);
+}
+
+/// The one-step baseline of the paper's Figure 4 (`one_step@W`): pose and articulation together
+/// from RINA's initial poses. A strong L1 pull keeps the joint angles at the demo's; none lets
+/// them move; both start from one of RINA's restarts and end in the joint limits.
+#[test]
+fn one_step_starts_from_rinas_restarts_and_its_weight_holds_the_fingers() {
+    let cache = InterfaceCache::default();
+    let departure = |w: &str| {
+        let mut demo = demo();
+        demo.rina.restarts = 3;
+        demo.dina.iterations = 60;
+        let target = dina::demo::Object {
+            mesh: dina::demo::MeshSource::Builtin("slim_can".into()),
+            transform: Matrix4::identity(),
+        };
+        let options =
+            Options { variant: dina::pipeline::variant(&format!("one_step@{w}")).unwrap(), ..Options::default() };
+        let a = Analogy::prepare(&demo, &target, &options, &cache).unwrap();
+        let outcome = a.run(&Silent);
+        let d = outcome.dina.as_ref().expect("one_step deforms a hand");
+        assert!(outcome.rina.restarts.iter().any(|r| r.restart == d.from_restart));
+        assert_eq!(d.starts.len(), 3, "one start per RINA restart");
+        let hand = a.hand.as_ref().unwrap();
+        for (x, dof) in d.pose.articulation.iter().zip(&hand.model.dofs) {
+            assert!(*x >= dof.lower - 1e-12 && *x <= dof.upper + 1e-12, "{} outside its limits", dof.name);
+        }
+        d.pose.articulation.iter().zip(&hand.demo_articulation).map(|(x, y)| (x - y).abs()).sum::<f64>()
+    };
+    let (held, free) = (departure("100"), departure("0"));
+    assert!(free > 0.1 && held < free / 4.0, "L1 weight 100: {held} rad in all; weight 0: {free}");
 }

@@ -333,11 +333,12 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let manifest: Manifest =
         toml::from_str(&text).map_err(|e| anyhow!("{}: {}", manifest_path.display(), e.to_string().trim_end()))?;
     let names: Vec<String> =
-        // By default the variants of the paper's Table 2 (the paper preset is asked for by name).
+        // By default the variants of the paper's Table 2 (the paper preset and one_step@W are
+        // asked for by name).
         manifest.variants.clone().unwrap_or_else(|| {
             VARIANTS
                 .iter()
-                .filter(|v| v.preset == dina::demo::preset::Preset::Ours)
+                .filter(|v| v.preset == dina::demo::preset::Preset::Ours && v.name != "one_step")
                 .map(|v| v.name.to_string())
                 .collect()
         });
@@ -458,6 +459,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(args.out.join("meshes"))
             .with_context(|| format!("{}: cannot create", args.out.join("meshes").display()))?;
     }
+    // One write of the whole line: a crash leaves at most one torn line, at the end.
+    let append = |record: &Record| {
+        let line = serde_json::to_string(record).unwrap_or_default() + "\n";
+        let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+        if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
+            write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
+        }
+        progress.inc(1);
+    };
     todo.par_iter().for_each(|(k, p, seed, v)| {
         if INTERRUPTED.load(Ordering::Relaxed) {
             return;
@@ -503,13 +513,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             ranking: None,
             seconds: t0.elapsed().as_secs_f64(),
         };
-        // One write of the whole line: a crash leaves at most one torn line, at the end.
-        let line = serde_json::to_string(&record).unwrap_or_default() + "\n";
-        let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
-        if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
-            write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
-        }
-        progress.inc(1);
+        append(&record);
     });
     library_todo.par_iter().for_each(|(j, l, seed)| {
         if INTERRUPTED.load(Ordering::Relaxed) {
@@ -536,12 +540,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             ranking,
             seconds: t0.elapsed().as_secs_f64(),
         };
-        let line = serde_json::to_string(&record).unwrap_or_default() + "\n";
-        let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
-        if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
-            write_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e.to_string());
-        }
-        progress.inc(1);
+        append(&record);
     });
     progress.finish_and_clear();
     if let Some(e) = write_error.into_inner().unwrap_or(None) {

@@ -62,20 +62,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     // Every demo file is read and checked before any work starts.
     for f in demo_files(spec)? {
         let mut demo = Demo::load(&f)?;
-        if let Some(preset) = args.preset {
-            dina::demo::preset::apply(preset, &mut demo);
-        }
-        if let Some(seed) = args.seed {
-            demo.interface.seed = seed;
-        }
-        if let Some(r) = args.restarts {
-            anyhow::ensure!(r >= 1, "--restarts must be at least 1");
-            demo.rina.restarts = r;
-        }
-        if let Some(i) = args.iterations {
-            anyhow::ensure!(i >= 1, "--iterations must be at least 1");
-            demo.rina.iterations = i;
-        }
+        super::run::apply_method_flags(&args, &mut demo)?;
         demos.push(demo);
     }
     let name =
@@ -93,7 +80,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         !args.spawn && args.connect.is_none(),
         "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
     );
-    let options = Options { score: args.score, ..Options::default() };
+    let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
+    let options = Options { score: args.score, variant, ..Options::default() };
     let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
     for w in warnings {
         eprintln!("warning: {name}: {w}");

@@ -78,6 +78,10 @@ pub struct RunArgs {
     /// `ours` is dina's defaults.
     #[arg(long)]
     pub(super) preset: Option<dina::demo::preset::Preset>,
+    /// The variant of the method, as `dina eval` names them (`dina`, `rina`, `contact`,
+    /// `one_step@0.1`, `dina@dina.starts=3`, ...; see the README).
+    #[arg(long, default_value = "dina")]
+    pub(super) variant: String,
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
     pub(super) seed: Option<u64>,
@@ -148,6 +152,25 @@ pub struct RunSettings {
     pub cache_folder: Option<PathBuf>,
 }
 
+/// `--preset`, `--seed`, `--restarts` and `--iterations` on top of a demo file's settings.
+pub(super) fn apply_method_flags(args: &RunArgs, demo: &mut Demo) -> anyhow::Result<()> {
+    if let Some(preset) = args.preset {
+        dina::demo::preset::apply(preset, demo);
+    }
+    if let Some(seed) = args.seed {
+        demo.interface.seed = seed;
+    }
+    if let Some(r) = args.restarts {
+        anyhow::ensure!(r >= 1, "--restarts must be at least 1");
+        demo.rina.restarts = r;
+    }
+    if let Some(i) = args.iterations {
+        anyhow::ensure!(i >= 1, "--iterations must be at least 1");
+        demo.rina.iterations = i;
+    }
+    Ok(())
+}
+
 /// An output file's folder must exist before the work starts, not be found missing after it.
 pub(super) fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> anyhow::Result<()> {
     let Some(p) = path else { return Ok(()) };
@@ -178,20 +201,8 @@ impl RunSettings {
             Some(path) => Demo::load(path)?,
             None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
         };
-        if let Some(preset) = args.preset {
-            dina::demo::preset::apply(preset, &mut demo);
-        }
-        if let Some(seed) = args.seed {
-            demo.interface.seed = seed;
-        }
-        if let Some(r) = args.restarts {
-            anyhow::ensure!(r >= 1, "--restarts must be at least 1");
-            demo.rina.restarts = r;
-        }
-        if let Some(i) = args.iterations {
-            anyhow::ensure!(i >= 1, "--iterations must be at least 1");
-            demo.rina.iterations = i;
-        }
+        apply_method_flags(&args, &mut demo)?;
+        let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
         inputs::check_memory(&format!("{}: interface.samples", demo.path.display()), 2 * demo.interface.samples)?;
         let outputs = Outputs {
             json: args.output,
@@ -244,7 +255,7 @@ impl RunSettings {
                 ibs_samples: args.ibs_samples,
                 record_every: args.record_every,
             },
-            options: Options { score: args.score, ..Options::default() },
+            options: Options { score: args.score, variant, ..Options::default() },
             outputs,
             cache_folder: if args.no_cache { None } else { default_folder() },
         })
@@ -455,12 +466,14 @@ fn recording_estimate(analogy: &Analogy, o: &RecordOptions) -> u64 {
     let d = &analogy.demo;
     let itf = analogy.setup.itf_points().0.len() as u64;
     let rina_steps = (d.rina.restarts * d.rina.iterations).div_ceil(o.record_every) as u64;
-    let dina_steps = if analogy.deforms() { d.dina.iterations.div_ceil(o.record_every) as u64 } else { 0 };
+    let dina_steps = analogy.deformable_iterations().div_ceil(o.record_every) as u64;
     let hand_vertices = analogy.hand.as_ref().map_or(0, |h| h.model.rest.vertices.len()) as u64;
     let ibs = if o.ibs_every == 0 {
         0
     } else {
-        (d.rina.restarts * d.rina.iterations.div_ceil(o.ibs_every) + d.dina.iterations.div_ceil(o.ibs_every) + 2) as u64
+        (d.rina.restarts * d.rina.iterations.div_ceil(o.ibs_every)
+            + analogy.deformable_iterations().div_ceil(o.ibs_every)
+            + 2) as u64
     };
     let s = &analogy.setup;
     let meshes = [&s.anchor, &s.source, &s.target]

@@ -53,6 +53,9 @@ pub struct ArticulatedObjective<'a> {
     /// Weight of an optional pull towards the demo's articulation, sum (theta - theta_demo)^2.
     /// 0 by default: the paper relies on the rigid-then-deformable split instead.
     pub regulariser: f64,
+    /// Weight of W sum |theta - theta_demo|, the L1 pull of the one-step baseline the paper
+    /// argues against (section 3.2, Figure 4); 0 in DINA.
+    pub regulariser_l1: f64,
     pub demo_articulation: &'a [f64],
 }
 
@@ -183,11 +186,15 @@ impl ArticulatedObjective<'_> {
             }
         }
         terms.pen = terms.pen_anchor + terms.pen_target;
-        let mut regulariser = 0.0;
+        let (mut regulariser, mut l1) = (0.0, 0.0);
         for (t, d) in pose.articulation.iter().zip(self.demo_articulation) {
             regulariser += (t - d).powi(2);
+            l1 += (t - d).abs();
         }
-        terms.total = self.weights.itf * terms.itf + self.weights.pen * terms.pen + self.regulariser * regulariser;
+        terms.total = self.weights.itf * terms.itf
+            + self.weights.pen * terms.pen
+            + self.regulariser * regulariser
+            + self.regulariser_l1 * l1;
 
         // Pull back: to T (x = R (y - c) + t), then to theta through R and B.
         let (mut grad_delta, mut grad_t) = (Vector3::zeros(), Vector3::zeros());
@@ -199,12 +206,17 @@ impl ArticulatedObjective<'_> {
         let model_gradient: Vec<Vector3<f64>> = gv.iter().map(|g| to_model * g).collect();
         let dtheta = kinematics::articulation_gradient(self.hand, &frames, &model_gradient);
         let mut gradient = vec![grad_delta.x, grad_delta.y, grad_delta.z, grad_t.x, grad_t.y, grad_t.z];
-        gradient.extend(
-            dtheta
-                .iter()
-                .zip(pose.articulation.iter().zip(self.demo_articulation))
-                .map(|(g, (t, d))| g + 2.0 * self.regulariser * (t - d)),
-        );
+        gradient.extend(dtheta.iter().zip(pose.articulation.iter().zip(self.demo_articulation)).map(|(g, (t, d))| {
+            // d|u|/du = sign(u), taken as 0 at u = 0 (the demo's angle).
+            let sign = if t > d {
+                1.0
+            } else if t < d {
+                -1.0
+            } else {
+                0.0
+            };
+            g + 2.0 * self.regulariser * (t - d) + self.regulariser_l1 * sign
+        }));
         hints.last = world.clone();
         ArticulatedEvaluation { terms, gradient, itf_distance, vertices: world }
     }

@@ -196,6 +196,16 @@ impl Analogy {
         })
     }
 
+    /// The most iterations the deformable step can take (0 when there is none): DINA's, or the
+    /// one-step variant's RINA + DINA iterations.
+    pub fn deformable_iterations(&self) -> usize {
+        match (self.deforms(), self.options.variant.one_step) {
+            (false, _) => 0,
+            (true, None) => self.demo.dina.iterations,
+            (true, Some(_)) => self.demo.rina.iterations + self.demo.dina.iterations,
+        }
+    }
+
     /// Whether DINA follows RINA: a hand anchor and a deforming variant.
     pub fn deforms(&self) -> bool {
         self.hand.is_some() && self.options.variant.deforms()
@@ -224,13 +234,51 @@ impl Analogy {
     /// DINA from each `(restart, rigid pose)` with the demo's articulation; the lowest final
     /// objective is kept.
     pub fn dina_from(&self, starts: &[(usize, RigidPose)], observer: &dyn Observer) -> Option<DinaResult> {
+        self.articulated_from(starts, &self.demo.dina, observer)
+    }
+
+    /// The one-step baseline of the paper's Figure 4 (`one_step@W`): the global pose and the
+    /// articulation optimised together from each of RINA's initial poses (the same restarts),
+    /// on L_ITF + L_PEN + W sum |theta - theta_demo|, the lowest objective kept. The paper gives
+    /// no schedule for it; ours: RINA's iterations plus DINA's, RINA's rates for the pose (it
+    /// starts as far as RINA does), DINA's for the joint angles, DINA's stop rule.
+    pub fn one_step(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<DinaResult> {
+        let (r, d) = (&self.demo.rina, &self.demo.dina);
+        let settings = crate::optimise::dina::DinaSettings {
+            iterations: r.iterations + d.iterations,
+            lr_rotation: r.lr_rotation,
+            lr_translation: r.lr_translation,
+            ..d.clone()
+        };
+        let starts: Vec<(usize, RigidPose)> =
+            rina.restarts.iter().filter(|s| !s.never_ran()).map(|s| (s.restart, s.initial)).collect();
+        self.articulated_from(&starts, &settings, observer)
+    }
+
+    /// The articulated objective this analogy's deformable step minimises: L_ITF + L_PEN, the
+    /// demo's optional L2 pull, and the one-step variant's L1 pull.
+    pub fn dina_objective<'a>(
+        &'a self,
+        hand: &'a HandSetup,
+    ) -> crate::objective::articulated::ArticulatedObjective<'a> {
+        let mut objective = self.setup.articulated_objective(hand, self.demo.dina.regulariser);
+        objective.regulariser_l1 = self.options.variant.one_step.unwrap_or(0.0);
+        objective
+    }
+
+    fn articulated_from(
+        &self,
+        starts: &[(usize, RigidPose)],
+        settings: &crate::optimise::dina::DinaSettings,
+        observer: &dyn Observer,
+    ) -> Option<DinaResult> {
         let hand = self.hand.as_ref()?;
-        let objective = self.setup.articulated_objective(hand, self.demo.dina.regulariser);
+        let objective = self.dina_objective(hand);
         let starts: Vec<(usize, HandPose)> = starts
             .iter()
             .map(|(k, rigid)| (*k, HandPose { rigid: *rigid, articulation: hand.demo_articulation.clone() }))
             .collect();
-        Some(run_dina_starts(&objective, &starts, &self.demo.dina, observer))
+        Some(run_dina_starts(&objective, &starts, settings, observer))
     }
 
     /// The scorer of this analogy's results (the demo's reference computed once).
@@ -264,7 +312,11 @@ impl Analogy {
         let ((dina, dina_ms), (rina_scores, score_ms)) = rayon::join(
             || {
                 let t = Instant::now();
-                let d = if self.deforms() && !observer.should_stop() { self.dina_after(&rina, observer) } else { None };
+                let d = match self.options.variant.one_step {
+                    _ if !self.deforms() || observer.should_stop() => None,
+                    Some(_) => self.one_step(&rina, observer),
+                    None => self.dina_after(&rina, observer),
+                };
                 (d, ms(t.elapsed()))
             },
             || {

@@ -16,9 +16,13 @@ pub struct Variant {
     pub about: &'static str,
     /// Settings applied on top of the demo's (`NAME@dina.starts=3,...`).
     pub overrides: Vec<crate::demo::overrides::Override>,
+    /// `one_step@W`: instead of DINA after RINA, the pose and the articulation optimised
+    /// together from RINA's initial poses, with an L1 pull of weight W on the joint angles'
+    /// departure from the demo (the paper's Figure 4 baseline).
+    pub one_step: Option<f64>,
 }
 
-pub const VARIANTS: [Variant; 8] = {
+pub const VARIANTS: [Variant; 9] = {
     use crate::analogy::PointSelection::*;
     use crate::demo::preset::Preset::{Ours, Paper};
     [
@@ -28,7 +32,7 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            overrides: Vec::new(), about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
+            overrides: Vec::new(), one_step: None, about: "ours: ITF, L_ITF + L_PEN, RINA then DINA",
         },
         Variant {
             name: "paper",
@@ -37,18 +41,18 @@ pub const VARIANTS: [Variant; 8] = {
             pen: true,
             deform: true,
             preset: Paper,
-            overrides: Vec::new(), about: "the paper's method: every ITF point, 10 independent restarts, no screening, pruning or merging, then DINA",
+            overrides: Vec::new(), one_step: None, about: "the paper's method: every ITF point, 10 independent restarts, no screening, pruning or merging, then DINA",
         },
-        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, preset: Ours, overrides: Vec::new(), about: "RINA alone" },
-        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, preset: Ours, overrides: Vec::new(), about: "only L_ITF" },
-        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, preset: Ours, overrides: Vec::new(), about: "only L_PEN" },
+        Variant { name: "rina", points: Itf, itf: true, pen: true, deform: false, preset: Ours, overrides: Vec::new(), one_step: None, about: "RINA alone" },
+        Variant { name: "only_itf", points: Itf, itf: true, pen: false, deform: true, preset: Ours, overrides: Vec::new(), one_step: None, about: "only L_ITF" },
+        Variant { name: "only_pen", points: Itf, itf: false, pen: true, deform: true, preset: Ours, overrides: Vec::new(), one_step: None, about: "only L_PEN" },
         Variant {
             name: "anchor",
             points: Anchor,
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            overrides: Vec::new(), about: "all anchor samples instead of the ITF",
+            overrides: Vec::new(), one_step: None, about: "all anchor samples instead of the ITF",
         },
         Variant {
             name: "contact",
@@ -56,7 +60,18 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: true, preset: Ours,
-            overrides: Vec::new(), about: "anchor samples within 2 mm of the source",
+            overrides: Vec::new(), one_step: None, about: "anchor samples within 2 mm of the source",
+        },
+        Variant {
+            name: "one_step",
+            points: Itf,
+            itf: true,
+            pen: true,
+            deform: true,
+            preset: Ours,
+            overrides: Vec::new(),
+            one_step: None,
+            about: "one_step@W: pose and articulation together from RINA's initial poses, an L1 pull of weight W to the demo's joint angles (the paper's Figure 4)",
         },
         Variant {
             name: "bps",
@@ -64,7 +79,7 @@ pub const VARIANTS: [Variant; 8] = {
             itf: true,
             pen: true,
             deform: false, preset: Ours,
-            overrides: Vec::new(), about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
+            overrides: Vec::new(), one_step: None, about: "a basis point set around the anchor (rigid: off-surface points cannot follow the hand's joints)",
         },
     ]
 };
@@ -80,6 +95,16 @@ pub fn variant(spec: &str) -> Result<Variant, String> {
             known.join(", ")
         )
     })?;
+    if v.name == "one_step" {
+        // one_step@W, then settings as for any variant: one_step@0.1,dina.iterations=300.
+        let (weight, rest) = settings.split_once(',').unwrap_or((settings, ""));
+        let w: f64 = weight.trim().parse().ok().filter(|w: &f64| *w >= 0.0 && w.is_finite()).ok_or_else(|| {
+            format!("variant '{spec}': one_step needs the L1 weight after @, a number >= 0 (one_step@0.1)")
+        })?;
+        v.one_step = Some(w);
+        v.overrides = crate::demo::overrides::parse_list(rest).map_err(|e| format!("variant '{spec}': {e}"))?;
+        return Ok(v);
+    }
     v.overrides = crate::demo::overrides::parse_list(settings).map_err(|e| format!("variant '{spec}': {e}"))?;
     Ok(v)
 }
@@ -96,5 +121,23 @@ impl Variant {
     /// hand's joints, so BPS stays rigid).
     pub fn deforms(&self) -> bool {
         self.deform && self.points != crate::analogy::PointSelection::Bps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::variant;
+
+    #[test]
+    fn variants_parse_with_their_settings() {
+        assert_eq!(variant("dina").unwrap().overrides.len(), 0);
+        assert_eq!(variant("dina@dina.starts=3").unwrap().overrides.len(), 1);
+        let v = variant("one_step@0.1").unwrap();
+        assert_eq!((v.name, v.one_step, v.overrides.len()), ("one_step", Some(0.1), 0));
+        assert_eq!(variant("one_step@1,dina.iterations=300").unwrap().overrides.len(), 1);
+        for bad in ["one_step", "one_step@-1", "one_step@x", "nope", "dina@dina.nope=1"] {
+            assert!(variant(bad).is_err(), "{bad}");
+        }
+        assert!(variant("one_step").unwrap_err().contains("one_step@0.1"));
     }
 }

@@ -129,8 +129,7 @@ impl RunRecording<'_> {
         let (tx, rx) = bounded::<Event>(256);
         let last_step = AtomicI64::new(0);
         let demo = &analogy.demo;
-        let total =
-            demo.rina.restarts * demo.rina.iterations + if analogy.deforms() { demo.dina.iterations } else { 0 };
+        let total = demo.rina.restarts * demo.rina.iterations + analogy.deformable_iterations();
         let (outcome, losses) = std::thread::scope(|s| {
             let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
                 let recorder_failure = self.recorder.map(|r| r.failure_handle());
@@ -345,7 +344,7 @@ impl RunRecording<'_> {
             }
         }
         let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
-        let objective = setup.articulated_objective(hand, analogy.demo.dina.regulariser);
+        let objective = analogy.dina_objective(hand);
         let eval = objective.evaluate(&d.pose, &mut crate::objective::articulated::ArticulatedHints::new(&objective));
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
         let snapshot = DinaSnapshot {
