@@ -26,26 +26,35 @@ pub struct AnalogySetup {
     pub target_samples: Vec<Point3<f64>>,
     pub frame: CentroidFrame,
     pub objective: ObjectiveConfig,
-    /// The ITF points the optimiser uses (indices into `demo.itf`): all of them, or an even
-    /// stride of `objective.max_itf_points` when the ITF is larger.
-    pub itf_used: Vec<usize>,
-    itf_points: Vec<Point3<f64>>,
-    itf_demo: Vec<f64>,
-    /// For each point of L_ITF, the anchor sample it is (None for points off the surface, BPS).
-    point_samples: Vec<Option<usize>>,
-    /// DINA's ITF points (`objective.dina_max_itf_points`): indices into `demo.itf`, positions,
-    /// demo distances, samples.
-    pub dina_itf_used: Vec<usize>,
-    dina_itf_points: Vec<Point3<f64>>,
-    dina_itf_demo: Vec<f64>,
-    dina_point_samples: Vec<Option<usize>>,
+    /// The points RINA's L_ITF sums over: the ITF, or an even stride of
+    /// `objective.max_itf_points` when it is larger (or a variant's other selection).
+    rina_points: PointSet,
+    /// The points DINA's L_ITF sums over (`objective.dina_max_itf_points`).
+    dina_points: PointSet,
 }
 
-/// An even stride of at most `n` ITF points, in z-order (neighbours in space close in memory).
-fn strided_itf(demo: &Interaction, n: usize) -> Vec<usize> {
-    let strided = evenly_strided_indices(demo.itf.len(), n);
-    let points: Vec<Point3<f64>> = strided.iter().map(|&i| demo.itf.points[i]).collect();
-    z_order(&points).into_iter().map(|k| strided[k]).collect()
+/// The points an L_ITF sums over: where they are in the demo, their demo distance to the source,
+/// and the anchor sample each is (None for points off the surface, BPS).
+#[derive(Clone)]
+struct PointSet {
+    points: Vec<Point3<f64>>,
+    demo: Vec<f64>,
+    samples: Vec<Option<usize>>,
+}
+
+impl PointSet {
+    /// An even stride of at most `n` ITF points, in z-order (neighbours in space close in
+    /// memory).
+    fn strided_itf(demo: &Interaction, n: usize) -> Self {
+        let strided = evenly_strided_indices(demo.itf.len(), n);
+        let points: Vec<Point3<f64>> = strided.iter().map(|&i| demo.itf.points[i]).collect();
+        let used: Vec<usize> = z_order(&points).into_iter().map(|k| strided[k]).collect();
+        Self {
+            points: used.iter().map(|&i| demo.itf.points[i]).collect(),
+            demo: used.iter().map(|&i| demo.itf.distance[i]).collect(),
+            samples: used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
+        }
+    }
 }
 
 /// Which anchor points carry the distance features (the paper's Table 2): the ITF (ours), all
@@ -106,18 +115,12 @@ impl AnalogySetup {
             &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, TARGET_STREAM)).points,
         );
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
-        let itf_used = strided_itf(&demo, objective.max_itf_points);
-        let dina_itf_used = strided_itf(&demo, objective.dina_max_itf_points);
+        let rina_points = PointSet::strided_itf(&demo, objective.max_itf_points);
+        let dina_points = PointSet::strided_itf(&demo, objective.dina_max_itf_points);
         let anchor_points = spatially_ordered(&evenly_strided(&anchor.vertices, objective.pen_anchor_points));
         Self {
-            itf_points: itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
-            itf_demo: itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
-            point_samples: itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
-            itf_used,
-            dina_itf_points: dina_itf_used.iter().map(|&i| demo.itf.points[i]).collect(),
-            dina_itf_demo: dina_itf_used.iter().map(|&i| demo.itf.distance[i]).collect(),
-            dina_point_samples: dina_itf_used.iter().map(|&i| Some(demo.itf.indices[i] as usize)).collect(),
-            dina_itf_used,
+            rina_points,
+            dina_points,
             // The anchor is the same for every target of a demo: its clearance grid pays off.
             anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
             target_surface: SurfaceDistance::new(&target),
@@ -134,18 +137,18 @@ impl AnalogySetup {
 
     /// The ITF points L_ITF uses, as placed in the demo, and their demo distances to the source.
     pub fn itf_points(&self) -> (&[Point3<f64>], &[f64]) {
-        (&self.itf_points, &self.itf_demo)
+        (&self.rina_points.points, &self.rina_points.demo)
     }
 
     /// The ITF points DINA's L_ITF uses, as placed in the demo, and their demo distances.
     pub fn dina_itf_points(&self) -> (&[Point3<f64>], &[f64]) {
-        (&self.dina_itf_points, &self.dina_itf_demo)
+        (&self.dina_points.points, &self.dina_points.demo)
     }
 
     pub fn objective(&self) -> RigidObjective<'_> {
         RigidObjective {
-            itf_points: &self.itf_points,
-            itf_demo: &self.itf_demo,
+            itf_points: &self.rina_points.points,
+            itf_demo: &self.rina_points.demo,
             anchor_points: &self.anchor_points,
             anchor: &self.anchor_surface,
             target: &self.target_surface,
@@ -203,15 +206,10 @@ impl AnalogySetup {
                     .unzip()
             }
         };
-        self.itf_demo = points.iter().map(|p| source.closest(p).distance).collect();
-        self.itf_points = points;
-        self.point_samples = owners;
-        self.itf_used = Vec::new();
+        let demo = points.iter().map(|p| source.closest(p).distance).collect();
+        self.rina_points = PointSet { points, demo, samples: owners };
         // The variants compare point sets: DINA uses the same one.
-        self.dina_itf_demo.clone_from(&self.itf_demo);
-        self.dina_itf_points.clone_from(&self.itf_points);
-        self.dina_point_samples.clone_from(&self.point_samples);
-        self.dina_itf_used = Vec::new();
+        self.dina_points = self.rina_points.clone();
     }
 
     /// Attaches the hand whose demo-pose mesh is `self.anchor`.
@@ -219,9 +217,10 @@ impl AnalogySetup {
         let crate::demo::DemoHand { model, placement, articulation: demo_articulation } = hand;
         let samples = &self.demo.anchor_samples;
         let itf = self
-            .dina_point_samples
+            .dina_points
+            .samples
             .iter()
-            .zip(&self.dina_itf_points)
+            .zip(&self.dina_points.points)
             .map(|(owner, p)| match owner {
                 Some(s) => SurfacePoint { triangle: samples.triangle[*s], barycentric: samples.barycentric[*s] },
                 // An off-surface point (BPS) can only follow the deformation through the nearest
@@ -242,10 +241,10 @@ impl AnalogySetup {
     /// DINA's L_ITF weight relative to RINA's: RINA's point count over DINA's, so that a denser
     /// DINA sample keeps RINA's balance of L_ITF against L_PEN.
     pub fn dina_itf_scale(&self) -> f64 {
-        if self.dina_itf_points.is_empty() {
+        if self.dina_points.points.is_empty() {
             1.0
         } else {
-            self.itf_points.len() as f64 / self.dina_itf_points.len() as f64
+            self.rina_points.points.len() as f64 / self.dina_points.points.len() as f64
         }
     }
 
@@ -255,7 +254,7 @@ impl AnalogySetup {
             hand: &hand.model,
             placement: hand.placement,
             itf: &hand.itf,
-            itf_demo: &self.dina_itf_demo,
+            itf_demo: &self.dina_points.demo,
             pen_vertices: &hand.pen_vertices,
             target: &self.target_surface,
             target_samples: &self.target_samples,

@@ -188,10 +188,10 @@ fn read_pair(base: &Path, k: usize, e: &PairEntry) -> anyhow::Result<PairFiles> 
     Ok(PairFiles { demo, anchor, source, target })
 }
 
-/// The target's pose in pair `k` for a seed: random, then scaled when the pair says so.
-fn target_transform(k: usize, e: &PairEntry, seed: u64) -> anyhow::Result<Matrix4<f64>> {
+/// The target's pose in pair (or library job) `k` for a seed: random, then scaled by `scale`.
+fn target_transform(k: usize, scale: Option<f64>, seed: u64) -> anyhow::Result<Matrix4<f64>> {
     let mut transform = target_pose(k, seed);
-    if let Some(s) = e.scale {
+    if let Some(s) = scale {
         anyhow::ensure!(s > 0.0 && s.is_finite(), "pair {k}: scale must be a positive number");
         transform *= Matrix4::new_scaling(s);
     }
@@ -228,11 +228,7 @@ fn library_job(
         demos.push(demo);
     }
     anyhow::ensure!(!demos.is_empty(), "library {index}: no demo left (all were of the target itself?)");
-    let mut transform = target_pose(index, seed);
-    if let Some(s) = l.scale {
-        anyhow::ensure!(s > 0.0 && s.is_finite(), "library {index}: scale must be a positive number");
-        transform *= Matrix4::new_scaling(s);
-    }
+    let transform = target_transform(index, l.scale, seed)?;
     let target = Object { mesh: target_path, transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
     let library = dina::pipeline::library::run_library(
         &demos,
@@ -252,11 +248,7 @@ fn library_job(
             Ranked {
                 demo: e.demo.path.display().to_string(),
                 score_mm: e.score.map(|s| s * 1000.0),
-                itf_mm: result.map(|(a, o)| {
-                    let itf = o.dina.as_ref().map_or(o.rina.best().terms.itf, |d| d.terms.itf);
-                    let weight = if o.dina.is_some() { a.setup.dina_itf_scale() } else { 1.0 };
-                    itf * weight / a.setup.itf_points().0.len().max(1) as f64 * 1000.0
-                }),
+                itf_mm: result.map(|(a, o)| dina::pipeline::library::itf_error(a, o) * 1000.0),
                 ibs_difference: scores.and_then(|s| s.ibs_difference),
                 f1: scores.and_then(|s| s.f1),
             }
@@ -479,7 +471,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let mut demo = f.demo.clone();
             // The seed draws the target's pose, the demo's samples and RINA's restarts.
             demo.interface.seed = *seed;
-            let target = f.target.transformed(&target_transform(*k, p, *seed)?);
+            let target = f.target.transformed(&target_transform(*k, p.scale, *seed)?);
             let options = Options { variant: variant(v).map_err(|e| anyhow!(e))?, ..Options::default() };
             let analogy = Analogy::from_loaded(&demo, f.anchor.clone(), f.source.clone(), target, &options, &cache)?;
             let outcome = analogy.run(&dina::optimise::Silent);
@@ -557,7 +549,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let path = args.out.join(format!("pair-{k}-seed-{seed}.rrd"));
             let mut demo = Demo::load(&base.join(&p.demo))?;
             demo.interface.seed = seed;
-            let transform = target_transform(k, p, seed)?;
+            let transform = target_transform(k, p.scale, seed)?;
             let mesh = MeshSource::parse(&p.target, &base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
             let settings =
                 super::run::RunSettings::of(demo, Object { mesh, transform }, p.target.clone(), Some(path.clone()));

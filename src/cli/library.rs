@@ -84,13 +84,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let options = Options { score: args.score, variant, ..Options::default() };
     let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
     for w in warnings {
-        eprintln!("warning: {name}: {w}");
+        eprintln!("warning: {w}");
     }
     let cache = match (args.no_cache, default_folder()) {
         (false, Some(folder)) => InterfaceCache::new(demos.len()).with_folder(folder),
         _ => InterfaceCache::new(demos.len()),
     }
     .with_stop(&INTERRUPTED);
+    // Opened before the work, so that an unwritable path is refused before it.
+    let recorder = match &args.record {
+        Some(path) => Some(Recorder::start(&[Sink::File(path.clone())], "dina", Layout::Library, 64 << 20)?),
+        None => None,
+    };
     eprintln!("dina run --demos: {} demos on {name}", demos.len());
     let progress = indicatif::ProgressBar::new(demos.len() as u64).with_style(
         indicatif::ProgressStyle::with_template("library {bar:40} {pos}/{len} demos, {eta} left")
@@ -100,13 +105,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     progress.finish_and_clear();
     let interrupted = INTERRUPTED.load(Ordering::Relaxed);
     say!("{}", library_ranking_markdown(&library));
-    for e in library.entries.iter().filter(|e| e.result.is_err()) {
-        eprintln!("warning: {}: {}", e.demo.path.display(), e.result.as_ref().err().map_or("", |s| s.as_str()));
+    for e in &library.entries {
+        match &e.result {
+            Ok((analogy, outcome)) => {
+                for w in analogy.warnings.iter().chain(&outcome.warnings) {
+                    eprintln!("warning: {w}");
+                }
+            }
+            Err(error) => eprintln!("warning: {}: {error}", e.demo.path.display()),
+        }
     }
     let total_ms = t0.elapsed().as_secs_f64() * 1000.0;
     write_outputs(&args, &library, &name, interrupted, total_ms)?;
-    if let Some(path) = &args.record {
-        let r = Recorder::start(&[Sink::File(path.clone())], "dina", Layout::Library, 64 << 20)?;
+    if let (Some(r), Some(path)) = (recorder, &args.record) {
         r.send(library_messages(&library, &target));
         r.finish()?;
         say!("recording: {}", path.display());

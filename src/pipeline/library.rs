@@ -64,7 +64,7 @@ pub fn run_library(
     let entries: Vec<Entry> = demos
         .par_iter()
         .map(|demo| {
-            let result = prepare(demo, target, options, cache).map(|analogy| {
+            let result = Analogy::prepare_on(demo, target.clone(), options, cache).map(|analogy| {
                 let outcome = analogy.run(observer);
                 (analogy, outcome)
             });
@@ -82,20 +82,17 @@ pub fn run_library(
     Library { entries, ranking }
 }
 
-/// One demo prepared against the shared target mesh.
-fn prepare(demo: &Demo, target: &Mesh, options: &Options, cache: &InterfaceCache) -> Result<Analogy, PipelineError> {
-    let weld = options.weld_tolerance;
-    let anchor =
-        demo.anchor.load(weld).map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
-    let (source, warnings) =
-        demo.source.mesh(weld).map_err(|e| PipelineError::Input(format!("{}: source: {e}", demo.path.display())))?;
-    let mut analogy = Analogy::from_loaded(demo, anchor, source, target.clone(), options, cache)?;
-    analogy.warnings.extend(warnings.into_iter().map(|w| format!("{} (source): {w}", demo.path.display())));
-    Ok(analogy)
+/// The target mesh of a library run, world coordinates, with its warnings.
+pub fn target_mesh(target: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
+    super::object_mesh("target", target, weld)
 }
 
-/// The target mesh of a library run, world coordinates.
-pub fn target_mesh(target: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
-    let (mesh, warnings) = target.mesh(weld).map_err(|e| PipelineError::Input(format!("target: {e}")))?;
-    Ok((mesh, warnings.iter().map(|w| w.to_string()).collect()))
+/// The mean ITF distance error alone (metres): the L_ITF part of [`library_score`], another
+/// candidate ranking that `dina eval` keeps to compare them.
+pub fn itf_error(analogy: &Analogy, outcome: &Outcome) -> f64 {
+    let weighted = match &outcome.dina {
+        Some(d) => d.terms.itf * analogy.setup.dina_itf_scale(),
+        None => outcome.rina.best().terms.itf,
+    };
+    weighted / analogy.setup.itf_points().0.len().max(1) as f64
 }

@@ -117,9 +117,19 @@ impl Outcome {
 }
 
 /// Loads an object of a demo (or the target) as a world-space mesh, with its warnings.
-fn object_mesh(role: &str, object: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
+pub fn object_mesh(role: &str, object: &Object, weld: f64) -> Result<(Mesh, Vec<String>), PipelineError> {
     let (mesh, warnings) = object.mesh(weld).map_err(|e| PipelineError::Input(format!("{role}: {e}")))?;
     Ok((mesh, warnings.iter().map(|w| format!("{} ({role}): {w}", object.mesh.name())).collect()))
+}
+
+/// Loads a demo's anchor and source (world coordinates), with their warnings.
+fn load_demo(demo: &Demo, weld: f64) -> Result<(LoadedAnchor, Mesh, Vec<String>), PipelineError> {
+    let anchor =
+        demo.anchor.load(weld).map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
+    let (source, mut warnings) = object_mesh("source", &demo.source, weld)
+        .map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
+    warnings.extend(anchor.warnings.iter().map(|w| format!("{}: {w}", demo.anchor.name())));
+    Ok((anchor, source, warnings))
 }
 
 impl Analogy {
@@ -131,16 +141,34 @@ impl Analogy {
         cache: &InterfaceCache,
     ) -> Result<Self, PipelineError> {
         let t0 = Instant::now();
-        let weld = options.weld_tolerance;
-        let anchor = demo
-            .anchor
-            .load(weld)
-            .map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
-        let (source, mut warnings) = object_mesh("source", &demo.source, weld)
-            .map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
-        let (target, target_warnings) = object_mesh("target", target, weld)?;
-        warnings.extend(anchor.warnings.iter().map(|w| format!("{}: {w}", demo.anchor.name())));
+        // The demo's own meshes first: their errors are the more useful news.
+        let (anchor, source, mut warnings) = load_demo(demo, options.weld_tolerance)?;
+        let (target, target_warnings) = object_mesh("target", target, options.weld_tolerance)?;
         warnings.extend(target_warnings);
+        Self::loaded_with(demo, (anchor, source, warnings), target, t0, options, cache)
+    }
+
+    /// Loads the demo's objects, then prepares them against a target mesh already loaded (world
+    /// coordinates): a demo library shares one target among its demos.
+    pub fn prepare_on(
+        demo: &Demo,
+        target: Mesh,
+        options: &Options,
+        cache: &InterfaceCache,
+    ) -> Result<Self, PipelineError> {
+        let t0 = Instant::now();
+        let loaded = load_demo(demo, options.weld_tolerance)?;
+        Self::loaded_with(demo, loaded, target, t0, options, cache)
+    }
+
+    fn loaded_with(
+        demo: &Demo,
+        (anchor, source, warnings): (LoadedAnchor, Mesh, Vec<String>),
+        target: Mesh,
+        t0: Instant,
+        options: &Options,
+        cache: &InterfaceCache,
+    ) -> Result<Self, PipelineError> {
         let load = ms(t0.elapsed());
         let mut analogy = Self::from_loaded(demo, anchor, source, target, options, cache)?;
         analogy.warnings.extend(warnings);
@@ -217,7 +245,8 @@ impl Analogy {
     }
 
     /// DINA (section 3.2): from a rigid pose and the demo's articulation, the hand's pose and
-    /// articulation together. `None` for a rigid anchor.
+    /// articulation together. `None` for a rigid anchor. The result names no RINA restart
+    /// (`from_restart` is 0); [`Self::dina_after`] starts from RINA's result itself.
     pub fn dina(&self, from: &RigidPose, observer: &dyn Observer) -> Option<DinaResult> {
         self.dina_from(&[(0, *from)], observer)
     }
