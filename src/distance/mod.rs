@@ -7,17 +7,15 @@
 //! near the defects of a real scan (a few non-manifold edges, small holes) instead of flipping
 //! whole regions; it costs one closest-point query, which L_PEN needs anyway for the depth.
 //!
-//! parry3d's BVH (f32, glam) finds the nearest triangle; the distance and closest point are then
-//! recomputed on that triangle in f64, so results carry no f32 rounding. Coordinates are shifted
-//! to the mesh's centre before the f32 conversion, which keeps the BVH's own rounding far below
-//! a micrometre for objects of household size. parry types do not leave this module.
+//! The nearest triangle comes from an 8-wide BVH ([`bvh`]) whose f32 boxes only prune: every
+//! candidate triangle is measured in f64, so the distance and closest point are exactly those
+//! of a brute-force search. parry types do not leave that module.
 
-use crate::geometry::point_triangle::closest_point_on_triangle;
+pub mod bvh;
+
 use crate::geometry::{Point3, Vector3};
 use crate::mesh::Mesh;
-use parry3d::math::Vector as PVec;
-use parry3d::query::PointQueryWithLocation;
-use parry3d::shape::TriMesh;
+use bvh::{Nearest, TriangleBvh};
 
 /// The closest point of a surface to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,8 +30,7 @@ pub struct Closest {
 pub struct SurfaceDistance {
     mesh: Mesh,
     bounds: (Point3<f64>, Point3<f64>),
-    origin: Vector3<f64>,
-    bvh: TriMesh,
+    bvh: TriangleBvh,
     normals: PseudoNormals,
     grid: Option<ClearanceGrid>,
 }
@@ -157,11 +154,8 @@ impl PseudoNormals {
 impl SurfaceDistance {
     /// Builds the BVH. `mesh` must have at least one triangle (the loaders guarantee it).
     pub fn new(mesh: &Mesh) -> Self {
-        let (lo, hi) = mesh.bounds().unwrap_or_default();
-        let origin = (lo.coords + hi.coords) * 0.5;
-        let vertices = mesh.vertices.iter().map(|p| to_parry(&(p.coords - origin))).collect();
-        let bvh = TriMesh::new(vertices, mesh.triangles.clone()).expect("a mesh with at least one triangle");
-        Self { mesh: mesh.clone(), bounds: (lo, hi), origin, bvh, normals: PseudoNormals::new(mesh), grid: None }
+        let bounds = mesh.bounds().unwrap_or_default();
+        Self { mesh: mesh.clone(), bounds, bvh: TriangleBvh::new(mesh), normals: PseudoNormals::new(mesh), grid: None }
     }
 
     /// Adds a clearance grid of about `cells` cells along the longest side of the bounds, built
@@ -220,8 +214,7 @@ impl SurfaceDistance {
         self.mesh.vertices.copy_from_slice(vertices);
         self.bounds = self.mesh.bounds().unwrap_or_default();
         self.grid = None; // it described the old vertices
-        let local: Vec<PVec> = vertices.iter().map(|p| to_parry(&(p.coords - self.origin))).collect();
-        self.bvh.set_vertices(&local);
+        self.bvh.refit(&self.mesh);
         self.normals.update(&self.mesh);
     }
 
@@ -236,40 +229,19 @@ impl SurfaceDistance {
 
     /// Nearest surface point to `p`.
     pub fn closest(&self, p: &Point3<f64>) -> Closest {
-        let local = to_parry(&(p.coords - self.origin));
-        let (_, (triangle, _)) = self.bvh.project_local_point_and_get_location(local, false);
-        let [a, b, c] = self.mesh.corners(triangle as usize);
-        let (point, barycentric) = closest_point_on_triangle(p, &a, &b, &c);
-        Closest { point, distance: (p - point).norm(), triangle, barycentric }
+        closest_of(p, self.bvh.nearest(p, None))
     }
 
     pub fn distance(&self, p: &Point3<f64>) -> f64 {
         self.closest(p).distance
     }
 
-    /// Nearest surface point to `p`, searching only as far as triangle `hint` (the answer of a
-    /// previous, nearby query): inside an optimisation the points move little between
-    /// iterations, so the BVH prunes almost everything.
+    /// Nearest surface point to `p`, the search bounded from the start by the distance to
+    /// triangle `hint` (the answer of a previous, nearby query): inside an optimisation the
+    /// points move little between iterations, so the BVH prunes almost everything. Same answer
+    /// as [`Self::closest`].
     pub fn closest_near(&self, p: &Point3<f64>, hint: u32) -> Closest {
-        let Some(tri) = self.mesh.triangles.get(hint as usize) else { return self.closest(p) };
-        let [a, b, c] = tri.map(|i| self.mesh.vertices[i as usize]);
-        let (point, barycentric) = closest_point_on_triangle(p, &a, &b, &c);
-        let bound = (p - point).norm();
-        let local = to_parry(&(p.coords - self.origin));
-        // Slack for the f32 BVH, so that the hint itself is always within reach.
-        let reach = (bound * (1.0 + 1e-5) + 1e-6) as f32;
-        match self.bvh.project_local_point_and_get_location_with_max_dist(local, false, reach) {
-            Some((_, (t, _))) if t != hint => {
-                let [a, b, c] = self.mesh.corners(t as usize);
-                let (q, bary) = closest_point_on_triangle(p, &a, &b, &c);
-                let d = (p - q).norm();
-                if d < bound {
-                    return Closest { point: q, distance: d, triangle: t, barycentric: bary };
-                }
-                Closest { point, distance: bound, triangle: hint, barycentric }
-            }
-            _ => Closest { point, distance: bound, triangle: hint, barycentric },
-        }
+        closest_of(p, self.bvh.nearest(p, Some(hint)))
     }
 
     /// Adds the inside test and outward normal to a closest point.
@@ -286,8 +258,8 @@ impl SurfaceDistance {
     }
 }
 
-fn to_parry(v: &Vector3<f64>) -> PVec {
-    PVec::new(v.x as f32, v.y as f32, v.z as f32)
+fn closest_of(p: &Point3<f64>, n: Nearest) -> Closest {
+    Closest { point: n.point, distance: (p - n.point).norm(), triangle: n.triangle, barycentric: n.barycentric }
 }
 
 #[cfg(test)]

@@ -1,0 +1,351 @@
+//! An 8-wide bounding volume hierarchy over a mesh's triangles, for the nearest triangle to a
+//! point (d(p, O) of section 3.1, the query the optimisers make about a million times a run).
+//!
+//! Why not parry's binary BVH for this query: a warm-started search (the bound is the distance
+//! to the triangle found at the previous iteration) still walks ~50 binary nodes for a point on
+//! the surface and ~200 for a point 5 cm away, one box at a time. Here a node holds its eight
+//! children's boxes as f32 arrays, tested together (the compiler vectorises the loop), the tree
+//! is 5 levels deep for 16k triangles, and a leaf's triangles lie side by side in memory:
+//! `cargo bench --bench nearest` measures both on the same warm-started queries.
+//!
+//! Exactness: boxes are f32 (shifted to the mesh's centre), so a box's distance is compared with
+//! the best distance plus a slack far above f32 rounding; the triangles themselves are measured
+//! in f64. The triangle returned is therefore the true nearest one (ties to the first found in a
+//! fixed traversal order), as a brute-force search over every triangle would find it.
+//!
+//! Layout: triangles are ordered by a median split along the longest axis of their centroids,
+//! at sizes that are multiples of powers of 8, so that runs of 8 (then 64, 512...) consecutive
+//! triangles are subtrees; nodes are appended level by level from the leaves, so a refit (same
+//! triangles, moved vertices) is one pass over the nodes in order.
+
+use crate::geometry::point_triangle::closest_point_on_triangle;
+use crate::geometry::{Point3, Vector3};
+use crate::mesh::Mesh;
+use parry3d::bounding_volume::{Aabb, BoundingVolume};
+use parry3d::math::Vector as PVec;
+
+const WIDTH: usize = 8;
+/// Deep enough for 8^9 triangles: each level pushes at most WIDTH - 1 siblings.
+const STACK: usize = 64;
+
+/// One node: the boxes of up to eight children (triangles in a leaf node, nodes otherwise).
+#[derive(Clone, Debug)]
+struct Node {
+    lo: [[f32; WIDTH]; 3],
+    hi: [[f32; WIDTH]; 3],
+    child: [u32; WIDTH],
+    count: u8,
+    leaf: bool,
+}
+
+/// The nearest triangle found, its closest point and barycentric coordinates, and the squared
+/// distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Nearest {
+    pub triangle: u32,
+    pub point: Point3<f64>,
+    pub barycentric: [f64; 3],
+    pub distance_squared: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct TriangleBvh {
+    origin: Vector3<f64>,
+    /// The mesh's extent, which scales the comparison slack.
+    extent: f64,
+    nodes: Vec<Node>,
+    /// The triangles in leaf order (a leaf node's children are positions here), their corners
+    /// copied beside them so that a leaf's triangles are adjacent in memory.
+    order: Vec<u32>,
+    /// The inverse of `order`: a triangle's leaf position.
+    position: Vec<u32>,
+    corners: Vec<[Point3<f64>; 3]>,
+}
+
+impl TriangleBvh {
+    /// Builds the hierarchy over `mesh`'s triangles (at least one).
+    pub fn new(mesh: &Mesh) -> Self {
+        let (lo, hi) = mesh.bounds().unwrap_or_default();
+        let origin = (lo.coords + hi.coords) * 0.5;
+        let centroids: Vec<Point3<f64>> = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                Point3::from((a.coords + b.coords + c.coords) / 3.0)
+            })
+            .collect();
+        let mut order: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+        aligned_median_split(&mut order, &centroids);
+        let corners = order.iter().map(|&t| mesh.corners(t as usize)).collect();
+        let mut position = vec![0; order.len()];
+        for (k, &t) in order.iter().enumerate() {
+            position[t as usize] = k as u32;
+        }
+        let mut bvh = Self { origin, extent: (hi - lo).max(), nodes: Vec::new(), order, position, corners };
+        bvh.build_levels();
+        bvh
+    }
+
+    /// Appends the leaf nodes (runs of 8 triangles in leaf order), then each level above, up to
+    /// one root (the last node).
+    fn build_levels(&mut self) {
+        let mut items: Vec<(u32, Aabb)> = (0..self.order.len() as u32).map(|k| (k, self.triangle_box(k))).collect();
+        let mut leaf = true;
+        loop {
+            let mut next = Vec::with_capacity(items.len().div_ceil(WIDTH));
+            for chunk in items.chunks(WIDTH) {
+                let mut node = Node {
+                    lo: [[f32::INFINITY; WIDTH]; 3],
+                    hi: [[f32::NEG_INFINITY; WIDTH]; 3],
+                    child: [u32::MAX; WIDTH],
+                    count: chunk.len() as u8,
+                    leaf,
+                };
+                let mut union = Aabb::new_invalid();
+                for (i, (id, b)) in chunk.iter().enumerate() {
+                    node.child[i] = *id;
+                    set_slot(&mut node, i, b);
+                    union.merge(b);
+                }
+                next.push((self.nodes.len() as u32, union));
+                self.nodes.push(node);
+            }
+            leaf = false;
+            if next.len() <= 1 {
+                return;
+            }
+            items = next;
+        }
+    }
+
+    /// The box of the triangle at leaf position `k`.
+    fn triangle_box(&self, k: u32) -> Aabb {
+        Aabb::from_points(self.corners[k as usize].iter().map(|p| to_parry(&(p.coords - self.origin))))
+    }
+
+    /// Moves the boxes to the mesh's current vertices (same triangles as at the build): one
+    /// pass, children before parents. The origin stays, so the slack keeps covering f32
+    /// rounding as long as the mesh stays within a few times its size of where it was built.
+    pub fn refit(&mut self, mesh: &Mesh) {
+        for (k, &t) in self.order.iter().enumerate() {
+            self.corners[k] = mesh.corners(t as usize);
+        }
+        for n in 0..self.nodes.len() {
+            for i in 0..self.nodes[n].count as usize {
+                let id = self.nodes[n].child[i];
+                let b = if self.nodes[n].leaf { self.triangle_box(id) } else { self.node_box(id as usize) };
+                set_slot(&mut self.nodes[n], i, &b);
+            }
+        }
+    }
+
+    fn node_box(&self, n: usize) -> Aabb {
+        let node = &self.nodes[n];
+        let mut b = Aabb::new_invalid();
+        for i in 0..node.count as usize {
+            b.merge(&Aabb::new(
+                PVec::new(node.lo[0][i], node.lo[1][i], node.lo[2][i]),
+                PVec::new(node.hi[0][i], node.hi[1][i], node.hi[2][i]),
+            ));
+        }
+        b
+    }
+
+    /// The nearest triangle (its index in the mesh this hierarchy was built or refitted on) to
+    /// `p`. With `hint` (a triangle index, typically the answer for the same point at the previous
+    /// iteration), the search starts bounded by the distance to it, which prunes almost
+    /// everything when the point has moved little; the answer is the same either way.
+    pub fn nearest(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
+        // Triangles are known by their leaf position k here, by self.order[k] outside.
+        let distance_squared = |k: u32| {
+            let [a, b, c] = &self.corners[k as usize];
+            (p - closest_point_on_triangle(p, a, b, c).0).norm_squared()
+        };
+        let start = hint.and_then(|t| self.position.get(t as usize).copied());
+        let (mut best_d2, mut best) = start.map_or((f64::INFINITY, u32::MAX), |k| (distance_squared(k), k));
+        if !self.nodes.is_empty() {
+            let local = p.coords - self.origin;
+            let x = [local.x as f32, local.y as f32, local.z as f32];
+            // Far above the f32 rounding of the boxes and of the shifted point.
+            let slack = 1e-6 * (1.0 + self.extent + local.norm());
+            let limit = |d2: f64| if d2.is_finite() { (d2.sqrt() + slack).powi(2) } else { f64::INFINITY };
+            let mut bound = limit(best_d2);
+            let mut stack = [(0f32, 0u32); STACK];
+            stack[0] = (0.0, self.nodes.len() as u32 - 1);
+            let mut top = 1;
+            while top > 0 {
+                top -= 1;
+                let (lower, id) = stack[top];
+                if lower as f64 > bound {
+                    continue;
+                }
+                let node = &self.nodes[id as usize];
+                let d2 = box_distances_squared(node, &x);
+                let children = d2.iter().zip(&node.child).take(node.count as usize);
+                if node.leaf {
+                    for (&d, &t) in children {
+                        if d as f64 <= bound {
+                            let e = distance_squared(t);
+                            if e < best_d2 {
+                                (best_d2, best) = (e, t);
+                                bound = limit(best_d2);
+                            }
+                        }
+                    }
+                } else {
+                    // The nearest open child goes on top, to be searched first (a full sort
+                    // costs more than it saves).
+                    let mut open = [(0f32, 0u32); WIDTH];
+                    let mut k = 0;
+                    for (&d, &c) in children {
+                        if d as f64 <= bound {
+                            open[k] = (d, c);
+                            k += 1;
+                        }
+                    }
+                    if let Some(m) = (0..k).min_by(|&a, &b| open[a].0.total_cmp(&open[b].0)) {
+                        open.swap(m, k - 1);
+                    }
+                    stack[top..top + k].copy_from_slice(&open[..k]);
+                    top += k;
+                }
+            }
+        }
+        if best == u32::MAX {
+            // No triangles: nothing is nearer than infinity.
+            return Nearest { triangle: best, point: *p, barycentric: [1.0, 0.0, 0.0], distance_squared: best_d2 };
+        }
+        let [a, b, c] = &self.corners[best as usize];
+        let (point, barycentric) = closest_point_on_triangle(p, a, b, c);
+        Nearest { triangle: self.order[best as usize], point, barycentric, distance_squared: best_d2 }
+    }
+}
+
+/// Squared distances from `x` to a node's eight child boxes (0 inside a box).
+fn box_distances_squared(node: &Node, x: &[f32; 3]) -> [f32; WIDTH] {
+    let mut d2 = [0f32; WIDTH];
+    for (k, xk) in x.iter().enumerate() {
+        for ((d, lo), hi) in d2.iter_mut().zip(&node.lo[k]).zip(&node.hi[k]) {
+            let e = (lo - xk).max(xk - hi).max(0.0);
+            *d += e * e;
+        }
+    }
+    d2
+}
+
+fn set_slot(node: &mut Node, i: usize, b: &Aabb) {
+    for k in 0..3 {
+        node.lo[k][i] = b.mins[k];
+        node.hi[k][i] = b.maxs[k];
+    }
+}
+
+/// Orders `ids` so that every run of 8^k consecutive entries (aligned) is spatially compact:
+/// split at the median of the longest axis of the centroids, the split point rounded to a
+/// multiple of the largest power of 8 below the count.
+fn aligned_median_split(ids: &mut [u32], centroids: &[Point3<f64>]) {
+    if ids.len() <= WIDTH {
+        return;
+    }
+    let (mut lo, mut hi) = (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3]));
+    for &i in ids.iter() {
+        let c = &centroids[i as usize];
+        lo = lo.inf(c);
+        hi = hi.sup(c);
+    }
+    let axis = (hi - lo).imax();
+    let mut unit = WIDTH;
+    while unit * WIDTH < ids.len() {
+        unit *= WIDTH;
+    }
+    let rounded = (ids.len() / 2 + unit / 2) / unit * unit;
+    let mid = if rounded == 0 || rounded >= ids.len() { ids.len() / 2 } else { rounded };
+    ids.select_nth_unstable_by(mid, |&a, &b| {
+        centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]).then(a.cmp(&b))
+    });
+    let (left, right) = ids.split_at_mut(mid);
+    aligned_median_split(left, centroids);
+    aligned_median_split(right, centroids);
+}
+
+fn to_parry(v: &Vector3<f64>) -> PVec {
+    PVec::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(mesh: &Mesh, p: &Point3<f64>) -> f64 {
+        (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                (p - closest_point_on_triangle(p, &a, &b, &c).0).norm_squared()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// A point cloud around a mesh: near, far and inside, from a fixed sequence.
+    fn probes(lo: Point3<f64>, hi: Point3<f64>, n: usize) -> Vec<Point3<f64>> {
+        let size = hi - lo;
+        (0..n)
+            .map(|k| {
+                let f = |m: f64| ((k as f64 * m).sin() * 0.5 + 0.5) * 1.6 - 0.3;
+                Point3::new(lo.x + size.x * f(12.9898), lo.y + size.y * f(78.233), lo.z + size.z * f(37.719))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nearest_equals_brute_force_cold_warm_and_after_refit() {
+        let mut mesh = crate::builtin::sphere(0.05, 20, 40);
+        for v in &mut mesh.vertices {
+            v.x *= 1.0 + 0.5 * (v.z * 40.0).sin(); // not convex, several local minima
+        }
+        let mut bvh = TriangleBvh::new(&mesh);
+        let (lo, hi) = mesh.bounds().unwrap();
+        let points = probes(lo, hi, 600);
+        let mut hint = None;
+        for p in &points {
+            let cold = bvh.nearest(p, None);
+            let warm = bvh.nearest(p, hint);
+            assert_eq!(cold.distance_squared, brute(&mesh, p), "cold");
+            assert_eq!(warm.distance_squared, cold.distance_squared, "warm start changes nothing");
+            hint = Some(warm.triangle);
+        }
+        // Deform (same triangles), refit, and check again.
+        for v in &mut mesh.vertices {
+            *v += Vector3::new(0.01 * (v.y * 60.0).cos(), 0.02, -0.005);
+        }
+        bvh.refit(&mesh);
+        for p in &points {
+            assert_eq!(bvh.nearest(p, Some(0)).distance_squared, brute(&mesh, p), "after refit");
+        }
+    }
+
+    #[test]
+    fn a_single_triangle_and_a_bad_hint() {
+        let mesh = Mesh::new(
+            vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)],
+            vec![[0, 1, 2]],
+        );
+        let bvh = TriangleBvh::new(&mesh);
+        let n = bvh.nearest(&Point3::new(0.2, 0.2, 3.0), Some(7));
+        assert_eq!((n.triangle, n.distance_squared), (0, 9.0));
+    }
+
+    #[test]
+    fn split_keeps_every_triangle_once_and_aligns_runs() {
+        let pts: Vec<Point3<f64>> = probes(Point3::origin(), Point3::new(1.0, 2.0, 3.0), 1000);
+        let mut ids: Vec<u32> = (0..1000).collect();
+        aligned_median_split(&mut ids, &pts);
+        let mut sorted = ids.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..1000).collect::<Vec<_>>());
+        // The first split of 1000 is at 512 (a multiple of 64 near the half).
+        let (max_left, min_right) = (
+            ids[..512].iter().map(|&i| pts[i as usize].z).fold(f64::MIN, f64::max),
+            ids[512..].iter().map(|&i| pts[i as usize].z).fold(f64::MAX, f64::min),
+        );
+        assert!(max_left <= min_right);
+    }
+}
