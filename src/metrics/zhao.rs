@@ -158,18 +158,36 @@ pub fn point_pfh(points: &[IbsPoint], i: usize) -> Vec<f64> {
         }
         let phi = bin(n1.dot(&d) / len);
         let alpha = bin(n2.dot(&v));
-        // theta = acos(py / |(px, py)|), mirrored to 2 pi - theta when -px < 0: atan2(-px, py) mod 2 pi.
-        let mut theta = (-px).atan2(py);
-        if theta < 0.0 {
-            theta += 2.0 * std::f64::consts::PI;
-        }
-        let theta = ((theta / (2.0 * width)) as usize).min(4);
+        let theta = theta_bin(-px, py, &edges);
         h[alpha * 25 + theta * 5 + phi] += 1.0;
     }
     if points.len() > 1 {
         h.iter_mut().for_each(|x| *x /= (points.len() - 1) as f64);
     }
     h
+}
+
+/// The bin (of 5 over 0 to 360 degrees) of theta = atan2(s, c) mod 2 pi, the angle of n_j in
+/// the (w, u) plane, found from its cosine c / |(s, c)| against `edges` (cos k 36 degrees: its
+/// cos 72 and cos 144 are theta's edges), without atan2: theta is in [0, 180] when s >= 0 (bins
+/// 0 to 2, the cosine falling), else in (180, 360) (bins 2 to 4, the cosine rising).
+fn theta_bin(s: f64, c: f64, edges: &[f64; 4]) -> usize {
+    let r = (s * s + c * c).sqrt(); // s and c are components of a unit vector: no overflow
+    if s >= 0.0 {
+        if c > edges[1] * r {
+            0
+        } else if c > edges[3] * r {
+            1
+        } else {
+            2
+        }
+    } else if c < edges[3] * r {
+        2
+    } else if c < edges[1] * r {
+        3
+    } else {
+        4
+    }
 }
 
 /// The mean and the standard deviation of every point's PFH (250 numbers).
@@ -366,6 +384,28 @@ mod tests {
         let expected =
             0.5 * 0.03 * 0.03 * (1.0 - d.norm() / 0.1).powi(20) * (1.0 - angle / (std::f64::consts::PI / 3.0));
         assert!((w - expected).abs() <= 1e-15 * expected.max(1.0), "{w} vs {expected}");
+    }
+
+    #[test]
+    fn theta_bins_equal_those_of_atan2() {
+        let width = std::f64::consts::PI / 5.0;
+        let edges = [width.cos(), (2.0 * width).cos(), (3.0 * width).cos(), (4.0 * width).cos()];
+        let by_atan2 = |s: f64, c: f64| {
+            let mut theta = s.atan2(c);
+            if theta < 0.0 {
+                theta += 2.0 * std::f64::consts::PI;
+            }
+            ((theta / (2.0 * width)) as usize).min(4)
+        };
+        for k in 0..10_000 {
+            // Angles all round, away from the bins' edges by more than rounding.
+            let a = (k as f64 + 0.37) / 10_000.0 * 2.0 * std::f64::consts::PI;
+            let (s, c) = (a.sin() * 0.7, a.cos() * 0.7);
+            assert_eq!(theta_bin(s, c, &edges), by_atan2(s, c), "angle {a}");
+        }
+        for (s, c) in [(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0)] {
+            assert_eq!(theta_bin(s, c, &edges), by_atan2(s, c), "({s}, {c})");
+        }
     }
 
     #[test]

@@ -123,10 +123,10 @@ pub fn object_mesh(role: &str, object: &Object, weld: f64) -> Result<(Mesh, Vec<
 
 /// Loads a demo's anchor and source (world coordinates), with their warnings.
 fn load_demo(demo: &Demo, weld: f64) -> Result<(LoadedAnchor, Mesh, Vec<String>), PipelineError> {
-    let anchor =
-        demo.anchor.load(weld).map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
-    let (source, mut warnings) = object_mesh("source", &demo.source, weld)
-        .map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
+    // Parsed side by side; the anchor's error first, as a sequential load would report it.
+    let (anchor, source) = rayon::join(|| demo.anchor.load(weld), || object_mesh("source", &demo.source, weld));
+    let anchor = anchor.map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
+    let (source, mut warnings) = source.map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
     warnings.extend(anchor.warnings.iter().map(|w| format!("{}: {w}", demo.anchor.name())));
     Ok((anchor, source, warnings))
 }
@@ -162,9 +162,13 @@ impl Analogy {
         cache: &InterfaceCache,
     ) -> Result<Self, PipelineError> {
         let t0 = Instant::now();
-        // The demo's own meshes first: their errors are the more useful news.
-        let (anchor, source, mut warnings) = load_demo(demo, options.weld_tolerance)?;
-        let (target, target_warnings) = object_mesh("target", target, options.weld_tolerance)?;
+        // Parsed side by side; the demo's own errors first: they are the more useful news.
+        let (loaded, target) = rayon::join(
+            || load_demo(demo, options.weld_tolerance),
+            || object_mesh("target", target, options.weld_tolerance),
+        );
+        let (anchor, source, mut warnings) = loaded?;
+        let (target, target_warnings) = target?;
         warnings.extend(target_warnings);
         Self::loaded_with(demo, (anchor, source, warnings), target, t0, options, cache)
     }
