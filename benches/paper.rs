@@ -1,0 +1,90 @@
+//! Benchmark: the paper preset's RINA + DINA time per pair against the default's (issue: the
+//! paper as the paper ran it; goal: at most 2x), both measured in one run, alternating pair by
+//! pair, on the realistic benchmark's hand pairs with another object (every fourth of them, 13
+//! pairs), on one thread (as `dina eval` runs each job) and on every core (as `dina run` does).
+//! The demo's interface is computed before the timing starts; scoring is not timed.
+//!
+//! `cargo bench --bench paper`.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use dina::demo::Demo;
+use dina::interface::cache::InterfaceCache;
+use dina::optimise::Silent;
+use dina::pipeline::variant::variant;
+use dina::pipeline::{Analogy, Options};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The manifest's pairs whose target is not the demo's own object, unscaled.
+fn other_object_pairs(manifest: &Path) -> Vec<(PathBuf, PathBuf)> {
+    let text = std::fs::read_to_string(manifest).expect("the realistic benchmark's manifest");
+    let doc: toml::Table = text.parse().expect("a TOML manifest");
+    let dir = manifest.parent().expect("a folder");
+    let pairs = doc.get("pair").and_then(|p| p.as_array()).cloned().unwrap_or_default();
+    pairs
+        .iter()
+        .filter(|p| p.get("scale").is_none())
+        .filter_map(|p| {
+            let demo = dir.join(p.get("demo")?.as_str()?);
+            let target = dir.join(p.get("target")?.as_str()?);
+            let source = Demo::load(&demo).ok()?.source.mesh.name();
+            let own = Path::new(&source).file_name() == target.file_name();
+            (!own).then_some((demo, target))
+        })
+        .collect()
+}
+
+/// RINA then DINA (ms) of one analogy, scoring off.
+fn rina_dina_ms(analogy: &Analogy) -> f64 {
+    let t = Instant::now();
+    let rina = analogy.rina(analogy.demo.interface.seed, &Silent);
+    std::hint::black_box(analogy.dina_after(&rina, &Silent));
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn main() {
+    let root = common::root();
+    if common::shared_data().is_none() {
+        println!("../shared/data absent: paper-preset benchmark skipped");
+        return;
+    }
+    let pairs: Vec<_> =
+        other_object_pairs(&root.join("docs/benchmark-realistic.toml")).into_iter().step_by(4).collect();
+    let cache = InterfaceCache::default();
+    let options = |name: &str| Options { variant: variant(name).expect("a variant"), ..Options::default() };
+    let (ours, paper) = (options("dina"), options("paper"));
+    let mut analogies = Vec::new();
+    for (demo, target) in &pairs {
+        let d = Demo::load(demo).expect("demo");
+        let anchor = d.anchor.load(1e-6).expect("anchor");
+        let source = d.source.mesh(1e-6).expect("source").0;
+        let target = dina::mesh::load::load_mesh(target, 1e-6).expect("target").mesh;
+        let a = Analogy::from_loaded(&d, anchor.clone(), source.clone(), target.clone(), &ours, &cache).expect("ours");
+        let p = Analogy::from_loaded(&d, anchor, source, target, &paper, &cache).expect("paper");
+        analogies.push((a, p));
+    }
+    let cores = rayon::current_num_threads();
+    for threads in [1, cores] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+        let (mut o, mut p) = (Vec::new(), Vec::new());
+        pool.install(|| {
+            for (a, b) in &analogies {
+                o.push(rina_dina_ms(a));
+                p.push(rina_dina_ms(b));
+            }
+        });
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let ratios: Vec<f64> = p.iter().zip(&o).map(|(p, o)| p / o).collect();
+        println!(
+            "{} pairs, {threads} thread(s): RINA + DINA per pair, ours {:.0} ms, paper preset {:.0} ms: {:.2}x (median pair {:.2}x, worst {:.2}x) [goal <= 2x]",
+            pairs.len(),
+            mean(&o),
+            mean(&p),
+            mean(&p) / mean(&o),
+            common::median(ratios.clone()),
+            ratios.iter().cloned().fold(0.0, f64::max),
+        );
+    }
+}
