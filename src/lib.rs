@@ -28,6 +28,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod objective;
 pub mod optimise;
+pub mod parallel;
 pub mod pipeline;
 pub mod plots;
 #[cfg(feature = "viewer")]

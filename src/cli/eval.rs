@@ -470,7 +470,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             return;
         }
         let t0 = std::time::Instant::now();
-        let files = files[*k].get_or_init(|| read_pair(&base, *k, p).map_err(|e| format!("{e:#}")));
+        // Isolated: a pair's meshes are read side by side, from rayon's workers.
+        let files = files[*k]
+            .get_or_init(|| dina::parallel::isolated(|| read_pair(&base, *k, p).map_err(|e| format!("{e:#}"))));
         let mesh_name = format!("meshes/pair-{k}-seed-{seed}-{v}.obj");
         let outcome = files.as_ref().map_err(|e| anyhow!("{e}")).and_then(|f| {
             let mut demo = f.demo.clone();

@@ -180,5 +180,6 @@ fn generate() -> HandModel {
 /// The built-in right hand (generated once, then shared).
 pub fn builtin_hand() -> HandModel {
     static HAND: OnceLock<HandModel> = OnceLock::new();
-    HAND.get_or_init(generate).clone()
+    // Isolated: `generate` is parallel, and the hand is asked for from rayon's workers.
+    HAND.get_or_init(|| crate::parallel::isolated(generate)).clone()
 }

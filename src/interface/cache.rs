@@ -155,7 +155,8 @@ impl InterfaceCache {
                 }
             }
         };
-        slot.get_or_init(|| self.load_or_compute(&key, anchor, source, settings)).clone()
+        // Isolated: the IBS is computed in parallel, and asked for from rayon's workers.
+        slot.get_or_init(|| crate::parallel::isolated(|| self.load_or_compute(&key, anchor, source, settings))).clone()
     }
 
     /// How many interactions are kept.
