@@ -10,7 +10,7 @@ use crate::hand::HandModel;
 use crate::interface::Interaction;
 use crate::mesh::Mesh;
 use crate::objective::articulated::{ArticulatedObjective, SurfacePoint};
-use crate::objective::{ObjectiveConfig, RigidObjective, Weights};
+use crate::objective::{itf_weights, ObjectiveConfig, RigidObjective, Weights};
 use crate::sampling::{self, sample_surface};
 use std::sync::Arc;
 
@@ -31,6 +31,8 @@ pub struct AnalogySetup {
     rina_points: PointSet,
     /// The points DINA's L_ITF sums over (`objective.dina_max_itf_points`).
     dina_points: PointSet,
+    /// Their weights in DINA's L_ITF (`objective.dina_itf_falloff`).
+    dina_weight: Vec<f64>,
 }
 
 /// The points an L_ITF sums over: where they are in the demo, their demo distance to the source,
@@ -117,10 +119,12 @@ impl AnalogySetup {
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
         let rina_points = PointSet::strided_itf(&demo, objective.max_itf_points);
         let dina_points = PointSet::strided_itf(&demo, objective.dina_max_itf_points);
+        let dina_weight = itf_weights(&dina_points.demo, objective.dina_itf_falloff);
         let anchor_points = spatially_ordered(&evenly_strided(&anchor.vertices, objective.pen_anchor_points));
         Self {
             rina_points,
             dina_points,
+            dina_weight,
             // The anchor is the same for every target of a demo: its clearance grid pays off.
             anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
             target_surface: SurfaceDistance::new(&target),
@@ -210,6 +214,7 @@ impl AnalogySetup {
         self.rina_points = PointSet { points, demo, samples: owners };
         // The variants compare point sets: DINA uses the same one.
         self.dina_points = self.rina_points.clone();
+        self.dina_weight = itf_weights(&self.dina_points.demo, self.objective.dina_itf_falloff);
     }
 
     /// Attaches the hand whose demo-pose mesh is `self.anchor`.
@@ -255,10 +260,15 @@ impl AnalogySetup {
             placement: hand.placement,
             itf: &hand.itf,
             itf_demo: &self.dina_points.demo,
+            itf_weight: &self.dina_weight,
             pen_vertices: &hand.pen_vertices,
             target: &self.target_surface,
             target_samples: &self.target_samples,
-            weights: Weights { itf: self.objective.weights.itf * self.dina_itf_scale(), ..self.objective.weights },
+            weights: Weights {
+                itf: self.objective.weights.itf * self.dina_itf_scale(),
+                pen: self.objective.weights.pen * self.objective.dina_pen_scale,
+                ..self.objective.weights
+            },
             regulariser,
             regulariser_l1: 0.0,
             demo_articulation: &hand.demo_articulation,

@@ -128,6 +128,10 @@ impl Bundle {
                     objective.insert("dina_max_itf_points".into(), n);
                 }
             }
+            // Plans recorded before DINA weighed its ITF points ran it with Eq. 2's equal weights
+            // and RINA's L_PEN weight.
+            objective.entry("dina_itf_falloff").or_insert(0.0.into());
+            objective.entry("dina_pen_scale").or_insert(1.0.into());
         }
         serde_json::from_value(value)
             .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))
@@ -194,5 +198,35 @@ impl Bundle {
         };
         demo.source = object(&self.demo.source)?;
         Ok((demo, object(&self.target)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plan written before a setting existed replays with the value that setting had then.
+    #[test]
+    fn old_plans_replay_with_the_settings_they_ran_with() {
+        let demo = Demo::parse(super::super::BUILTIN_RIGID_DEMO, "builtin.toml".as_ref()).unwrap();
+        let plan = Bundle {
+            format: FORMAT.into(),
+            dina_version: String::new(),
+            git_commit: String::new(),
+            demo: demo.clone(),
+            target: demo.source.clone(),
+            target_name: "t".into(),
+            files: BTreeMap::new(),
+        };
+        let mut value: serde_json::Value = serde_json::from_str(&plan.to_json()).unwrap();
+        let objective = value.pointer_mut("/demo/objective").unwrap().as_object_mut().unwrap();
+        for key in ["dina_max_itf_points", "dina_itf_falloff", "dina_pen_scale"] {
+            assert!(objective.remove(key).is_some(), "{key}");
+        }
+        let old = Bundle::from_json(&value.to_string(), "old.rrd".as_ref()).unwrap();
+        let o = &old.demo.objective;
+        assert_eq!((o.dina_max_itf_points, o.dina_itf_falloff, o.dina_pen_scale), (o.max_itf_points, 0.0, 1.0));
+        // A plan of today's reads back as written.
+        assert_eq!(Bundle::from_json(&plan.to_json(), "new.rrd".as_ref()).unwrap().demo, demo);
     }
 }

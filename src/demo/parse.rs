@@ -250,6 +250,8 @@ impl Demo {
         if r.patience == 0 || self.dina.patience == 0 {
             return Err("rina.patience and dina.patience must be at least 1 (0 would stop after one iteration)".into());
         }
+        non_negative("objective.dina_itf_falloff", self.objective.dina_itf_falloff)?;
+        non_negative("objective.dina_pen_scale", self.objective.dina_pen_scale)?;
         non_negative("rina.prune_ratio", r.prune_ratio)?;
         positive("rina.lr_rotation", r.lr_rotation)?;
         positive("rina.lr_translation", r.lr_translation)?;

@@ -3,7 +3,9 @@
 //! - L_ITF sums over every ITF point (Eq. 2), not an even stride of 200;
 //! - ten independent restarts, each rotation uniform on SO(3) and each translation component
 //!   N(0, 0.01) about the centroid alignment;
-//! - no screening of rotations, no pruning and no merging of restarts.
+//! - no screening of rotations, no pruning and no merging of restarts;
+//! - every ITF point weighs the same in DINA's L_ITF (Eq. 2; no `dina_itf_falloff`), and DINA's
+//!   L_PEN weighs as RINA's (Eq. 4).
 //!
 //! Where the paper is silent (the optimiser, its rates and iterations, DINA's schedule), both
 //! presets use dina's defaults (the README's table of method choices).
@@ -31,9 +33,11 @@ impl std::str::FromStr for Preset {
 }
 
 /// The settings a preset decides, as `table.key` (a demo file may not set them beside it).
-pub const PAPER_KEYS: [&str; 8] = [
+pub const PAPER_KEYS: [&str; 10] = [
     "objective.max_itf_points",
     "objective.dina_max_itf_points",
+    "objective.dina_itf_falloff",
+    "objective.dina_pen_scale",
     "rina.restarts",
     "rina.init",
     "rina.screen",
@@ -49,6 +53,8 @@ pub fn apply(preset: Preset, demo: &mut Demo) {
         // Every point (u32::MAX rather than usize::MAX, which TOML cannot hold).
         demo.objective.max_itf_points = u32::MAX as usize;
         demo.objective.dina_max_itf_points = u32::MAX as usize;
+        demo.objective.dina_itf_falloff = 0.0;
+        demo.objective.dina_pen_scale = 1.0;
         let r = &mut demo.rina;
         r.restarts = 10;
         r.init = RotationInit::Independent;
@@ -73,6 +79,7 @@ mod tests {
             (d.objective.max_itf_points, d.objective.dina_max_itf_points),
             (u32::MAX as usize, u32::MAX as usize)
         );
+        assert_eq!((d.objective.dina_itf_falloff, d.objective.dina_pen_scale), (0.0, 1.0));
         assert_eq!((d.rina.restarts, d.rina.screen, d.rina.init), (10, 0, RotationInit::Independent));
         assert_eq!((d.rina.prune_ratio, d.rina.merge_translation, d.rina.merge_itf_rms), (0.0, 0.0, 0.0));
         let text = format!("{}\n[method]\npreset = \"paper\"\n", super::super::BUILTIN_RIGID_DEMO);

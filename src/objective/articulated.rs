@@ -45,6 +45,8 @@ pub struct ArticulatedObjective<'a> {
     /// ITF points on the hand, and their demo distances d(p, O_s).
     pub itf: &'a [SurfacePoint],
     pub itf_demo: &'a [f64],
+    /// Each ITF point's weight in L_ITF ([`super::itf_weights`]; all 1 in the paper's Eq. 2).
+    pub itf_weight: &'a [f64],
     /// Hand vertices tested for penetration into the target.
     pub pen_vertices: &'a [u32],
     pub target: &'a SurfaceDistance,
@@ -125,17 +127,18 @@ impl ArticulatedObjective<'_> {
             }
         };
 
-        // L_ITF: |d_demo - d(x, O_t)| for ITF points riding on the skin.
+        // L_ITF: w |d_demo - d(x, O_t)| for ITF points riding on the skin.
         let mut itf_distance = Vec::with_capacity(self.itf.len());
         if self.weights.itf != 0.0 {
             for (k, p) in self.itf.iter().enumerate() {
                 let x = on_surface(&self.hand.rest, &world, p);
                 let c = nearest(self.target, &x, &mut hints.itf[k]);
                 let residual = c.distance - self.itf_demo[k];
-                terms.itf += residual.abs();
+                let w = self.itf_weight[k];
+                terms.itf += w * residual.abs();
                 itf_distance.push(c.distance);
                 if c.distance > 0.0 && residual != 0.0 {
-                    let g = (x - c.point) * (self.weights.itf * residual.signum() / c.distance);
+                    let g = (x - c.point) * (self.weights.itf * w * residual.signum() / c.distance);
                     spread(&mut gv, p.triangle, &p.barycentric, g);
                 }
             }

@@ -37,6 +37,15 @@ pub struct ObjectiveConfig {
     /// denser ITF. Its L_ITF is scaled by (RINA's points / DINA's) so that its balance
     /// against L_PEN is RINA's: a denser sample of the same sum, not a heavier term.
     pub dina_max_itf_points: usize,
+    /// DINA's L_ITF weighs each ITF point by 1 / (d_demo + `dina_itf_falloff`), normalised to a
+    /// mean of 1 ([`itf_weights`]): a millimetre of error at a point that touched the source
+    /// counts more than at a point 5 cm away. 0 (the paper's Eq. 2, and the paper preset):
+    /// every point alike. In metres.
+    pub dina_itf_falloff: f64,
+    /// DINA's L_PEN weight relative to RINA's (`pen`). Weighing the ITF points near contact
+    /// more (`dina_itf_falloff`) pulls the hand onto the object harder; a firmer L_PEN keeps it
+    /// from sinking in. 1 in the paper preset (Eq. 4: w_pen = 1).
+    pub dina_pen_scale: f64,
 }
 
 impl Default for ObjectiveConfig {
@@ -47,8 +56,24 @@ impl Default for ObjectiveConfig {
             pen_target_samples: 2000,
             max_itf_points: 200,
             dina_max_itf_points: 800,
+            dina_itf_falloff: 0.002,
+            dina_pen_scale: 2.0,
         }
     }
+}
+
+/// Per-point weights of L_ITF, w_k proportional to 1 / (d_k + falloff) and with a mean of 1 so
+/// that the term keeps its balance against L_PEN; all 1 when `falloff` is 0 (Eq. 2). Why
+/// 1 / d: what makes an interaction is where the anchor is close to the object (IBS descriptors
+/// weigh by nearness for the same reason, Zhao et al. 2014), and an error of the same size
+/// matters more, relative to the distance, near contact than far from it.
+pub fn itf_weights(demo_distance: &[f64], falloff: f64) -> Vec<f64> {
+    if falloff <= 0.0 || demo_distance.is_empty() {
+        return vec![1.0; demo_distance.len()];
+    }
+    let raw: Vec<f64> = demo_distance.iter().map(|d| 1.0 / (d.max(0.0) + falloff)).collect();
+    let mean = raw.iter().sum::<f64>() / raw.len() as f64;
+    raw.into_iter().map(|w| w / mean).collect()
 }
 
 /// Weights of the terms. The paper: w_itf = w_pen = 1, lambda = 2 ("the normal of points on the
@@ -222,5 +247,22 @@ impl RigidObjective<'_> {
             gradient: [grad_delta.x, grad_delta.y, grad_delta.z, grad_t.x, grad_t.y, grad_t.z],
             itf_distance,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::itf_weights;
+
+    #[test]
+    fn itf_weights_fall_off_with_distance_and_average_one() {
+        let d = [0.0, 0.001, 0.004, 0.02, 0.05];
+        assert_eq!(itf_weights(&d, 0.0), vec![1.0; 5]);
+        let w = itf_weights(&d, 0.004);
+        assert!((w.iter().sum::<f64>() / 5.0 - 1.0).abs() < 1e-12);
+        assert!(w.windows(2).all(|p| p[0] > p[1]), "{w:?}");
+        // The ratio of two weights is the inverse ratio of (d + falloff), by brute force.
+        assert!((w[0] / w[2] - (0.004 + 0.004) / 0.004).abs() < 1e-12);
+        assert!(itf_weights(&[], 0.004).is_empty());
     }
 }
