@@ -37,11 +37,53 @@ impl Default for InterfaceCache {
     }
 }
 
+/// The source of everything that computes an [`Interaction`] from two meshes, and the
+/// dependencies' versions. A stored interface is used only by a build of this same code: the
+/// commit alone is not enough, as it says nothing of uncommitted changes and can be stale in a
+/// target folder shared by two checkouts (a run of 2026-12-15 read interfaces an older build
+/// had stored under the same commit string, their ITF distances 1.5e-9 m apart).
+const CODE: &[&[u8]] = &[
+    include_bytes!("mod.rs"),
+    include_bytes!("ibs.rs"),
+    include_bytes!("itf.rs"),
+    include_bytes!("shell.rs"),
+    include_bytes!("stored.rs"),
+    include_bytes!("cache.rs"),
+    include_bytes!("../sampling.rs"),
+    include_bytes!("../distance/mod.rs"),
+    include_bytes!("../distance/bvh.rs"),
+    include_bytes!("../geometry/mod.rs"),
+    include_bytes!("../geometry/delaunay.rs"),
+    include_bytes!("../geometry/order.rs"),
+    include_bytes!("../geometry/point_triangle.rs"),
+    include_bytes!("../geometry/pose.rs"),
+    include_bytes!("../geometry/segment_segment.rs"),
+    include_bytes!("../geometry/transform.rs"),
+    include_bytes!("../geometry/weld.rs"),
+    include_bytes!("../mesh/mod.rs"),
+    include_bytes!("../mesh/validate.rs"),
+    include_bytes!("../../Cargo.lock"),
+];
+
+/// SHA-256 of [`CODE`], taken once.
+fn code_digest() -> [u8; 32] {
+    static DIGEST: OnceLock<[u8; 32]> = OnceLock::new();
+    *DIGEST.get_or_init(|| {
+        let mut h = Sha256::new();
+        for code in CODE {
+            h.update((code.len() as u64).to_le_bytes());
+            h.update(code);
+        }
+        h.finalize().into()
+    })
+}
+
 /// SHA-256 of the inputs of [`Interaction::compute`], and of the dina build that computes it
 /// (so a stored interface never outlives a change of the code that made it).
 pub fn content_hash(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> [u8; 32] {
     let mut h = Sha256::new();
     h.update(concat!(env!("CARGO_PKG_VERSION"), " ", env!("DINA_GIT_COMMIT")).as_bytes());
+    h.update(code_digest());
     for mesh in [anchor, source] {
         h.update((mesh.vertices.len() as u64).to_le_bytes());
         for v in &mesh.vertices {
@@ -203,6 +245,24 @@ pub fn default_folder() -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every source file of the folders that compute an interface is in the key's [`CODE`] (a
+    /// file added there and not listed would let a stored interface outlive a change of it).
+    #[test]
+    fn the_key_covers_the_code_that_computes_an_interface() {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let mut files = vec![src.join("sampling.rs"), src.join("mesh/mod.rs"), src.join("mesh/validate.rs")];
+        for folder in ["interface", "distance", "geometry"] {
+            for entry in std::fs::read_dir(src.join(folder)).unwrap() {
+                files.push(entry.unwrap().path());
+            }
+        }
+        for file in files.iter().filter(|f| f.extension().is_some_and(|e| e == "rs")) {
+            let bytes = std::fs::read(file).unwrap();
+            assert!(CODE.contains(&bytes.as_slice()), "{} is not in interface::cache::CODE", file.display());
+        }
+        assert!(CODE.contains(&std::fs::read(src.join("../Cargo.lock")).unwrap().as_slice()));
+    }
 
     #[test]
     fn the_same_inputs_are_computed_once_and_others_apart() {
