@@ -156,12 +156,20 @@ impl TriangleBvh {
     /// everything when the point has moved little; the answer is the same either way.
     pub fn nearest(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
         // Triangles are known by their leaf position k here, by self.order[k] outside.
-        let distance_squared = |k: u32| {
+        // The closest point on the triangle at leaf position k, its barycentric coordinates and
+        // squared distance (kept for the best, so the winner is not measured twice).
+        let measure = |k: u32| {
             let [a, b, c] = &self.corners[k as usize];
-            (p - closest_point_on_triangle(p, a, b, c).0).norm_squared()
+            let (point, barycentric) = closest_point_on_triangle(p, a, b, c);
+            (point, barycentric, (p - point).norm_squared())
         };
         let start = hint.and_then(|t| self.position.get(t as usize).copied());
-        let (mut best_d2, mut best) = start.map_or((f64::INFINITY, u32::MAX), |k| (distance_squared(k), k));
+        let (mut best_d2, mut best) = (f64::INFINITY, u32::MAX);
+        let (mut best_point, mut best_barycentric) = (*p, [1.0, 0.0, 0.0]);
+        if let Some(k) = start {
+            (best_point, best_barycentric, best_d2) = measure(k);
+            best = k;
+        }
         if !self.nodes.is_empty() {
             let local = p.coords - self.origin;
             let x = [local.x as f32, local.y as f32, local.z as f32];
@@ -184,9 +192,9 @@ impl TriangleBvh {
                 if node.leaf {
                     for (&d, &t) in children {
                         if d as f64 <= bound {
-                            let e = distance_squared(t);
+                            let (point, barycentric, e) = measure(t);
                             if e < best_d2 {
-                                (best_d2, best) = (e, t);
+                                (best_d2, best, best_point, best_barycentric) = (e, t, point, barycentric);
                                 bound = limit(best_d2);
                             }
                         }
@@ -210,13 +218,9 @@ impl TriangleBvh {
                 }
             }
         }
-        if best == u32::MAX {
-            // No triangles: nothing is nearer than infinity.
-            return Nearest { triangle: best, point: *p, barycentric: [1.0, 0.0, 0.0], distance_squared: best_d2 };
-        }
-        let [a, b, c] = &self.corners[best as usize];
-        let (point, barycentric) = closest_point_on_triangle(p, a, b, c);
-        Nearest { triangle: self.order[best as usize], point, barycentric, distance_squared: best_d2 }
+        // No triangles: nothing is nearer than infinity (u32::MAX, the point itself).
+        let triangle = self.order.get(best as usize).copied().unwrap_or(u32::MAX);
+        Nearest { triangle, point: best_point, barycentric: best_barycentric, distance_squared: best_d2 }
     }
 }
 
