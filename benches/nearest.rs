@@ -2,7 +2,9 @@
 //! started from the previous answer, with parry's binary BVH as `dina` used it before
 //! (`project_local_point_and_get_location_with_max_dist`, bounded by the hint's distance,
 //! then the winner measured in f64) and with dina's 8-wide BVH (`distance::bvh`), side by side
-//! in one run on the same queries.
+//! in one run on the same queries; and dina's BVH after a refit, which drops the oriented
+//! boxes of its two lowest levels (axis-aligned boxes alone, as before 2026-12-15's second
+//! change), to measure what they save.
 //!
 //! `cargo bench --bench nearest`. The queries imitate an optimisation: 400 points start 0.5 to
 //! 8 cm from a YCB scan (16k triangles) and approach it over 80 steps that shrink as RINA's
@@ -96,7 +98,9 @@ fn main() {
         let t = Instant::now();
         let new = TriangleBvh::new(&mesh);
         let new_build = t.elapsed().as_secs_f64() * 1e3;
-        let (mut old_ms, mut new_ms) = (Vec::new(), Vec::new());
+        let mut aligned = new.clone();
+        aligned.refit(&mesh);
+        let (mut old_ms, mut new_ms, mut aligned_ms) = (Vec::new(), Vec::new(), Vec::new());
         let mut differ = 0;
         for _ in 0..5 {
             // Alternate old and new so that both see the same machine.
@@ -127,15 +131,29 @@ fn main() {
                 }
             }
             new_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            differ = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 1e-7).count();
+            let t = Instant::now();
+            let mut c = Vec::with_capacity(queries);
+            let mut hints: Vec<Option<u32>> = vec![None; paths.len()];
+            for step in 0..paths[0].len() {
+                for (path, hint) in paths.iter().zip(&mut hints) {
+                    let n = aligned.nearest(&path[step], *hint);
+                    *hint = Some(n.triangle);
+                    c.push(n.distance_squared.sqrt());
+                }
+            }
+            aligned_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            differ = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 1e-7).count()
+                + b.iter().zip(&c).filter(|(x, y)| x != y).count();
         }
-        let (o, n) = (common::median(old_ms), common::median(new_ms));
+        let (o, n, a) = (common::median(old_ms), common::median(new_ms), common::median(aligned_ms));
         println!(
-            "{name} ({} triangles), {queries} warm-started queries: parry {:.0} ns/query, dina's BVH {:.0} ns/query ({:.2}x); build {old_build:.1} ms vs {new_build:.1} ms; {differ} distances differ by more than 0.1 um",
+            "{name} ({} triangles), {queries} warm-started queries: parry {:.0} ns/query, dina's BVH {:.0} ns/query ({:.2}x), without its oriented boxes {:.0} ns/query ({:.2}x); build {old_build:.1} ms vs {new_build:.1} ms; {differ} distances differ (parry by more than 0.1 um)",
             mesh.triangles.len(),
             o * 1e6 / queries as f64,
             n * 1e6 / queries as f64,
             o / n,
+            a * 1e6 / queries as f64,
+            a / n,
         );
     }
 }

@@ -8,6 +8,11 @@
 //! is 5 levels deep for 16k triangles, and a leaf's triangles lie side by side in memory:
 //! `cargo bench --bench nearest` measures both on the same warm-started queries.
 //!
+//! At the two lowest levels each child also has an oriented box, aligned with the normal of its
+//! triangle or leaf patch (see [`OrientedBoxes`]), and a child is opened only when both its
+//! boxes come within the best distance: for a point centimetres from a scan this opens about 6
+//! leaves instead of 15 (RINA on the YCB mug against the banana: 40 % less time).
+//!
 //! Exactness: boxes are f32 (shifted to the mesh's centre), so a box's distance is compared with
 //! the best distance plus a slack far above f32 rounding; the triangles themselves are measured
 //! in f64. The triangle returned is therefore the true nearest one (ties to the first found in a
@@ -38,8 +43,21 @@ struct Node {
     leaf: bool,
 }
 
-/// The nearest triangle found, its closest point and barycentric coordinates, and the squared
-/// distance.
+/// Oriented boxes of a node's eight children, a second lower bound beside their axis-aligned
+/// boxes, kept for the two lowest levels: a leaf node's triangles and the leaves below the node
+/// above. A triangle, or a leaf's patch of eight, is nearly flat; its axis-aligned box is as
+/// thick as it is wide where the surface is tilted, so a point centimetres away comes within the
+/// best distance of the boxes of a dozen leaves to the side of its nearest point. A box aligned
+/// with the normal is as thin as the patch is curved (a triangle's: flat), and most of those
+/// leaves and triangles are never opened.
+#[derive(Clone, Debug)]
+struct OrientedBoxes {
+    centre: [[f32; WIDTH]; 3],
+    /// `axis[j][k]`: component k of box axis j (orthonormal axes).
+    axis: [[[f32; WIDTH]; 3]; 3],
+    half: [[f32; WIDTH]; 3],
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Nearest {
     pub triangle: u32,
@@ -54,6 +72,9 @@ pub struct TriangleBvh {
     /// The mesh's extent, which scales the comparison slack.
     extent: f64,
     nodes: Vec<Node>,
+    /// The oriented boxes of the children of node n, `oriented[n]`, for the leaf nodes and the
+    /// level above them (they come first in `nodes`).
+    oriented: Vec<OrientedBoxes>,
     /// The triangles in leaf order (a leaf node's children are positions here), their corners
     /// copied beside them so that a leaf's triangles are adjacent in memory.
     order: Vec<u32>,
@@ -80,8 +101,10 @@ impl TriangleBvh {
         for (k, &t) in order.iter().enumerate() {
             position[t as usize] = k as u32;
         }
-        let mut bvh = Self { origin, extent: (hi - lo).max(), nodes: Vec::new(), order, position, corners };
+        let mut bvh =
+            Self { origin, extent: (hi - lo).max(), nodes: Vec::new(), oriented: Vec::new(), order, position, corners };
         bvh.build_levels();
+        bvh.fit_oriented_boxes();
         bvh
     }
 
@@ -117,6 +140,45 @@ impl TriangleBvh {
         }
     }
 
+    /// The oriented boxes of the children of the leaf nodes (triangles) and of the level above
+    /// them (leaves), which come first in `nodes`.
+    fn fit_oriented_boxes(&mut self) {
+        let leaves = self.order.len().div_ceil(WIDTH);
+        let above = if leaves > 1 { leaves.div_ceil(WIDTH) } else { 0 };
+        let origin = self.origin;
+        let corners_of = |triangles: &[u32]| -> Vec<Vector3<f64>> {
+            triangles.iter().flat_map(|&t| self.corners[t as usize].map(|p| p.coords - origin)).collect()
+        };
+        self.oriented = self.nodes[..leaves + above]
+            .iter()
+            .map(|node| {
+                let mut b = OrientedBoxes {
+                    centre: [[0.0; WIDTH]; 3],
+                    axis: [[[0.0; WIDTH]; 3]; 3],
+                    half: [[f32::INFINITY; WIDTH]; 3],
+                };
+                for (i, &c) in node.child[..node.count as usize].iter().enumerate() {
+                    let corners = if node.leaf {
+                        corners_of(&[c])
+                    } else {
+                        let leaf = &self.nodes[c as usize];
+                        corners_of(&leaf.child[..leaf.count as usize])
+                    };
+                    let (centre, axes, half) = oriented_box(&corners);
+                    for k in 0..3 {
+                        b.centre[k][i] = centre[k] as f32;
+                        for (j, axis) in axes.iter().enumerate() {
+                            b.axis[j][k][i] = axis[k] as f32;
+                        }
+                        // Rounded up past the f32 rounding of the centre, the axes and the point.
+                        b.half[k][i] = (half[k] * (1.0 + 1e-6) + 1e-6 * (1.0 + self.extent)) as f32;
+                    }
+                }
+                b
+            })
+            .collect();
+    }
+
     /// The box of the triangle at leaf position `k`.
     fn triangle_box(&self, k: u32) -> Aabb {
         Aabb::from_points(self.corners[k as usize].iter().map(|p| to_parry(&(p.coords - self.origin))))
@@ -125,6 +187,8 @@ impl TriangleBvh {
     /// Moves the boxes to the mesh's current vertices (same triangles as at the build): one
     /// pass, children before parents. The origin stays, so the slack keeps covering f32
     /// rounding as long as the mesh stays within a few times its size of where it was built.
+    /// The oriented boxes are dropped: fitting them costs more than a deforming hand's few
+    /// queries between refits save (the axis-aligned boxes alone bound the search).
     pub fn refit(&mut self, mesh: &Mesh) {
         for (k, &t) in self.order.iter().enumerate() {
             self.corners[k] = mesh.corners(t as usize);
@@ -136,6 +200,7 @@ impl TriangleBvh {
                 set_slot(&mut self.nodes[n], i, &b);
             }
         }
+        self.oriented.clear();
     }
 
     fn node_box(&self, n: usize) -> Aabb {
@@ -188,6 +253,15 @@ impl TriangleBvh {
                 }
                 let node = &self.nodes[id as usize];
                 let d2 = box_distances_squared(node, &x);
+                // At the two lowest levels a child is opened only if its oriented box also
+                // comes within the bound.
+                let d2 = match self.oriented.get(id as usize) {
+                    Some(b) => {
+                        let e2 = oriented_distances_squared(b, &x);
+                        std::array::from_fn(|i| d2[i].max(e2[i]))
+                    }
+                    None => d2,
+                };
                 let children = d2.iter().zip(&node.child).take(node.count as usize);
                 if node.leaf {
                     for (&d, &t) in children {
@@ -234,6 +308,52 @@ fn box_distances_squared(node: &Node, x: &[f32; 3]) -> [f32; WIDTH] {
         }
     }
     d2
+}
+
+/// Squared distances from `x` to the eight oriented boxes (0 inside a box).
+fn oriented_distances_squared(b: &OrientedBoxes, x: &[f32; 3]) -> [f32; WIDTH] {
+    let mut v = [[0f32; WIDTH]; 3];
+    for k in 0..3 {
+        for (vi, c) in v[k].iter_mut().zip(&b.centre[k]) {
+            *vi = x[k] - c;
+        }
+    }
+    let mut d2 = [0f32; WIDTH];
+    for j in 0..3 {
+        for i in 0..WIDTH {
+            let along = b.axis[j][0][i] * v[0][i] + b.axis[j][1][i] * v[1][i] + b.axis[j][2][i] * v[2][i];
+            let e = (along.abs() - b.half[j][i]).max(0.0);
+            d2[i] += e * e;
+        }
+    }
+    d2
+}
+
+/// A box holding `points` with its first axis along their patch's normal (the sum of the
+/// normals of consecutive triangles' corners, which is the area-weighted normal for a leaf's
+/// triangles), its second along their widest spread across it: its centre, orthonormal axes
+/// and half extents. Any orthonormal axes give a valid box; these give a thin one.
+fn oriented_box(points: &[Vector3<f64>]) -> (Vector3<f64>, [Vector3<f64>; 3], Vector3<f64>) {
+    let normal: Vector3<f64> = points.chunks_exact(3).map(|t| (t[1] - t[0]).cross(&(t[2] - t[0]))).sum();
+    let axes = match normal.try_normalize(1e-30) {
+        Some(n) => {
+            // The in-plane direction from the first point to the one farthest from it.
+            let far = points.iter().map(|p| p - points[0]).max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
+            let u = far.map(|f| f - n * n.dot(&f)).and_then(|u| u.try_normalize(1e-30));
+            let u =
+                u.unwrap_or_else(|| n.cross(&if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() }).normalize());
+            [n, u, n.cross(&u)]
+        }
+        None => [Vector3::x(), Vector3::y(), Vector3::z()],
+    };
+    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    for p in points {
+        let local = Vector3::new(axes[0].dot(p), axes[1].dot(p), axes[2].dot(p));
+        lo = lo.inf(&local);
+        hi = hi.sup(&local);
+    }
+    let mid = (lo + hi) * 0.5;
+    (axes[0] * mid.x + axes[1] * mid.y + axes[2] * mid.z, axes, (hi - lo) * 0.5)
 }
 
 fn set_slot(node: &mut Node, i: usize, b: &Aabb) {
@@ -324,6 +444,51 @@ mod tests {
         for p in &points {
             assert_eq!(bvh.nearest(p, Some(0)).distance_squared, brute(&mesh, p), "after refit");
         }
+    }
+
+    #[test]
+    fn nearest_equals_brute_force_near_a_fine_tilted_surface() {
+        // Where the oriented boxes prune most: a fine mesh, turned off the axes, probes a few
+        // millimetres to a few centimetres off it.
+        let mut mesh = crate::builtin::sphere(0.05, 60, 120);
+        let turn = nalgebra::Rotation3::from_euler_angles(0.4, 0.7, 0.2);
+        for v in &mut mesh.vertices {
+            v.z *= 1.0 + 0.2 * (v.x * 50.0).sin();
+            *v = turn * *v;
+        }
+        let bvh = TriangleBvh::new(&mesh);
+        let mut hint = None;
+        for (k, p) in probes(Point3::new(-1.0, -1.0, -1.0), Point3::new(1.0, 1.0, 1.0), 400).iter().enumerate() {
+            let p = Point3::from(p.coords.normalize() * (0.05 + 0.0005 * (k % 60) as f64));
+            let n = bvh.nearest(&p, hint);
+            assert_eq!(n.distance_squared, brute(&mesh, &p));
+            hint = Some(n.triangle);
+        }
+    }
+
+    #[test]
+    fn an_oriented_box_holds_its_points_and_is_flat_on_a_triangle() {
+        let sets: Vec<Vec<Vector3<f64>>> = vec![
+            probes(Point3::origin(), Point3::new(0.01, 0.02, 0.005), 24).iter().map(|p| p.coords).collect(),
+            vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.2, 0.3), Vector3::new(-0.4, 1.0, 0.7)],
+            vec![Vector3::new(1.0, 1.0, 1.0); 3], // a point
+            vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 0.0), Vector3::new(2.0, 2.0, 0.0)], // a line
+        ];
+        for points in &sets {
+            let (centre, axes, half) = oriented_box(points);
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((axes[i].dot(&axes[j]) - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+                }
+            }
+            for p in points {
+                for j in 0..3 {
+                    assert!(axes[j].dot(&(p - centre)).abs() <= half[j] + 1e-12, "{p:?} outside");
+                }
+            }
+        }
+        let (_, _, half) = oriented_box(&sets[1]);
+        assert!(half[0] < 1e-12, "a triangle's box is flat along its normal: {half:?}");
     }
 
     #[test]
