@@ -220,6 +220,25 @@ impl TriangleBvh {
     /// iteration), the search starts bounded by the distance to it, which prunes almost
     /// everything when the point has moved little; the answer is the same either way.
     pub fn nearest(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
+        #[cfg(target_arch = "x86_64")]
+        if wide_vectors() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            return unsafe { self.nearest_avx2(p, hint) };
+        }
+        self.nearest_in(p, hint)
+    }
+
+    /// [`Self::nearest`] compiled for AVX2: the eight boxes of a node in one 256-bit register
+    /// instead of two SSE ones. The same operations in the same order (Rust contracts no
+    /// multiply-add), so the same answer bit for bit on any CPU.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn nearest_avx2(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
+        self.nearest_in(p, hint)
+    }
+
+    #[inline(always)]
+    fn nearest_in(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
         // Triangles are known by their leaf position k here, by self.order[k] outside.
         // The closest point on the triangle at leaf position k, its barycentric coordinates and
         // squared distance (kept for the best, so the winner is not measured twice).
@@ -298,7 +317,15 @@ impl TriangleBvh {
     }
 }
 
+/// Whether this CPU runs the AVX2 build of the search (asked once).
+#[cfg(target_arch = "x86_64")]
+fn wide_vectors() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| std::env::var_os("DINA_NO_AVX2").is_none() && is_x86_feature_detected!("avx2"))
+}
+
 /// Squared distances from `x` to a node's eight child boxes (0 inside a box).
+#[inline(always)]
 fn box_distances_squared(node: &Node, x: &[f32; 3]) -> [f32; WIDTH] {
     let mut d2 = [0f32; WIDTH];
     for (k, xk) in x.iter().enumerate() {
@@ -311,6 +338,7 @@ fn box_distances_squared(node: &Node, x: &[f32; 3]) -> [f32; WIDTH] {
 }
 
 /// Squared distances from `x` to the eight oriented boxes (0 inside a box).
+#[inline(always)]
 fn oriented_distances_squared(b: &OrientedBoxes, x: &[f32; 3]) -> [f32; WIDTH] {
     let mut v = [[0f32; WIDTH]; 3];
     for k in 0..3 {
@@ -463,6 +491,25 @@ mod tests {
             let n = bvh.nearest(&p, hint);
             assert_eq!(n.distance_squared, brute(&mesh, &p));
             hint = Some(n.triangle);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_build_gives_the_portable_answers_bit_for_bit() {
+        if !is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let mesh = crate::builtin::sphere(0.05, 30, 60);
+        let bvh = TriangleBvh::new(&mesh);
+        let (lo, hi) = mesh.bounds().unwrap();
+        let mut hint = None;
+        for p in probes(lo, hi, 500) {
+            // SAFETY: AVX2 checked above.
+            let wide = unsafe { bvh.nearest_avx2(&p, hint) };
+            assert_eq!(wide, bvh.nearest_in(&p, hint));
+            hint = Some(wide.triangle);
         }
     }
 
