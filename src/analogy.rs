@@ -121,13 +121,19 @@ impl AnalogySetup {
         let dina_points = PointSet::strided_itf(&demo, objective.dina_max_itf_points);
         let dina_weight = itf_weights(&dina_points.demo, objective.dina_itf_falloff);
         let anchor_points = spatially_ordered(&evenly_strided(&anchor.vertices, objective.pen_anchor_points));
+        // The two surfaces side by side (each about 10 ms on a 16k-triangle scan, the anchor's
+        // grid 15 more): a rigid run's preparation is on its critical path.
+        let (anchor_surface, target_surface) = rayon::join(
+            // The anchor is the same for every target of a demo: its clearance grid pays off.
+            || SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
+            || SurfaceDistance::new(&target),
+        );
         Self {
             rina_points,
             dina_points,
             dina_weight,
-            // The anchor is the same for every target of a demo: its clearance grid pays off.
-            anchor_surface: SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
-            target_surface: SurfaceDistance::new(&target),
+            anchor_surface,
+            target_surface,
             anchor_points,
             target_samples,
             frame,

@@ -168,19 +168,32 @@ impl SurfaceDistance {
             return self;
         }
         let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / cell).ceil() as usize + 1);
-        let clearance = (0..dims[0] * dims[1] * dims[2])
+        // Rows along z in parallel; along a row each node's search starts from its
+        // neighbour's nearest triangle (the answer is the same, the search much shorter).
+        let rows: Vec<Vec<f32>> = (0..dims[0] * dims[1])
             .into_par_iter()
-            .map(|n| {
-                let (i, j, k) = (n / (dims[1] * dims[2]), (n / dims[2]) % dims[1], n % dims[2]);
-                let p = lo + Vector3::new(i as f64, j as f64, k as f64) * cell;
-                let s = self.signed(&p, self.closest(&p));
-                if s.inside {
-                    0.0
-                } else {
-                    s.closest.distance as f32
-                }
+            .map(|row| {
+                let (i, j) = (row / dims[1], row % dims[1]);
+                let mut hint = None;
+                (0..dims[2])
+                    .map(|k| {
+                        let p = lo + Vector3::new(i as f64, j as f64, k as f64) * cell;
+                        let c = match hint {
+                            Some(t) => self.closest_near(&p, t),
+                            None => self.closest(&p),
+                        };
+                        hint = Some(c.triangle);
+                        let s = self.signed(&p, c);
+                        if s.inside {
+                            0.0
+                        } else {
+                            s.closest.distance as f32
+                        }
+                    })
+                    .collect()
             })
             .collect();
+        let clearance = rows.concat();
         self.grid = Some(ClearanceGrid { lo, cell, dims, clearance });
         self
     }
