@@ -36,12 +36,14 @@ fn other_object_pairs(manifest: &Path) -> Vec<(PathBuf, PathBuf)> {
         .collect()
 }
 
-/// RINA then DINA (ms) of one analogy, scoring off.
-fn rina_dina_ms(analogy: &Analogy) -> f64 {
+/// RINA's and DINA's times (ms) of one analogy, scoring off.
+fn rina_dina_ms(analogy: &Analogy) -> [f64; 2] {
     let t = Instant::now();
     let rina = analogy.rina(analogy.demo.interface.seed, &Silent);
+    let rina_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
     std::hint::black_box(analogy.dina_after(&rina, &Silent));
-    t.elapsed().as_secs_f64() * 1e3
+    [rina_ms, t.elapsed().as_secs_f64() * 1e3]
 }
 
 fn main() {
@@ -75,16 +77,22 @@ fn main() {
                 p.push(rina_dina_ms(b));
             }
         });
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let ratios: Vec<f64> = p.iter().zip(&o).map(|(p, o)| p / o).collect();
+        let mean = |v: &[[f64; 2]], k: Option<usize>| {
+            v.iter().map(|x| k.map_or(x[0] + x[1], |k| x[k])).sum::<f64>() / v.len().max(1) as f64
+        };
+        let ratios: Vec<f64> = p.iter().zip(&o).map(|(p, o)| (p[0] + p[1]) / (o[0] + o[1])).collect();
         println!(
-            "{} pairs, {threads} thread(s): RINA + DINA per pair, ours {:.0} ms, paper preset {:.0} ms: {:.2}x (median pair {:.2}x, worst {:.2}x) [goal <= 2x]",
+            "{} pairs, {threads} thread(s): RINA + DINA per pair, ours {:.0} ms, paper preset {:.0} ms: {:.2}x (median pair {:.2}x, worst {:.2}x) [goal <= 2x]; RINA {:.0} and {:.0} ms, DINA {:.0} and {:.0} ms",
             pairs.len(),
-            mean(&o),
-            mean(&p),
-            mean(&p) / mean(&o),
+            mean(&o, None),
+            mean(&p, None),
+            mean(&p, None) / mean(&o, None),
             common::median(ratios.clone()),
             ratios.iter().cloned().fold(0.0, f64::max),
+            mean(&o, Some(0)),
+            mean(&p, Some(0)),
+            mean(&o, Some(1)),
+            mean(&p, Some(1)),
         );
     }
 }
