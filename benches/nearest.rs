@@ -3,8 +3,8 @@
 //! (`project_local_point_and_get_location_with_max_dist`, bounded by the hint's distance,
 //! then the winner measured in f64) and with dina's 8-wide BVH (`distance::bvh`), side by side
 //! in one run on the same queries; and dina's BVH after a refit, which drops the oriented
-//! boxes of its two lowest levels (axis-aligned boxes alone, as before 2026-12-15's second
-//! change), to measure what they save.
+//! boxes of its two lowest levels (axis-aligned boxes alone, as in commit c1960fe), to measure
+//! what they save.
 //!
 //! `cargo bench --bench nearest`. The queries imitate an optimisation: 400 points start 0.5 to
 //! 8 cm from a YCB scan (16k triangles) and approach it over 80 steps that shrink as RINA's
