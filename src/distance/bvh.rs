@@ -539,6 +539,20 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_triangles_among_good_ones_are_still_found() {
+        // Zero-area triangles (a repeated corner, three collinear corners) get axis-aligned
+        // fallback boxes; they must still bound their triangle.
+        let mut mesh = crate::builtin::sphere(0.05, 12, 24);
+        let n = mesh.vertices.len() as u32;
+        mesh.vertices.extend([Point3::new(0.2, 0.0, 0.0), Point3::new(0.3, 0.1, 0.0), Point3::new(0.4, 0.2, 0.0)]);
+        mesh.triangles.extend([[n, n, n + 1], [n, n + 1, n + 2], [n + 2, n + 2, n + 2]]);
+        let bvh = TriangleBvh::new(&mesh);
+        for p in probes(Point3::new(-0.1, -0.1, -0.1), Point3::new(0.5, 0.3, 0.1), 300) {
+            assert_eq!(bvh.nearest(&p, None).distance_squared, brute(&mesh, &p));
+        }
+    }
+
+    #[test]
     fn a_single_triangle_and_a_bad_hint() {
         let mesh = Mesh::new(
             vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)],
