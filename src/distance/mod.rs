@@ -79,19 +79,68 @@ pub struct SignedClosest {
 }
 
 /// Unit face normals, and angle-weighted pseudo-normals of vertices and edges. Edges are
-/// numbered once (`tri_edges[t][k]` is the edge from corner k to corner k + 1 of triangle t),
-/// so the normals of a deforming mesh are recomputed without hashing.
+/// numbered once (`tri_edges[t][k]` is the edge from corner k to corner k + 1 of triangle t).
+///
+/// After the vertices move (a deforming hand, refitted every DINA iteration), the normals are
+/// not recomputed for the whole mesh but on demand, for the features the inside tests land on:
+/// each from the triangles around it, summed in triangle order as the full pass sums them, so
+/// the answer is the same bit for bit. A refit is then O(1) here instead of three `acos` per
+/// triangle, and a handful of queries between refits pay for their own features only.
 struct PseudoNormals {
     face: Vec<Vector3<f64>>,
     vertex: Vec<Vector3<f64>>,
     edge: Vec<Vector3<f64>>,
     tri_edges: Vec<[u32; 3]>,
+    /// Whether `face`, `vertex` and `edge` describe the mesh's current vertices.
+    fresh: bool,
+    /// The (triangle, corner) pairs at each vertex, in triangle order: `around_vertex[start[v]..start[v + 1]]`.
+    vertex_start: Vec<u32>,
+    around_vertex: Vec<(u32, u8)>,
+    /// The triangles at each edge, in triangle order.
+    edge_start: Vec<u32>,
+    around_edge: Vec<u32>,
+}
+
+/// Groups `items` (key, value), in their order, by key `0..keys`: offsets and values.
+fn grouped<T: Copy>(keys: usize, items: impl Iterator<Item = (usize, T)> + Clone) -> (Vec<u32>, Vec<T>) {
+    let mut start = vec![0u32; keys + 1];
+    for (k, _) in items.clone() {
+        start[k + 1] += 1;
+    }
+    for k in 0..keys {
+        start[k + 1] += start[k];
+    }
+    let mut next = start.clone();
+    let mut values = Vec::with_capacity(start[keys] as usize);
+    // Filled in place, so that each group keeps the items' order.
+    values.resize(start[keys] as usize, None);
+    for (k, v) in items {
+        values[next[k] as usize] = Some(v);
+        next[k] += 1;
+    }
+    (start, values.into_iter().flatten().collect())
+}
+
+/// The unit normal of triangle t (zero when degenerate).
+fn face_normal(mesh: &Mesh, t: usize) -> Vector3<f64> {
+    let [a, b, c] = mesh.corners(t);
+    (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::zeros)
+}
+
+/// The angle of triangle t at corner k, which weights its normal at that vertex.
+fn corner_angle(mesh: &Mesh, t: usize, k: usize) -> f64 {
+    let p = mesh.corners(t);
+    (p[(k + 1) % 3] - p[k]).angle(&(p[(k + 2) % 3] - p[k]))
+}
+
+fn unit(v: Vector3<f64>) -> Vector3<f64> {
+    v.try_normalize(0.0).unwrap_or_else(Vector3::zeros)
 }
 
 impl PseudoNormals {
     fn new(mesh: &Mesh) -> Self {
         let mut ids: std::collections::HashMap<(u32, u32), u32> = Default::default();
-        let tri_edges = mesh
+        let tri_edges: Vec<[u32; 3]> = mesh
             .triangles
             .iter()
             .map(|tri| {
@@ -102,8 +151,25 @@ impl PseudoNormals {
                 })
             })
             .collect();
-        let mut normals =
-            Self { face: Vec::new(), vertex: Vec::new(), edge: vec![Vector3::zeros(); ids.len()], tri_edges };
+        let corners = mesh
+            .triangles
+            .iter()
+            .enumerate()
+            .flat_map(|(t, tri)| (0..3).map(move |k| (tri[k] as usize, (t as u32, k as u8))));
+        let (vertex_start, around_vertex) = grouped(mesh.vertices.len(), corners);
+        let edges = tri_edges.iter().enumerate().flat_map(|(t, e)| e.iter().map(move |&e| (e as usize, t as u32)));
+        let (edge_start, around_edge) = grouped(ids.len(), edges);
+        let mut normals = Self {
+            face: Vec::new(),
+            vertex: Vec::new(),
+            edge: vec![Vector3::zeros(); ids.len()],
+            tri_edges,
+            fresh: false,
+            vertex_start,
+            around_vertex,
+            edge_start,
+            around_edge,
+        };
         normals.update(mesh);
         normals
     }
@@ -115,38 +181,59 @@ impl PseudoNormals {
         self.vertex.resize(mesh.vertices.len(), Vector3::zeros());
         self.edge.iter_mut().for_each(|e| *e = Vector3::zeros());
         for (t, tri) in mesh.triangles.iter().enumerate() {
-            let [a, b, c] = mesh.corners(t);
-            let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::zeros);
+            let n = face_normal(mesh, t);
             self.face.push(n);
-            let p = [a, b, c];
-            for k in 0..3 {
-                // Angle of the triangle at corner k weights its normal at that vertex.
-                let (u, w) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
-                let angle = u.angle(&w);
+            for (k, &v) in tri.iter().enumerate() {
+                let angle = corner_angle(mesh, t, k);
                 if angle.is_finite() {
-                    self.vertex[tri[k] as usize] += angle * n;
+                    self.vertex[v as usize] += angle * n;
                 }
                 self.edge[self.tri_edges[t][k] as usize] += n;
             }
         }
-        let unit = |v: &mut Vector3<f64>| *v = v.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
-        self.vertex.iter_mut().for_each(unit);
-        self.edge.iter_mut().for_each(unit);
+        self.vertex.iter_mut().for_each(|v| *v = unit(*v));
+        self.edge.iter_mut().for_each(|e| *e = unit(*e));
+        self.fresh = true;
+    }
+
+    /// The mesh's vertices moved: normals are computed on demand from now on.
+    fn moved(&mut self) {
+        self.fresh = false;
     }
 
     /// The pseudo-normal of the feature that barycentric coordinates `bary` on triangle `tri` lie
-    /// on: a vertex (two zero coordinates), an edge (one zero) or the face.
-    fn at(&self, tri: [u32; 3], t: u32, bary: [f64; 3]) -> Vector3<f64> {
+    /// on: a vertex (two zero coordinates), an edge (one zero) or the face; `mesh` is the mesh
+    /// as it is now.
+    fn at(&self, mesh: &Mesh, tri: [u32; 3], t: u32, bary: [f64; 3]) -> Vector3<f64> {
         let zeros = bary.iter().filter(|&&w| w == 0.0).count();
         match zeros {
-            2 => self.vertex[tri[bary.iter().position(|&w| w != 0.0).unwrap_or(0)] as usize],
+            2 => {
+                let v = tri[bary.iter().position(|&w| w != 0.0).unwrap_or(0)] as usize;
+                if self.fresh {
+                    return self.vertex[v];
+                }
+                let ring = &self.around_vertex[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize];
+                let mut sum = Vector3::zeros();
+                for &(s, k) in ring {
+                    let angle = corner_angle(mesh, s as usize, k as usize);
+                    if angle.is_finite() {
+                        sum += angle * face_normal(mesh, s as usize);
+                    }
+                }
+                unit(sum)
+            }
             1 => {
                 // The edge opposite the zero coordinate's corner runs from corner z + 1 to z + 2.
                 let z = bary.iter().position(|&w| w == 0.0).unwrap_or(0);
-                let _ = tri;
-                self.edge[self.tri_edges[t as usize][(z + 1) % 3] as usize]
+                let e = self.tri_edges[t as usize][(z + 1) % 3] as usize;
+                if self.fresh {
+                    return self.edge[e];
+                }
+                let ring = &self.around_edge[self.edge_start[e] as usize..self.edge_start[e + 1] as usize];
+                unit(ring.iter().fold(Vector3::zeros(), |sum, &s| sum + face_normal(mesh, s as usize)))
             }
-            _ => self.face[t as usize],
+            _ if self.fresh => self.face[t as usize],
+            _ => face_normal(mesh, t as usize),
         }
     }
 }
@@ -228,7 +315,7 @@ impl SurfaceDistance {
         self.bounds = self.mesh.bounds().unwrap_or_default();
         self.grid = None; // it described the old vertices
         self.bvh.refit(&self.mesh);
-        self.normals.update(&self.mesh);
+        self.normals.moved();
     }
 
     pub fn mesh(&self) -> &Mesh {
@@ -260,7 +347,7 @@ impl SurfaceDistance {
     /// Adds the inside test and outward normal to a closest point.
     pub fn signed(&self, p: &Point3<f64>, closest: Closest) -> SignedClosest {
         let tri = self.mesh.triangles[closest.triangle as usize];
-        let normal = self.normals.at(tri, closest.triangle, closest.barycentric);
+        let normal = self.normals.at(&self.mesh, tri, closest.triangle, closest.barycentric);
         let inside = (p - closest.point).dot(&normal) < 0.0;
         SignedClosest { closest, inside, normal }
     }
@@ -297,6 +384,34 @@ mod tests {
                 assert_eq!(q.contains(&p), r < 1.0, "r = {r}");
             }
         }
+    }
+
+    #[test]
+    fn normals_after_a_move_equal_a_fresh_build_bit_for_bit() {
+        let mut m = crate::builtin::sphere(0.05, 10, 20);
+        let mut q = SurfaceDistance::new(&m);
+        for v in &mut m.vertices {
+            *v += Vector3::new(0.01 * (v.y * 60.0).sin(), 0.004, 0.02 * v.x);
+        }
+        q.set_vertices(&m.vertices);
+        let fresh = SurfaceDistance::new(&m);
+        // Points off every vertex, every edge's midpoint and every face's centroid, so that the
+        // closest features are of all three kinds.
+        let mut probes: Vec<Point3<f64>> = m.vertices.iter().map(|v| Point3::from(v.coords * 1.3)).collect();
+        for tri in &m.triangles {
+            let [a, b, c] = tri.map(|i| m.vertices[i as usize].coords);
+            probes.push(Point3::from((a + b) * 0.5 * 1.2));
+            probes.push(Point3::from((a + b + c) / 3.0 * 0.9));
+        }
+        let mut kinds = [0; 3];
+        for p in &probes {
+            // The same closest point through both: only the normals can differ.
+            let c = q.closest(p);
+            let (moved, built) = (q.signed(p, c), fresh.signed(p, c));
+            assert_eq!(moved, built);
+            kinds[moved.closest.barycentric.iter().filter(|&&w| w == 0.0).count().min(2)] += 1;
+        }
+        assert!(kinds.iter().all(|&k| k > 0), "faces, edges and vertices all tested: {kinds:?}");
     }
 
     #[test]

@@ -17,6 +17,10 @@
 //! travelled since it was last measured is still outside.
 
 use super::{nearest, penetration, LossTerms, Weights, NO_HINT};
+use rayon::prelude::*;
+
+/// Queries per parallel task: a few hundred microseconds of work, far above rayon's overhead.
+const QUERY_CHUNK: usize = 128;
 use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
@@ -130,9 +134,17 @@ impl ArticulatedObjective<'_> {
         // L_ITF: w |d_demo - d(x, O_t)| for ITF points riding on the skin.
         let mut itf_distance = Vec::with_capacity(self.itf.len());
         if self.weights.itf != 0.0 {
+            // The queries side by side (each exact, so the same answers on any thread count),
+            // the sums below in the points' order, so the loss is the same bit for bit.
+            let points: Vec<Point3<f64>> = self.itf.iter().map(|p| on_surface(&self.hand.rest, &world, p)).collect();
+            let found: Vec<_> = points
+                .par_iter()
+                .zip(hints.itf.par_iter_mut())
+                .with_min_len(QUERY_CHUNK)
+                .map(|(x, hint)| nearest(self.target, x, hint))
+                .collect();
             for (k, p) in self.itf.iter().enumerate() {
-                let x = on_surface(&self.hand.rest, &world, p);
-                let c = nearest(self.target, &x, &mut hints.itf[k]);
+                let (x, c) = (points[k], found[k]);
                 let residual = c.distance - self.itf_demo[k];
                 let w = self.itf_weight[k];
                 terms.itf += w * residual.abs();
@@ -147,13 +159,18 @@ impl ArticulatedObjective<'_> {
         if self.weights.pen != 0.0 {
             // Hand vertices inside the target: depth (x_t - x) . n_t, gradient -n_t.
             let bounds = *self.target.bounds();
-            for (k, &v) in self.pen_vertices.iter().enumerate() {
+            let inside: Vec<_> = self
+                .pen_vertices
+                .par_iter()
+                .zip(hints.anchor.par_iter_mut().zip(hints.anchor_clear.par_iter_mut()))
+                .with_min_len(QUERY_CHUNK)
+                .map(|(&v, (hint, clear))| penetration(self.target, &bounds, &world[v as usize], hint, clear))
+                .collect();
+            for (&v, s) in self.pen_vertices.iter().zip(&inside) {
+                let Some(s) = s else { continue };
                 let x = world[v as usize];
-                if let Some(s) = penetration(self.target, &bounds, &x, &mut hints.anchor[k], &mut hints.anchor_clear[k])
-                {
-                    terms.pen_anchor += (s.closest.point - x).dot(&s.normal).max(0.0);
-                    gv[v as usize] -= s.normal * self.weights.pen;
-                }
+                terms.pen_anchor += (s.closest.point - x).dot(&s.normal).max(0.0);
+                gv[v as usize] -= s.normal * self.weights.pen;
             }
             // Target samples inside the deformed hand: depth (x_a - x_j) . n_a; moving the
             // surface point x_a changes it by n_a . dx_a.
