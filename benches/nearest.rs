@@ -120,28 +120,24 @@ fn main() {
                 }
             }
             old_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            let t = Instant::now();
-            let mut b = Vec::with_capacity(queries);
-            let mut hints: Vec<Option<u32>> = vec![None; paths.len()];
-            for step in 0..paths[0].len() {
-                for (path, hint) in paths.iter().zip(&mut hints) {
-                    let n = new.nearest(&path[step], *hint);
-                    *hint = Some(n.triangle);
-                    b.push(n.distance_squared.sqrt());
+            // dina's BVH, warm-started: its distances and the time (ms) they took.
+            let walk = |bvh: &TriangleBvh| {
+                let t = Instant::now();
+                let mut d = Vec::with_capacity(queries);
+                let mut hints: Vec<Option<u32>> = vec![None; paths.len()];
+                for step in 0..paths[0].len() {
+                    for (path, hint) in paths.iter().zip(&mut hints) {
+                        let n = bvh.nearest(&path[step], *hint);
+                        *hint = Some(n.triangle);
+                        d.push(n.distance_squared.sqrt());
+                    }
                 }
-            }
-            new_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            let t = Instant::now();
-            let mut c = Vec::with_capacity(queries);
-            let mut hints: Vec<Option<u32>> = vec![None; paths.len()];
-            for step in 0..paths[0].len() {
-                for (path, hint) in paths.iter().zip(&mut hints) {
-                    let n = aligned.nearest(&path[step], *hint);
-                    *hint = Some(n.triangle);
-                    c.push(n.distance_squared.sqrt());
-                }
-            }
-            aligned_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                (d, t.elapsed().as_secs_f64() * 1e3)
+            };
+            let (b, ms) = walk(&new);
+            new_ms.push(ms);
+            let (c, ms) = walk(&aligned);
+            aligned_ms.push(ms);
             differ = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 1e-7).count()
                 + b.iter().zip(&c).filter(|(x, y)| x != y).count();
         }

@@ -77,22 +77,22 @@ fn main() {
                 p.push(rina_dina_ms(b));
             }
         });
-        let mean = |v: &[[f64; 2]], k: Option<usize>| {
-            v.iter().map(|x| k.map_or(x[0] + x[1], |k| x[k])).sum::<f64>() / v.len().max(1) as f64
-        };
+        // Mean RINA (k = 0) or DINA (k = 1) time, and their sum.
+        let mean = |v: &[[f64; 2]], k: usize| v.iter().map(|x| x[k]).sum::<f64>() / v.len().max(1) as f64;
+        let total = |v: &[[f64; 2]]| mean(v, 0) + mean(v, 1);
         let ratios: Vec<f64> = p.iter().zip(&o).map(|(p, o)| (p[0] + p[1]) / (o[0] + o[1])).collect();
         println!(
             "{} pairs, {threads} thread(s): RINA + DINA per pair, ours {:.0} ms, paper preset {:.0} ms: {:.2}x (median pair {:.2}x, worst {:.2}x) [goal <= 2x]; RINA {:.0} and {:.0} ms, DINA {:.0} and {:.0} ms",
             pairs.len(),
-            mean(&o, None),
-            mean(&p, None),
-            mean(&p, None) / mean(&o, None),
+            total(&o),
+            total(&p),
+            total(&p) / total(&o),
             common::median(ratios.clone()),
             ratios.iter().cloned().fold(0.0, f64::max),
-            mean(&o, Some(0)),
-            mean(&p, Some(0)),
-            mean(&o, Some(1)),
-            mean(&p, Some(1)),
+            mean(&o, 0),
+            mean(&p, 0),
+            mean(&o, 1),
+            mean(&p, 1),
         );
     }
 }

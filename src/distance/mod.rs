@@ -82,9 +82,9 @@ pub struct SignedClosest {
 /// numbered once (`tri_edges[t][k]` is the edge from corner k to corner k + 1 of triangle t).
 ///
 /// After the vertices move (a deforming hand, refitted every DINA iteration), the normals are
-/// not recomputed for the whole mesh but on demand, for the features the inside tests land on:
-/// each from the triangles around it, summed in triangle order as the full pass sums them, so
-/// the answer is the same bit for bit. A refit is then O(1) here instead of three `acos` per
+/// not recomputed for the whole mesh but on demand, for the features the inside tests land on,
+/// by the same sums over the triangles around each feature that the full pass makes, so the
+/// answer is the same bit for bit. A refit is then O(1) here instead of three `acos` per
 /// triangle, and a handful of queries between refits pay for their own features only.
 struct PseudoNormals {
     face: Vec<Vector3<f64>>,
@@ -93,7 +93,8 @@ struct PseudoNormals {
     tri_edges: Vec<[u32; 3]>,
     /// Whether `face`, `vertex` and `edge` describe the mesh's current vertices.
     fresh: bool,
-    /// The (triangle, corner) pairs at each vertex, in triangle order: `around_vertex[start[v]..start[v + 1]]`.
+    /// The (triangle, corner) pairs at each vertex, in triangle order:
+    /// `around_vertex[vertex_start[v]..vertex_start[v + 1]]`.
     vertex_start: Vec<u32>,
     around_vertex: Vec<(u32, u8)>,
     /// The triangles at each edge, in triangle order.
@@ -162,7 +163,7 @@ impl PseudoNormals {
         let mut normals = Self {
             face: Vec::new(),
             vertex: Vec::new(),
-            edge: vec![Vector3::zeros(); ids.len()],
+            edge: Vec::new(),
             tri_edges,
             fresh: false,
             vertex_start,
@@ -176,24 +177,31 @@ impl PseudoNormals {
 
     /// Recomputes every normal for the mesh's current vertices (same triangles).
     fn update(&mut self, mesh: &Mesh) {
-        self.face.clear();
-        self.vertex.clear();
-        self.vertex.resize(mesh.vertices.len(), Vector3::zeros());
-        self.edge.iter_mut().for_each(|e| *e = Vector3::zeros());
-        for (t, tri) in mesh.triangles.iter().enumerate() {
-            let n = face_normal(mesh, t);
-            self.face.push(n);
-            for (k, &v) in tri.iter().enumerate() {
-                let angle = corner_angle(mesh, t, k);
-                if angle.is_finite() {
-                    self.vertex[v as usize] += angle * n;
-                }
-                self.edge[self.tri_edges[t][k] as usize] += n;
+        self.face = (0..mesh.triangles.len()).map(|t| face_normal(mesh, t)).collect();
+        let face = |t: usize| self.face[t];
+        let vertex = (0..mesh.vertices.len()).map(|v| self.vertex_normal(mesh, v, &face)).collect();
+        let edge = (0..self.edge_start.len() - 1).map(|e| self.edge_normal(e, &face)).collect();
+        (self.vertex, self.edge, self.fresh) = (vertex, edge, true);
+    }
+
+    /// Vertex v's pseudo-normal: its triangles' normals (`face`) weighted by their angles at v,
+    /// summed in triangle order.
+    fn vertex_normal(&self, mesh: &Mesh, v: usize, face: &dyn Fn(usize) -> Vector3<f64>) -> Vector3<f64> {
+        let ring = &self.around_vertex[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize];
+        let mut sum = Vector3::zeros();
+        for &(t, k) in ring {
+            let angle = corner_angle(mesh, t as usize, k as usize);
+            if angle.is_finite() {
+                sum += angle * face(t as usize);
             }
         }
-        self.vertex.iter_mut().for_each(|v| *v = unit(*v));
-        self.edge.iter_mut().for_each(|e| *e = unit(*e));
-        self.fresh = true;
+        unit(sum)
+    }
+
+    /// Edge e's pseudo-normal: the sum of its triangles' normals (`face`), in triangle order.
+    fn edge_normal(&self, e: usize, face: &dyn Fn(usize) -> Vector3<f64>) -> Vector3<f64> {
+        let ring = &self.around_edge[self.edge_start[e] as usize..self.edge_start[e + 1] as usize];
+        unit(ring.iter().fold(Vector3::zeros(), |sum, &t| sum + face(t as usize)))
     }
 
     /// The mesh's vertices moved: normals are computed on demand from now on.
@@ -210,27 +218,20 @@ impl PseudoNormals {
             2 => {
                 let v = tri[bary.iter().position(|&w| w != 0.0).unwrap_or(0)] as usize;
                 if self.fresh {
-                    return self.vertex[v];
+                    self.vertex[v]
+                } else {
+                    self.vertex_normal(mesh, v, &|t| face_normal(mesh, t))
                 }
-                let ring = &self.around_vertex[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize];
-                let mut sum = Vector3::zeros();
-                for &(s, k) in ring {
-                    let angle = corner_angle(mesh, s as usize, k as usize);
-                    if angle.is_finite() {
-                        sum += angle * face_normal(mesh, s as usize);
-                    }
-                }
-                unit(sum)
             }
             1 => {
                 // The edge opposite the zero coordinate's corner runs from corner z + 1 to z + 2.
                 let z = bary.iter().position(|&w| w == 0.0).unwrap_or(0);
                 let e = self.tri_edges[t as usize][(z + 1) % 3] as usize;
                 if self.fresh {
-                    return self.edge[e];
+                    self.edge[e]
+                } else {
+                    self.edge_normal(e, &|t| face_normal(mesh, t))
                 }
-                let ring = &self.around_edge[self.edge_start[e] as usize..self.edge_start[e + 1] as usize];
-                unit(ring.iter().fold(Vector3::zeros(), |sum, &s| sum + face_normal(mesh, s as usize)))
             }
             _ if self.fresh => self.face[t as usize],
             _ => face_normal(mesh, t as usize),

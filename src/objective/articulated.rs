@@ -17,15 +17,15 @@
 //! travelled since it was last measured is still outside.
 
 use super::{nearest, penetration, LossTerms, Weights, NO_HINT};
-use rayon::prelude::*;
-
-/// Queries per parallel task: a few hundred microseconds of work, far above rayon's overhead.
-const QUERY_CHUNK: usize = 128;
 use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 use crate::hand::{kinematics, HandModel};
 use crate::mesh::Mesh;
+use rayon::prelude::*;
+
+/// Queries per parallel task: a few hundred microseconds of work, far above rayon's overhead.
+const QUERY_CHUNK: usize = 128;
 
 /// A point fixed on the hand's surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
