@@ -14,27 +14,7 @@ use dina::interface::cache::InterfaceCache;
 use dina::optimise::Silent;
 use dina::pipeline::variant::variant;
 use dina::pipeline::{Analogy, Options};
-use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// The manifest's pairs whose target is not the demo's own object, unscaled.
-fn other_object_pairs(manifest: &Path) -> Vec<(PathBuf, PathBuf)> {
-    let text = std::fs::read_to_string(manifest).expect("the realistic benchmark's manifest");
-    let doc: toml::Table = text.parse().expect("a TOML manifest");
-    let dir = manifest.parent().expect("a folder");
-    let pairs = doc.get("pair").and_then(|p| p.as_array()).cloned().unwrap_or_default();
-    pairs
-        .iter()
-        .filter(|p| p.get("scale").is_none())
-        .filter_map(|p| {
-            let demo = dir.join(p.get("demo")?.as_str()?);
-            let target = dir.join(p.get("target")?.as_str()?);
-            let source = Demo::load(&demo).ok()?.source.mesh.name();
-            let own = Path::new(&source).file_name() == target.file_name();
-            (!own).then_some((demo, target))
-        })
-        .collect()
-}
 
 /// RINA's and DINA's times (ms) of one analogy, scoring off.
 fn rina_dina_ms(analogy: &Analogy) -> [f64; 2] {
@@ -52,8 +32,7 @@ fn main() {
         println!("../shared/data absent: paper-preset benchmark skipped");
         return;
     }
-    let pairs: Vec<_> =
-        other_object_pairs(&root.join("docs/benchmark-realistic.toml")).into_iter().step_by(4).collect();
+    let pairs = common::paper_bench_pairs(&root);
     let cache = InterfaceCache::default();
     let options = |name: &str| Options { variant: variant(name).expect("a variant"), ..Options::default() };
     let (ours, paper) = (options("dina"), options("paper"));

@@ -83,3 +83,25 @@ pub fn nudged(
     }
     p
 }
+
+/// The paper benches' pairs: the realistic benchmark's hand pairs whose target is not the demo's
+/// own object, unscaled, every fourth of them (13 pairs), as (demo, target) paths.
+pub fn paper_bench_pairs(root: &std::path::Path) -> Vec<(PathBuf, PathBuf)> {
+    let manifest = root.join("docs/benchmark-realistic.toml");
+    let text = std::fs::read_to_string(&manifest).expect("the realistic benchmark's manifest");
+    let doc: toml::Table = text.parse().expect("a TOML manifest");
+    let dir = manifest.parent().expect("a folder");
+    let pairs = doc.get("pair").and_then(|p| p.as_array()).cloned().unwrap_or_default();
+    pairs
+        .iter()
+        .filter(|p| p.get("scale").is_none())
+        .filter_map(|p| {
+            let demo = dir.join(p.get("demo")?.as_str()?);
+            let target = dir.join(p.get("target")?.as_str()?);
+            let source = dina::demo::Demo::load(&demo).ok()?.source.mesh.name();
+            let own = std::path::Path::new(&source).file_name() == target.file_name();
+            (!own).then_some((demo, target))
+        })
+        .step_by(4)
+        .collect()
+}
