@@ -4,55 +4,11 @@
 
 mod common;
 
+use common::binary::{bin, dina, dina_within, fails, text, write};
 use common::scratch;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> String {
-    std::env::var("DINA_TEST_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_dina").to_string())
-}
-
-/// Runs dina; a run still going after `limit` is killed and counts as a failure of the case.
-fn dina_within(args: &[&str], limit: u64) -> Output {
-    let mut child = Command::new(bin()).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(limit) {
-            let _ = child.kill();
-            let out = child.wait_with_output().unwrap();
-            panic!("dina {args:?} still running after {limit} s: {}", String::from_utf8_lossy(&out.stderr));
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
-}
-
-fn dina(args: &[&str]) -> Output {
-    dina_within(args, 120)
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
-
-fn text(out: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
-}
-
-/// A failure with a message holding every one of `expect`, and no panic.
-fn fails(args: &[&str], expect: &[&str]) -> String {
-    let out = dina(args);
-    let (_, err) = text(&out);
-    assert!(!out.status.success(), "should fail: {args:?}\n{err}");
-    assert!(!err.contains("panicked"), "panicked: {err}");
-    for e in expect {
-        assert!(err.contains(e), "{args:?}: stderr should mention {e:?}:\n{err}");
-    }
-    err
-}
 
 const TETRA: &str = "v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
 const RIGID_DEMO: &str = "[anchor]\nmesh = \"builtin:rack\"\n[source]\nmesh = \"builtin:mug\"\n[interface]\nsamples = 1500\n[rina]\nrestarts = 2\niterations = 20\n";

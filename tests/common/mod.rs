@@ -3,6 +3,9 @@
 
 use std::path::PathBuf;
 
+#[cfg(feature = "viewer")]
+pub mod binary;
+
 /// The repository's root, found at run time (cargo runs tests and benches from it), so that a
 /// build reused from another checkout still reads this checkout's `../shared`.
 pub fn root() -> PathBuf {
