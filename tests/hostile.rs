@@ -405,22 +405,44 @@ fn a_large_mesh_is_announced_before_its_seconds_of_reading() {
     assert!(err.contains("reading") && err.contains("big.obj") && err.contains("MB"), "{err}");
 }
 
+/// CPU seconds (user and system, every thread) that process `pid` has used so far.
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("/proc/PID/stat");
+    // Fields 14 and 15 (utime, stime), counted after the command name's closing parenthesis.
+    let fields: Vec<&str> = stat[stat.rfind(')').expect("comm") + 2..].split_whitespace().collect();
+    let ticks: f64 = fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap();
+    ticks / unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64
+}
+
 #[test]
 fn ctrl_c_stops_a_long_ibs_at_once() {
-    // 6 x 10^5 samples per object: about 11 s of Delaunay. Ctrl-C once it is under way (after
-    // the samples are drawn and welded, which take about a second) stops it within a second or
-    // two, not at its end.
-    let child = Command::new(bin()).args(["itf", "--samples", "600000"]).stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(Duration::from_millis(3000));
-    let t0 = Instant::now();
-    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
-    let out = child.wait_with_output().unwrap();
-    let late = t0.elapsed().as_secs_f64();
-    let (_, err) = text(&out);
-    assert_eq!(out.status.code(), Some(130), "{err}");
-    // Under 1 s here; the bound leaves room for a loaded machine (it was 17 s at 10^6).
-    assert!(late < 6.0, "stopped {late:.1} s after Ctrl-C: {err}");
+    // 6 x 10^5 samples per object: about 11 s of Delaunay on an idle machine. Ctrl-C, sent once
+    // the IBS is under way, must be honoured at the next look at the stop flag, whatever phase
+    // it is in. Measured in the CPU time the process uses after the Ctrl-C (all its threads,
+    // from the kernel), not in wall time: a busy machine stretches wall time, not work.
+    let mut child = Command::new(bin()).args(["itf", "--samples", "600000"]).stderr(Stdio::piped()).spawn().unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || std::io::read_to_string(stderr).unwrap());
+    let pid = child.id();
+    // Wait until it has worked 1.5 CPU seconds (it is then welding or triangulating).
+    while cpu_seconds(pid) < 1.5 {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("dina itf ended ({status}) before Ctrl-C: {}", reader.join().unwrap());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let at_ctrl_c = cpu_seconds(pid);
+    assert!(Command::new("kill").args(["-INT", &pid.to_string()]).status().unwrap().success());
+    let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
+    assert_eq!(unsafe { libc::wait4(pid as i32, &mut status, 0, &mut usage) }, pid as i32);
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    let after = seconds(usage.ru_utime) + seconds(usage.ru_stime) - at_ctrl_c;
+    let err = reader.join().unwrap();
+    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 130, "exit status {status}: {err}");
+    // About 0.1 CPU second; a phase that ignored the flag would take one to ten.
+    assert!(after < 1.0, "{after:.2} CPU seconds of work after Ctrl-C: {err}");
     assert!(err.contains("building the IBS of 1200000 samples") && err.contains("interrupted"), "{err}");
+    drop(child);
 }
 
 #[test]

@@ -4,26 +4,46 @@
 use nalgebra::Point3;
 use std::collections::HashMap;
 
+/// The grids' hash: fixed-seed (the same every run) and fast; the keys are our own cell indices.
+type Hasher = foldhash::fast::FixedState;
+
 /// For each point, the index of its representative: the first point (in input order) within
 /// `tolerance` of it, found through a hash grid of cell size `tolerance` (the 27 neighbouring
 /// cells are searched, so no pair closer than `tolerance` is missed). Deterministic: depends only
 /// on the input order. With `tolerance <= 0`, only bit-identical points are merged.
 pub fn weld_map(points: &[Point3<f64>], tolerance: f64) -> Vec<usize> {
+    weld_map_until(points, tolerance, &|| false).expect("never stopped")
+}
+
+/// How many points are welded between two looks at the stop flag.
+const STOP_EVERY: usize = 4096;
+
+/// [`weld_map`], asking `stop` every few thousand points: true gives up (`None`). A million
+/// samples take seconds to weld on a busy machine, and a user's Ctrl-C must not wait for them.
+pub fn weld_map_until(points: &[Point3<f64>], tolerance: f64, stop: &dyn Fn() -> bool) -> Option<Vec<usize>> {
     let mut map = Vec::with_capacity(points.len());
     if tolerance <= 0.0 {
-        let mut seen: HashMap<[u64; 3], usize> = HashMap::with_capacity(points.len());
+        let mut seen: HashMap<[u64; 3], usize, Hasher> =
+            HashMap::with_capacity_and_hasher(points.len(), Hasher::default());
         for (i, p) in points.iter().enumerate() {
+            if i % STOP_EVERY == 0 && stop() {
+                return None;
+            }
             let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
             map.push(*seen.entry(key).or_insert(i));
         }
-        return map;
+        return Some(map);
     }
     let cell = |p: &Point3<f64>| -> [i64; 3] {
         [(p.x / tolerance).floor() as i64, (p.y / tolerance).floor() as i64, (p.z / tolerance).floor() as i64]
     };
     let tol2 = tolerance * tolerance;
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::with_capacity(points.len());
+    let mut grid: HashMap<[i64; 3], Vec<usize>, Hasher> =
+        HashMap::with_capacity_and_hasher(points.len(), Hasher::default());
     for (i, p) in points.iter().enumerate() {
+        if i % STOP_EVERY == 0 && stop() {
+            return None;
+        }
         let c = cell(p);
         let mut rep = i;
         for dx in -1..=1 {
@@ -44,7 +64,7 @@ pub fn weld_map(points: &[Point3<f64>], tolerance: f64) -> Vec<usize> {
         }
         map.push(rep);
     }
-    map
+    Some(map)
 }
 
 #[cfg(test)]
@@ -62,6 +82,14 @@ mod tests {
         ];
         assert_eq!(weld_map(&pts, 1e-8), vec![0, 1, 0, 1, 4]);
         assert_eq!(weld_map(&pts, 0.0), vec![0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn a_stop_gives_up_and_no_stop_changes_nothing() {
+        let pts: Vec<_> = (0..10_000).map(|i| Point3::new(i as f64 * 1e-3, 0.0, 0.0)).collect();
+        assert_eq!(weld_map_until(&pts, 1e-4, &|| true), None);
+        assert_eq!(weld_map_until(&pts, 0.0, &|| true), None);
+        assert_eq!(weld_map_until(&pts, 1e-4, &|| false), Some(weld_map(&pts, 1e-4)));
     }
 
     #[test]

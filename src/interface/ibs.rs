@@ -19,7 +19,7 @@
 
 use super::shell::bounding_shell;
 use crate::geometry::delaunay::{Delaunay, NONE};
-use crate::geometry::{bounding_box, triangle_area, weld::weld_map, Point3};
+use crate::geometry::{bounding_box, triangle_area, weld::weld_map_until, Point3};
 use rayon::prelude::*;
 
 /// The IBS as a triangle mesh. Triangle `t` lies on the Voronoi face between anchor sample
@@ -92,7 +92,7 @@ pub fn compute_ibs_until(
         return Err(IbsError::Stopped);
     }
     // Coincident samples: the first one (anchor before source before shell) stands for all.
-    let rep = weld_map(&all, MERGE_EPS * diag);
+    let rep = weld_map_until(&all, MERGE_EPS * diag, stop).ok_or(IbsError::Stopped)?;
     let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
     let generators: Vec<Point3<f64>> = kept.iter().map(|&i| all[i]).collect();
     let dt = Delaunay::new_until(&generators, stop).map_err(|e| match e {
@@ -125,8 +125,16 @@ pub fn compute_ibs_until(
             edges.push(((a as u64) << 32 | s as u64, t));
         }
     }
+    // Each phase after the Delaunay takes a second or more at a million samples on a busy
+    // machine: the stop is asked between them.
+    if stop() {
+        return Err(IbsError::Stopped);
+    }
     edges.sort_unstable();
     edges.dedup_by_key(|e| e.0);
+    if stop() {
+        return Err(IbsError::Stopped);
+    }
     let centers: Vec<Point3<f64>> = (0..dt.slots() as u32)
         .into_par_iter()
         .map(|t| if dt.is_alive(t) { dt.circumcenter(t) } else { Point3::origin() })
@@ -152,6 +160,9 @@ pub fn compute_ibs_until(
             (area > area_eps).then_some((a, s, ring))
         })
         .collect();
+    if stop() {
+        return Err(IbsError::Stopped);
+    }
 
     // Assembly: one IBS vertex per circumcentre used, so neighbouring faces share corners.
     let mut ibs = Ibs { shell, ..Default::default() };

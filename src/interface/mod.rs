@@ -86,6 +86,9 @@ impl Interaction {
             || SurfaceDistance::new(source),
         );
         let ibs = ibs?;
+        if stop() {
+            return Err(IbsError::Stopped);
+        }
         let t2 = Instant::now();
         let itf = extract_itf(&anchor_samples.points, &ibs, &source_distance);
         let t3 = Instant::now();
