@@ -298,6 +298,30 @@ fn read_records(path: &Path) -> Vec<Record> {
     last.into_values().collect()
 }
 
+/// `--out`'s files (the results, the tables, the recorded pairs) against the manifest and the
+/// demo files and targets it names, before the work.
+fn check_files(manifest_path: &Path, manifest: &Manifest, base: &Path, out: &Path, record: &[usize]) -> anyhow::Result<()> {
+    let mut files = super::outputs::Files::default();
+    files.input("the manifest", manifest_path);
+    for (k, p) in manifest.pair.iter().enumerate() {
+        files.input(format!("pair {k}'s demo"), &base.join(&p.demo));
+        if let Ok(MeshSource::File(t)) = MeshSource::parse(&p.target, base) {
+            files.input(format!("pair {k}'s target"), &t);
+        }
+    }
+    for (j, l) in manifest.library.iter().enumerate() {
+        if let Ok(MeshSource::File(t)) = MeshSource::parse(&l.target, base) {
+            files.input(format!("library {j}'s target"), &t);
+        }
+    }
+    let mut names: Vec<String> = ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
+    for k in record {
+        names.extend(manifest.seeds.iter().map(|seed| format!("pair-{k}-seed-{seed}.rrd")));
+    }
+    files.folder_output("--out", out, names)?;
+    files.check()
+}
+
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(EvalCommand::Merge { parts, out }) = args.command {
         anyhow::ensure!(!parts.is_empty(), "dina eval merge: give the results.jsonl files to merge");
@@ -384,6 +408,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         None => args.out.clone(),
     };
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    check_files(&manifest_path, &manifest, &base, &out, &args.record_pairs)?;
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let results = out.join("results.jsonl");
     if let Some(note) = repair_tail(&results)? {

@@ -142,6 +142,14 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         mesh: dina::demo::MeshSource::parse(&object_path, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
         transform: object_transform,
     };
+    let mut files = super::outputs::Files::default();
+    files
+        .input("--keypoints", &args.keypoints)
+        .hand("--hand", &anchor.hand)
+        .object(if args.object.is_some() { "--object" } else { "the object the keypoints file names" }, &source)
+        .transform("--object-transform", args.object_transform.as_deref())
+        .output("--output", Some(&args.output))
+        .check()?;
     let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
     for w in mesh_warnings {
         eprintln!("warning: {object_name}: {w}");

@@ -101,6 +101,15 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
         transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,
     };
+    let mut files = super::outputs::Files::default();
+    files
+        .hand("--hand", &hand_source)
+        .object("--object", &object)
+        .transform("--object-transform", args.object_transform.as_deref())
+        .transform("--hand-transform", args.hand_transform.as_deref())
+        .output("--output", Some(&args.output))
+        .output("--record", args.record.as_deref())
+        .check()?;
     let clearance_mm = args.clearance_mm.unwrap_or(if args.grasp == GraspType::Wrap { 1.0 } else { 3.0 });
     anyhow::ensure!(
         clearance_mm > 0.0 && clearance_mm <= 100.0,

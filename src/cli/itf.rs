@@ -104,6 +104,18 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     if !(weld_tolerance >= 0.0 && weld_tolerance.is_finite()) {
         bail!("--weld-tolerance must be a finite number >= 0");
     }
+    let mut files = super::outputs::Files::default();
+    for (flag, path) in [("--anchor", &args.anchor), ("--source", &args.source)] {
+        if let Some(p) = path {
+            files.input(flag, p);
+        }
+    }
+    files
+        .transform("--anchor-transform", args.anchor_transform.as_deref())
+        .transform("--source-transform", args.source_transform.as_deref())
+        .output("--export", args.export.as_deref())
+        .output("--record", args.record.as_deref())
+        .check()?;
     let t_load = Instant::now();
     let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;
     let source_transform = inputs::transform("--source-transform", args.source_transform.as_deref())?;

@@ -2,7 +2,7 @@
 //! target, ranked ([`dina::pipeline::library`]); the winner's result is written as `dina run`
 //! writes one, with the ranking beside it.
 
-use super::run::{check_output, print_report, RunArgs};
+use super::run::{add_outputs, print_report, RunArgs};
 use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object};
@@ -69,10 +69,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         args.target.clone().ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
     let transform = super::inputs::transform("--target-transform", args.target_transform.as_deref())?;
     let mesh = MeshSource::parse(&name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?;
-    check_output("--output", &args.output, false)?;
-    check_output("--output-mesh", &args.output_mesh, true)?;
-    check_output("--output-mesh-rina", &args.output_mesh_rina, true)?;
-    check_output("--output-target", &args.output_target, true)?;
+    check_files(&args, &demos, &mesh)?;
     if let Some(dir) = &args.output_all {
         std::fs::create_dir_all(dir).with_context(|| format!("--output-all {}: cannot create", dir.display()))?;
     }
@@ -133,6 +130,31 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         Some(_) => Ok(()),
         None => bail!("every demo of the library failed (their errors above)"),
     }
+}
+
+/// The outputs against every input (the demo files and the files they name, the target) and
+/// each other, before the work. `--output-all` may write `RANK_NAME.json` and `.obj` for any
+/// rank of any demo.
+fn check_files(args: &RunArgs, demos: &[Demo], target: &MeshSource) -> anyhow::Result<()> {
+    let mut files = super::outputs::Files::default();
+    for demo in demos {
+        files.demo(demo);
+    }
+    files
+        .object("--target", &Object { mesh: target.clone(), transform: dina::geometry::Matrix4::identity() })
+        .transform("--target-transform", args.target_transform.as_deref());
+    add_outputs(args, &mut files);
+    if let Some(dir) = &args.output_all {
+        let names = (1..=demos.len()).flat_map(|rank| {
+            // Named as write_outputs names them.
+            demos.iter().flat_map(move |d| {
+                let stem = PathBuf::from(format!("{rank:02}_{}", demo_name(d)));
+                ["json", "obj"].map(|x| stem.with_extension(x).display().to_string())
+            })
+        });
+        files.folder_output("--output-all", dir, names)?;
+    }
+    files.check()
 }
 
 /// The ranking as JSON (each demo's score, its final scores and its error), then the winner's

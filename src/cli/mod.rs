@@ -15,6 +15,7 @@ mod grasp;
 mod inputs;
 mod itf;
 mod library;
+mod outputs;
 mod replay;
 mod run;
 mod shard;

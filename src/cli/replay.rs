@@ -8,6 +8,7 @@ use clap::Args;
 use dina::demo::bundle::Bundle;
 use dina::recorder::bridge::LossSample;
 use dina::recorder::paths;
+use dina::recorder::read::{Damage, RecordingContents};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -46,23 +47,114 @@ fn first_difference(
     (compared, first, differing)
 }
 
+/// What a recording without a replay plan is, from the documents it holds, and why it cannot
+/// be replayed.
+fn not_a_run(contents: &RecordingContents, r: &str) -> anyhow::Error {
+    let summary = contents.documents.get(&paths::absolute(paths::SUMMARY)).map(String::as_str).unwrap_or("");
+    if contents.documents.contains_key(&paths::absolute(paths::LIBRARY_RANKING)) {
+        return anyhow!(
+            "{r}: a recording of a library of demos (`dina run --demos`): every demo's result ranked on one target, without their optimisations; dina replay replays the recording of one analogy (`dina run --record`): record a demo of the library with `dina run DEMO --target ... --record` to replay it"
+        );
+    }
+    for (command, what) in [("dina itf", "an interface (IBS and ITF)"), ("dina grasp", "an authored grasp")] {
+        if summary.starts_with(&format!("# {command}")) {
+            return anyhow!(
+                "{r}: a recording of `{command}` ({what}): it holds no replay plan, as it has no optimisation to replay; dina replay replays recordings of `dina run --record`"
+            );
+        }
+    }
+    match contents.damage() {
+        Some(Damage::CutShort(Some(cut))) => anyhow!(
+            "{r}: the recording is incomplete: it ends mid-message ({cut}) before its replay plan; it was cut short"
+        ),
+        Some(Damage::Corrupt(e)) => anyhow!(
+            "{r}: the recording is damaged: it is full length (it ends as a closed recording does) but a message in it cannot be read ({e}), before its replay plan; its bytes are not the ones dina wrote: record the run again"
+        ),
+        _ if contents.documents.contains_key(&paths::absolute(paths::RESULT)) => {
+            anyhow!("{r}: holds no replay plan ({}): it was not recorded by `dina run`", paths::REPLAY_PLAN)
+        }
+        _ => anyhow!(
+            "{r}: holds no replay plan ({}) and no result: the recording is incomplete (cut short, or its run killed before the plan was written), or it is not a recording of `dina run`",
+            paths::REPLAY_PLAN
+        ),
+    }
+}
+
+/// The plan's input files against the SHA-256 the recording's provenance gives them (taken from
+/// the same files when the run was recorded): a file changed since, in the recording, would
+/// replay another run.
+fn check_inputs(plan: &Bundle, provenance: &str, r: &str) -> anyhow::Result<()> {
+    use base64::Engine as _;
+    let hashes = dina::recorder::provenance::recorded_hashes(provenance);
+    for (key, data) in &plan.files {
+        // A hand's file is the anchor's input (its mesh has no hash of its own).
+        let role = match key.split_once('.').map_or(key.as_str(), |(stem, _)| stem) {
+            "hand" => "anchor",
+            stem => stem,
+        };
+        let Some((_, name, recorded)) = hashes.iter().find(|(r, _, _)| r == role) else { continue };
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(data)
+            .map_err(|e| anyhow!("{r}: the recording is damaged: its input file {key} cannot be decoded ({e})"))?;
+        let held = dina::recorder::provenance::bytes_hash(&bytes);
+        anyhow::ensure!(
+            &held == recorded,
+            "{r}: the recording is damaged or was edited: its {role} file ({key}, recorded from {name}) does not match the SHA-256 its provenance gives (sha256 {held}, recorded {recorded}); it would replay another run: record the run again"
+        );
+    }
+    Ok(())
+}
+
+/// A folder of the replay's own in `$TMPDIR`: made by mkdtemp(3), with a random name no other
+/// process can guess or take first (and mode 0700); removed, it alone, when dropped.
+struct TempFolder(PathBuf);
+
+impl TempFolder {
+    fn new(prefix: &str) -> anyhow::Result<Self> {
+        use std::os::unix::ffi::{OsStrExt, OsStringExt};
+        let base = std::env::temp_dir();
+        let unmade = |e: std::io::Error| {
+            anyhow!(
+                "cannot make a temporary folder for the recording's inputs in {} ({e}); set TMPDIR to a writable folder",
+                base.display()
+            )
+        };
+        let template = std::ffi::CString::new(base.join(format!("{prefix}XXXXXX")).as_os_str().as_bytes())
+            .map_err(|e| unmade(std::io::Error::other(e)))?;
+        let mut bytes = template.into_bytes_with_nul();
+        // SAFETY: `bytes` is a writable, NUL-terminated template ending in XXXXXX, as mkdtemp
+        // requires; it writes the name it made in place.
+        if unsafe { libc::mkdtemp(bytes.as_mut_ptr().cast()) }.is_null() {
+            return Err(unmade(std::io::Error::last_os_error()));
+        }
+        bytes.pop();
+        Ok(Self(PathBuf::from(std::ffi::OsString::from_vec(bytes))))
+    }
+}
+
+impl Drop for TempFolder {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
-    if std::fs::metadata(&args.recording).is_ok_and(|m| m.is_file() && m.len() == 0) {
-        bail!("{}: an empty file (0 bytes), not a recording", args.recording.display());
+    let r = args.recording.display().to_string();
+    let mut files = super::outputs::Files::default();
+    files.input("the recording", &args.recording).output("--record", args.record.as_deref()).check()?;
+    match std::fs::metadata(&args.recording) {
+        Ok(m) if m.is_dir() => bail!("{r}: is a folder; give a recording (.rrd) made by `dina run --record`"),
+        Ok(m) if !m.is_file() => bail!("{r}: not a regular file (a FIFO or a device); give a recording (.rrd) file"),
+        Ok(m) if m.len() == 0 => bail!("{r}: an empty file (0 bytes), not a recording"),
+        _ => {}
     }
     let contents = dina::recorder::read::read_recording(&args.recording)?;
-    let text = contents.documents.get(&paths::absolute(paths::REPLAY_PLAN)).ok_or_else(|| {
-        let r = args.recording.display();
-        match (&contents.cut_short, contents.documents.contains_key(&paths::absolute(paths::RESULT))) {
-            (Some(cut), _) => anyhow!("{r}: the recording is incomplete: it ends mid-message ({cut}) before its replay plan; it was cut short"),
-            (None, false) => anyhow!(
-                "{r}: holds no replay plan ({}) and no result: the recording is incomplete (cut short, or its run killed before the plan was written), or it is not a recording of `dina run`",
-                paths::REPLAY_PLAN
-            ),
-            (None, true) => anyhow!("{r}: holds no replay plan ({}): it was not recorded by `dina run`", paths::REPLAY_PLAN),
-        }
-    })?;
+    let text = contents.documents.get(&paths::absolute(paths::REPLAY_PLAN)).ok_or_else(|| not_a_run(&contents, &r))?;
     let plan = Bundle::from_json(text, &args.recording)?;
+    match contents.documents.get(&paths::absolute(paths::PROVENANCE)) {
+        Some(provenance) => check_inputs(&plan, provenance, &r)?,
+        None => eprintln!("warning: {r}: no provenance document, so its input files cannot be checked against their SHA-256"),
+    }
     if plan.git_commit != env!("DINA_GIT_COMMIT") {
         eprintln!(
             "note: recorded by dina {} (commit {}), replayed by dina {} (commit {}): results may differ",
@@ -72,22 +164,30 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             env!("DINA_GIT_COMMIT")
         );
     }
-    let dir = std::env::temp_dir().join(format!("dina-replay-{}", std::process::id()));
-    let result = plan.unpack(&dir, &args.recording).map_err(anyhow::Error::from).and_then(|(demo, target)| {
+    let dir = TempFolder::new("dina-replay-")?;
+    let result = plan.unpack(&dir.0, &args.recording).map_err(anyhow::Error::from).and_then(|(demo, target)| {
         execute(&RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone()))
     });
-    let _ = std::fs::remove_dir_all(&dir);
+    drop(dir);
     let replayed = result?;
     let (compared, first, differing) = first_difference(&contents.scalars, &replayed);
     say!("# dina replay\n- recording: {}", args.recording.display());
     // A whole recording ends with the run's result and holds every loss value the run makes.
-    let whole = contents.documents.contains_key(&paths::absolute(paths::RESULT)) && contents.cut_short.is_none();
+    let damage = contents.damage();
+    let whole = contents.documents.contains_key(&paths::absolute(paths::RESULT)) && damage.is_none();
     if !whole && first.is_none() {
         say!("- the {compared} loss values it holds are reproduced bit for bit, but the run makes {}", replayed.len());
+        let (what, why) = match &damage {
+            Some(Damage::Corrupt(e)) => (
+                "damaged",
+                format!("it is full length, but a message in it cannot be read ({e}); its bytes are not the ones dina wrote"),
+            ),
+            Some(Damage::CutShort(Some(e))) => ("incomplete", format!("it ends mid-message: {e}; it was cut short")),
+            Some(Damage::CutShort(None)) => ("incomplete", "it ends before the recording was closed; it was cut short or its run was killed".into()),
+            None => ("incomplete", "it has no result document; its run was killed before the end".into()),
+        };
         bail!(
-            "{}: the recording is incomplete ({}): it was cut short or its run was killed; only its first {compared} of {} loss values could be compared",
-            args.recording.display(),
-            contents.cut_short.as_deref().map_or("it has no result document".to_string(), |e| format!("it ends mid-message: {e}")),
+            "{r}: the recording is {what} ({why}); only its first {compared} of {} loss values could be compared",
             replayed.len()
         );
     }

@@ -3,6 +3,7 @@
 //! pipeline and reports.
 
 use super::inputs;
+use super::outputs::Files;
 use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
@@ -10,7 +11,7 @@ use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
 use dina::evaluate::{ScoreLevel, Scores};
 use dina::geometry::{Matrix4, Vector3};
 use dina::interface::cache::{default_folder, InterfaceCache};
-use dina::mesh::write::{check_format, write_mesh};
+use dina::mesh::write::write_mesh;
 use dina::pipeline::report::Report;
 use dina::pipeline::{Analogy, Options, Outcome};
 use dina::recorder::bridge::{LossSample, RecordOptions};
@@ -169,20 +170,14 @@ pub(super) fn apply_method_flags(args: &RunArgs, demo: &mut Demo) -> anyhow::Res
     Ok(())
 }
 
-/// An output file's folder must exist before the work starts, not be found missing after it.
-pub(super) fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> anyhow::Result<()> {
-    let Some(p) = path else { return Ok(()) };
-    let folder = p.parent().filter(|f| !f.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    anyhow::ensure!(
-        folder.is_dir(),
-        "{flag} {}: the folder {} does not exist; create it first",
-        p.display(),
-        folder.display()
-    );
-    if mesh {
-        check_format(p).map_err(|e| anyhow!("{flag}: {e}"))?;
-    }
-    Ok(())
+/// Every output of `dina run` (one analogy or a library), to check against `files`' inputs.
+pub(super) fn add_outputs(args: &RunArgs, files: &mut Files) {
+    files
+        .output("--output", args.output.as_deref())
+        .mesh_output("--output-mesh", args.output_mesh.as_deref())
+        .mesh_output("--output-mesh-rina", args.output_mesh_rina.as_deref())
+        .mesh_output("--output-target", args.output_target.as_deref())
+        .output("--record", args.record.as_deref());
 }
 
 impl RunSettings {
@@ -202,16 +197,6 @@ impl RunSettings {
         apply_method_flags(&args, &mut demo)?;
         let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
         inputs::check_memory(&format!("{}: interface.samples", demo.path.display()), 2 * demo.interface.samples)?;
-        let outputs = Outputs {
-            json: args.output,
-            mesh: args.output_mesh,
-            mesh_rina: args.output_mesh_rina,
-            target: args.output_target,
-        };
-        check_output("--output", &outputs.json, false)?;
-        check_output("--output-mesh", &outputs.mesh, true)?;
-        check_output("--output-mesh-rina", &outputs.mesh_rina, true)?;
-        check_output("--output-target", &outputs.target, true)?;
         let target = match (&args.target, &args.demo) {
             (Some(t), _) => {
                 Some((t.clone(), inputs::transform("--target-transform", args.target_transform.as_deref())?))
@@ -232,6 +217,22 @@ impl RunSettings {
                 (Some(Object { mesh, transform }), name)
             }
             None => (None, String::new()),
+        };
+        let mut files = Files::default();
+        files.demo(&demo).transform("--target-transform", args.target_transform.as_deref());
+        if let Some(t) = &target {
+            files.object("--target", t);
+        }
+        add_outputs(&args, &mut files);
+        files.check()?;
+        if let Some(url) = &args.connect {
+            dina::recorder::check_viewer_url(url)?;
+        }
+        let outputs = Outputs {
+            json: args.output,
+            mesh: args.output_mesh,
+            mesh_rina: args.output_mesh_rina,
+            target: args.output_target,
         };
         let mut sinks = Vec::new();
         if let Some(p) = args.record {

@@ -18,4 +18,4 @@ pub mod session;
 mod thread;
 
 pub use messages::{Clock, Eye, Layout, Level, Message};
-pub use thread::{Recorder, RecorderError, RecordingSummary, Sink};
+pub use thread::{check_viewer_url, Recorder, RecorderError, RecordingSummary, Sink};

@@ -8,6 +8,8 @@ use std::path::Path;
 pub enum ReadError {
     #[error("{path}: cannot open the recording ({source})")]
     Open { path: String, source: std::io::Error },
+    #[error("{path}: not a readable Rerun recording: it does not begin as an .rrd file does; give a file written by `dina run --record`")]
+    NotARecording { path: String },
     #[error("{path}: not a readable Rerun recording ({detail})")]
     Decode { path: String, detail: String },
 }
@@ -19,34 +21,93 @@ pub struct RecordingContents {
     pub documents: BTreeMap<String, String>,
     /// Scalars by entity path: (step, value) in the order logged.
     pub scalars: BTreeMap<String, Vec<(i64, f64)>>,
-    /// Why the file ended before its last message was whole (a recording cut short), if it did.
-    pub cut_short: Option<String>,
+    /// Why a message could not be read, when one could not (what came before it is kept).
+    pub broken: Option<String>,
+    /// Whether the file ends with the footer a recording is closed with: a file cut short does
+    /// not, so a broken message in a file that does is damage, not a cut.
+    pub closed: bool,
+}
+
+/// How a recording is not whole.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Damage {
+    /// The file ends before the recording was closed (a copy or a write cut short, or a killed
+    /// run): `Some(why)` when its last message is cut in two.
+    CutShort(Option<String>),
+    /// The file is full length (it ends with its closing footer), but a message in it cannot be
+    /// read: its bytes are not the ones written.
+    Corrupt(String),
+}
+
+impl RecordingContents {
+    pub fn damage(&self) -> Option<Damage> {
+        match (&self.broken, self.closed) {
+            (None, true) => None,
+            (broken, false) => Some(Damage::CutShort(broken.clone())),
+            (Some(e), true) => Some(Damage::Corrupt(e.clone())),
+        }
+    }
+}
+
+/// How every `.rrd` file begins (its stream header's FourCC).
+const RRD_MAGIC: &[u8; 4] = b"RRF2";
+/// How a closed `.rrd` file ends: its stream footer's FourCC and identifier, then the number of
+/// footers (a u32), so they sit 12 bytes before the end.
+const FOOTER_MAGIC: &[u8; 8] = b"RRF2FOOT";
+
+/// The first bytes of the file and whether it ends with the closing footer.
+fn frame(file: &mut std::fs::File) -> std::io::Result<([u8; 4], bool)> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut head = [0u8; 4];
+    let len = file.metadata()?.len();
+    if len < 4 {
+        return Ok((head, false));
+    }
+    file.read_exact(&mut head)?;
+    let mut tail = [0u8; 8];
+    let closed = len >= 4 + 12 && {
+        file.seek(SeekFrom::End(-12))?;
+        file.read_exact(&mut tail)?;
+        &tail == FOOTER_MAGIC
+    };
+    file.seek(SeekFrom::Start(0))?;
+    Ok((head, closed))
 }
 
 pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
     let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|source| ReadError::Open { path: name.clone(), source })?;
+    let open = |source| ReadError::Open { path: name.clone(), source };
+    let mut file = std::fs::File::open(path).map_err(open)?;
+    let (head, closed) = frame(&mut file).map_err(open)?;
+    if &head != RRD_MAGIC {
+        return Err(ReadError::NotARecording { path: name });
+    }
     let decoder = re_log_encoding::DecoderApp::decode_eager(std::io::BufReader::new(file))
         .map_err(|e| ReadError::Decode { path: name.clone(), detail: e.to_string() })?;
     let text = re_chunk::ComponentIdentifier::from("TextDocument:text");
     let scalars = re_chunk::ComponentIdentifier::from("Scalars:scalars");
     let step = re_chunk::TimelineName::from_static_str("step");
-    let mut out = RecordingContents::default();
+    let mut out = RecordingContents { closed, ..Default::default() };
     let mut read_any = false;
     for msg in decoder {
         let msg = match msg {
             Ok(m) => m,
-            // A recording cut short still holds what came before the cut.
+            // A damaged recording still holds what came before the damage.
             Err(e) if read_any => {
-                out.cut_short = Some(e.to_string());
+                out.broken = Some(e.to_string());
                 break;
             }
             Err(e) => return Err(ReadError::Decode { path: name.clone(), detail: e.to_string() }),
         };
         read_any = true;
         let re_log_types::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
-        let chunk = re_chunk::Chunk::from_arrow_msg(&arrow)
-            .map_err(|e| ReadError::Decode { path: name.clone(), detail: e.to_string() })?;
+        let chunk = match re_chunk::Chunk::from_arrow_msg(&arrow) {
+            Ok(c) => c,
+            Err(e) => {
+                out.broken = Some(e.to_string());
+                break;
+            }
+        };
         let entity = chunk.entity_path().to_string();
         for batch in chunk.iter_slices::<String>(text) {
             if let Some(s) = batch.last() {

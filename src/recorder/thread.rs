@@ -362,21 +362,41 @@ fn spawn_viewer() -> Result<rerun::sink::GrpcSink, RecorderError> {
 /// A gRPC sink to a viewer already running. The connection is made in the background: a viewer
 /// that is not there loses the stream (the rerun SDK warns), not the run or its other sinks.
 fn connect(url: &str) -> Result<rerun::sink::GrpcSink, RecorderError> {
+    Ok(rerun::sink::GrpcSink::new(viewer_uri(url)?))
+}
+
+/// Checks a `--connect` URL before any work: that it is a viewer's proxy URL, that its host
+/// resolves, and that something listens there (a run streamed to nobody would wait for it at
+/// the end).
+pub fn check_viewer_url(url: &str) -> Result<(), RecorderError> {
+    viewer_uri(url).map(|_| ())
+}
+
+fn viewer_uri(url: &str) -> Result<rerun::external::re_uri::ProxyUri, RecorderError> {
     let bad = |reason: &str| RecorderError::BadViewerUrl { url: url.into(), reason: reason.into() };
     match url.parse::<rerun::external::re_uri::RedapUri>() {
         Ok(rerun::external::re_uri::RedapUri::Proxy(uri)) => {
-            // Is anything listening? A run streamed to nobody would wait for it at the end.
-            let host = url.split("://").nth(1).and_then(|r| r.split('/').next()).unwrap_or_default();
+            let host = format!("{}:{}", uri.origin.host, uri.origin.port);
             use std::net::ToSocketAddrs;
-            let addr = host.to_socket_addrs().ok().and_then(|mut a| a.next());
-            let reachable = addr
-                .is_some_and(|a| std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_secs(2)).is_ok());
-            if !reachable {
+            // An IPv6 host is written in brackets in a URL, and without them as an address.
+            let name = uri.origin.host.to_string().trim_start_matches('[').trim_end_matches(']').to_string();
+            let addr = match (name.as_str(), uri.origin.port).to_socket_addrs() {
+                Ok(mut a) => a.next(),
+                Err(e) => {
+                    return Err(bad(&format!(
+                        "the host '{name}' cannot be resolved ({e}); check its name, or give the viewer's address, e.g. rerun+http://127.0.0.1:9876/proxy"
+                    )))
+                }
+            };
+            let Some(addr) = addr else {
+                return Err(bad(&format!("the host '{name}' resolves to no address; check its name")));
+            };
+            if std::net::TcpStream::connect_timeout(&addr, std::time::Duration::from_secs(2)).is_err() {
                 return Err(bad(&format!(
                     "nothing is listening at {host}; start a viewer first (`rerun`, which prints its URL), or leave out --connect"
                 )));
             }
-            Ok(rerun::sink::GrpcSink::new(uri))
+            Ok(uri)
         }
         Ok(_) => Err(bad("not a viewer's proxy URL; it looks like rerun+http://HOST:PORT/proxy")),
         Err(e) => Err(bad(&format!("{e}; a viewer's URL looks like rerun+http://127.0.0.1:9876/proxy"))),
