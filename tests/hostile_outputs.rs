@@ -55,7 +55,10 @@ fn run_refuses_outputs_that_are_its_inputs_or_each_other() {
     run(&["--record", s(&out), "--output", s(&out)], &["--record", "--output", "out.json", "its own path"]);
     assert!(!out.exists());
     let mesh = d.join("m.obj");
-    run(&["--output-mesh", s(&mesh), "--output-target", s(&d.join("sub/../m.obj"))], &["--output-mesh", "--output-target"]);
+    run(
+        &["--output-mesh", s(&mesh), "--output-target", s(&d.join("sub/../m.obj"))],
+        &["--output-mesh", "--output-target"],
+    );
     // An output that is an input, however it is spelled.
     run(&["--output-target", s(&target)], &["--output-target", "--target", "target.obj", "another path"]);
     run(&["--output", &demo], &["--output", "the demo file", "demo.toml", "another path"]);
@@ -95,7 +98,11 @@ fn a_library_run_checks_every_demos_files_and_its_output_folder() {
     go(&["--output-all", s(&all)], &["--output-all", "--target", "02_a.obj"]);
     go(&["--record", s(&rack)], &["--record", "the anchor mesh", "a.toml", "rack.obj"]);
     let other = d.join("other");
-    go(&["--output-all", s(&other), "--output", s(&other.join("01_b.json"))], &["--output-all", "--output", "01_b.json"]);
+    std::fs::create_dir_all(&other).unwrap();
+    go(
+        &["--output-all", s(&other), "--output", s(&other.join("01_b.json"))],
+        &["--output-all", "--output", "01_b.json"],
+    );
     go(&["--output-all", &b], &["--output-all", "b.toml", "not a folder"]);
 }
 
@@ -107,7 +114,8 @@ fn itf_grasp_fit_eval_and_replay_refuse_outputs_that_are_inputs() {
     let source = write(&d, "source.obj", &TETRA.replace("v 0 0 0\n", "v 0.1 0.1 0.1\n"));
     let (anchor_path, source_path) = (PathBuf::from(&anchor), PathBuf::from(&source));
     let itf = ["itf", "--anchor", anchor.as_str(), "--source", source.as_str(), "--samples", "100"];
-    let with = |base: &[&str], extra: &[&str]| -> Vec<String> { base.iter().chain(extra).map(|a| a.to_string()).collect() };
+    let with =
+        |base: &[&str], extra: &[&str]| -> Vec<String> { base.iter().chain(extra).map(|a| a.to_string()).collect() };
     let go = |args: Vec<String>, expect: &[&str], keep: &[&Path]| {
         refused(&args.iter().map(String::as_str).collect::<Vec<_>>(), expect, keep)
     };
@@ -150,8 +158,16 @@ fn itf_grasp_fit_eval_and_replay_refuse_outputs_that_are_inputs() {
     let demo = write(&d, "demo.toml", RIGID_DEMO);
     let manifest = write(&out, "table.md", &format!("[[pair]]\ndemo = \"{demo}\"\ntarget = \"builtin:mug\"\n"));
     let m = PathBuf::from(&manifest);
-    go(vec!["eval".into(), manifest.clone(), "--out".into(), s(&out).into()], &["--out", "the manifest", "table.md"], &[&m]);
-    go(vec!["eval".into(), manifest.clone(), "--out".into(), demo.clone()], &["--out", "demo.toml", "not a folder"], &[&m]);
+    go(
+        vec!["eval".into(), manifest.clone(), "--out".into(), s(&out).into()],
+        &["--out", "the manifest", "table.md"],
+        &[&m],
+    );
+    go(
+        vec!["eval".into(), manifest.clone(), "--out".into(), demo.clone()],
+        &["--out", "demo.toml", "not a folder"],
+        &[&m],
+    );
 
     // dina replay --record onto the recording it replays.
     let rec = d.join("itf.rrd");
@@ -203,7 +219,8 @@ fn connect_urls_are_checked_with_the_flags() {
     go("not a url", &["--connect", "rerun+http://127.0.0.1:9876/proxy"]);
     go("rerun+http://no-such-host.invalid:9876/proxy", &["--connect", "no-such-host.invalid", "cannot be resolved"]);
     // Port 1 on this machine: resolved, refused; CI greps the words.
-    let err = fails(&[run.as_slice(), &["--connect", "rerun+http://127.0.0.1:1/proxy"]].concat(), &["nothing is listening"]);
+    let err =
+        fails(&[run.as_slice(), &["--connect", "rerun+http://127.0.0.1:1/proxy"]].concat(), &["nothing is listening"]);
     assert!(!err.contains("RINA:"), "{err}");
 }
 
@@ -265,10 +282,24 @@ fn replay_tells_what_a_recording_is_and_checks_its_inputs() {
     assert!(dina(&["itf", "--samples", "100", "--record", s(&itf)]).status.success());
     fails(&["replay", s(&itf)], &["itf.rrd", "recording of `dina itf`", "no replay plan"]);
     let library = d.join("library.rrd");
-    let (a, b) = (write(&d, "a.toml", RIGID_DEMO), write(&d, "b.toml", &RIGID_DEMO.replace("restarts = 2", "restarts = 1")));
-    let out = dina(&["run", "--demos", &format!("{a},{b}"), "--target", "builtin:mug", "--score", "none", "--record", s(&library)]);
+    let (a, b) =
+        (write(&d, "a.toml", RIGID_DEMO), write(&d, "b.toml", &RIGID_DEMO.replace("restarts = 2", "restarts = 1")));
+    let out = dina(&[
+        "run",
+        "--demos",
+        &format!("{a},{b}"),
+        "--target",
+        "builtin:mug",
+        "--score",
+        "none",
+        "--record",
+        s(&library),
+    ]);
     assert!(out.status.success(), "{}", text(&out).1);
-    fails(&["replay", s(&library)], &["library.rrd", "library of demos", "dina run --demos", "replays the recording of one analogy"]);
+    fails(
+        &["replay", s(&library)],
+        &["library.rrd", "library of demos", "dina run --demos", "replays the recording of one analogy"],
+    );
 }
 
 #[test]

@@ -300,7 +300,13 @@ fn read_records(path: &Path) -> Vec<Record> {
 
 /// `--out`'s files (the results, the tables, the recorded pairs) against the manifest and the
 /// demo files and targets it names, before the work.
-fn check_files(manifest_path: &Path, manifest: &Manifest, base: &Path, out: &Path, record: &[usize]) -> anyhow::Result<()> {
+fn check_files(
+    manifest_path: &Path,
+    manifest: &Manifest,
+    base: &Path,
+    out: &Path,
+    record: &[usize],
+) -> anyhow::Result<()> {
     let mut files = super::outputs::Files::default();
     files.input("the manifest", manifest_path);
     for (k, p) in manifest.pair.iter().enumerate() {
@@ -314,7 +320,8 @@ fn check_files(manifest_path: &Path, manifest: &Manifest, base: &Path, out: &Pat
             files.input(format!("library {j}'s target"), &t);
         }
     }
-    let mut names: Vec<String> = ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
+    let mut names: Vec<String> =
+        ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
     for k in record {
         names.extend(manifest.seeds.iter().map(|seed| format!("pair-{k}-seed-{seed}.rrd")));
     }

@@ -82,14 +82,6 @@ impl Files {
         self
     }
 
-    /// A mesh named on the command line: a file, or `builtin:NAME` (no file).
-    pub fn input_name(&mut self, what: impl Into<String>, name: &str) -> &mut Self {
-        if !name.starts_with("builtin:") && name != "builtin" {
-            self.input(what, Path::new(name));
-        }
-        self
-    }
-
     /// A transform flag's value, when it is the path of a file holding the numbers.
     pub fn transform(&mut self, flag: &str, value: Option<&str>) -> &mut Self {
         match value {

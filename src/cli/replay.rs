@@ -153,7 +153,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let plan = Bundle::from_json(text, &args.recording)?;
     match contents.documents.get(&paths::absolute(paths::PROVENANCE)) {
         Some(provenance) => check_inputs(&plan, provenance, &r)?,
-        None => eprintln!("warning: {r}: no provenance document, so its input files cannot be checked against their SHA-256"),
+        None => eprintln!(
+            "warning: {r}: no provenance document, so its input files cannot be checked against their SHA-256"
+        ),
     }
     if plan.git_commit != env!("DINA_GIT_COMMIT") {
         eprintln!(
