@@ -107,13 +107,26 @@ impl DemoReference {
         let s = SurfaceDistance::new(source);
         Self {
             contact: contact_vertices(&anchor.mesh().vertices, &s, CONTACT_THRESHOLD),
-            penetration_cm3: crate::metrics::penetration_volume(&s, anchor, PENETRATION_VOXEL) * 1e6,
+            penetration_cm3: interpenetration_cm3(anchor, &s),
             descriptor: ibs_descriptor(&demo.ibs, &demo.anchor_samples.points, up, IBS_CLIP),
             zhao: zhao_seed.map(|seed| {
                 zhao_descriptor(&demo.ibs, &demo.anchor_samples.points, &demo.source_samples.points, up, seed)
             }),
         }
     }
+}
+
+/// How much of the demo's source is inside its anchor, cm^3 (the penetration measure).
+pub fn interpenetration_cm3(anchor: &SurfaceDistance, source: &SurfaceDistance) -> f64 {
+    crate::metrics::penetration_volume(source, anchor, PENETRATION_VOXEL) * 1e6
+}
+
+/// The warning for a demo (`what` names it: its file, or its two meshes) whose anchor and
+/// source interpenetrate by `cm3` ([`interpenetration_cm3`]); `None` when they do not.
+pub fn interpenetration_warning(what: &str, cm3: f64) -> Option<String> {
+    (cm3 > 0.0).then(|| format!(
+        "{what}: the demo's anchor and source interpenetrate ({cm3:.2} cm^3 of the source is inside the anchor): the ITF distances there are 0 and mean little, and an analogy that reproduces them penetrates too; fix the demo's placement"
+    ))
 }
 
 /// Scores a result: the anchor's vertices where the analogy put them (same indices as the

@@ -7,7 +7,7 @@
 //! [`objective`] (L_ITF and L_PEN, Eqs. 2-4) → [`optimise`] (RINA and DINA, section 3.2) →
 //! [`evaluate`] and [`metrics`] (section 4.1) → [`pipeline`] (all of it, written once) →
 //! `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature) and
-//! [`export`] (JSON). [`geometry`] and [`colormap`] are small pure helpers; [`builtin`] makes
+//! [`export`] (JSON). [`geometry`], [`colormap`] and [`text`] (reading text files) are small helpers; [`builtin`] makes
 //! the objects of the embedded demo; [`grasp`] authors hand demos. Names follow the paper: IBS,
 //! ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t (target).
 //!
@@ -34,3 +34,4 @@ pub mod plots;
 #[cfg(feature = "viewer")]
 pub mod recorder;
 pub mod sampling;
+pub mod text;

@@ -105,6 +105,8 @@ fn a_library_run_checks_its_inputs_first() {
     assert!(e.contains("--target"), "{e}");
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[anchor]\nmesh = 3\n").unwrap();
-    let e = run(&["run", "--demos", &format!("{demo},{}", bad.display()), "--target", "builtin:slim_can"]);
-    assert!(e.contains("bad.toml"), "a broken demo file is named before any work: {e}");
+    // A library of unreadable demos fails before any work (one beside readable demos is ranked
+    // last: tests/hostile_inputs.rs).
+    let e = run(&["run", "--demos", &bad.display().to_string(), "--target", "builtin:slim_can"]);
+    assert!(e.contains("bad.toml") && e.contains("no demo file could be read"), "{e}");
 }

@@ -249,7 +249,7 @@ fn library_job(
             let result = e.result.as_ref().ok();
             let scores = result.and_then(|(_, o)| o.final_scores());
             Ranked {
-                demo: e.demo.path.display().to_string(),
+                demo: e.path.display().to_string(),
                 score_mm: e.score.map(|s| s * 1000.0),
                 itf_mm: result.map(|(a, o)| dina::pipeline::library::itf_error(a, o) * 1000.0),
                 ibs_difference: scores.and_then(|s| s.ibs_difference),
@@ -259,7 +259,7 @@ fn library_job(
         .collect();
     let winner = library.winner().ok_or_else(|| anyhow!("library {index}: every demo failed"))?;
     let scores = winner.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied());
-    Ok((scores, ranking, winner.demo.path.display().to_string()))
+    Ok((scores, ranking, winner.path.display().to_string()))
 }
 
 /// A results file that ends in a torn line (a crash while writing) is repaired before anything
@@ -288,7 +288,7 @@ fn repair_tail(path: &Path) -> anyhow::Result<Option<String>> {
 /// The records of a results file, one per job: a job run again (it had failed) counts by its
 /// last record.
 fn read_records(path: &Path) -> Vec<Record> {
-    let all: Vec<Record> = std::fs::read_to_string(path)
+    let all: Vec<Record> = dina::text::read_text(path)
         .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
         .unwrap_or_default();
     let mut last: BTreeMap<String, Record> = BTreeMap::new();
@@ -323,7 +323,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         return write_tables(&out, &records, None, "merged");
     }
     let manifest_path = args.manifest.ok_or_else(|| anyhow!("give a manifest: dina eval MANIFEST.toml"))?;
-    let text = std::fs::read_to_string(&manifest_path)
+    let text = dina::text::read_text(&manifest_path)
         .with_context(|| format!("{}: cannot read the manifest", manifest_path.display()))?;
     let manifest: Manifest =
         toml::from_str(&text).map_err(|e| anyhow!("{}: {}", manifest_path.display(), e.to_string().trim_end()))?;

@@ -9,7 +9,9 @@ use dina::demo::keypoints::Keypoints;
 use dina::demo::{hand_demo_toml, HandAnchor, HandSource};
 use dina::distance::SurfaceDistance;
 use dina::geometry::Matrix4;
-use dina::hand::fit::{bone_ratios, fit, normalise_bones};
+use dina::geometry::Point3;
+use dina::hand::fit::{bone_ratios, fit, flatness_ratio, likely_mistake, normalise_bones, Fit, SUSPECT_ERROR};
+use dina::hand::HandModel;
 use dina::hand::keypoints::tip_vertices;
 use dina::hand::kinematics::posed_mesh;
 use dina::hand::Side;
@@ -58,6 +60,48 @@ pub struct FitArgs {
 
 /// Bones more than this far from the model's length (as a ratio) call for normalisation.
 const PROPORTION_TOLERANCE: f64 = 0.05;
+/// A fitted hand this far inside the object (m^3) is misplaced, not grasping.
+const SUSPECT_PENETRATION: f64 = 10e-6;
+/// Keypoints whose spread across their main axis is under this fraction of the spread along it
+/// lie on a line: no hand's do.
+const LINE_RATIO: f64 = 0.05;
+
+/// The fitted hand's keypoints, world coordinates (`mano` order).
+fn posed_keypoints(model: &HandModel, fitted: &Fit, tips: &[usize; 5]) -> [Point3<f64>; 21] {
+    dina::hand::keypoints::keypoints(model, &fitted.articulation, tips).map(|k| fitted.placement.apply(&k))
+}
+
+/// What looks wrong with a capture, from its keypoints and the mean error its fit reached
+/// (metres): on a line, or a fit above [`SUSPECT_ERROR`], with the likeliest mistake when
+/// undoing one fits much better.
+fn suspicions(
+    model: &HandModel,
+    tips: &[usize; 5],
+    keypoints: &Keypoints,
+    error: f64,
+    prepare: &(dyn Fn(&[Point3<f64>; 21]) -> [Point3<f64>; 21] + Sync),
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let ratio = flatness_ratio(&keypoints.mano_order);
+    if ratio < LINE_RATIO {
+        out.push(format!(
+            "the keypoints lie nearly on a line (their spread across it is {:.1} % of their spread along it): a hand's do not; check that each keypoint is one [x, y, z] of the capture",
+            ratio * 100.0
+        ));
+    }
+    if error > SUSPECT_ERROR {
+        let cause = match likely_mistake(model, tips, &keypoints.mano_order, keypoints.order, error, prepare) {
+            Some((mistake, e)) => format!("{mistake} (mean {:.1} mm)", e * 1e3),
+            None => "check the side, the joint order (\"order\") and the units".into(),
+        };
+        out.push(format!(
+            "the fit is {:.1} mm off on average (above {:.0} mm): the keypoints are not this hand's as read; {cause}",
+            error * 1e3,
+            SUSPECT_ERROR * 1e3
+        ));
+    }
+    out
+}
 
 pub fn run(args: FitArgs) -> anyhow::Result<()> {
     let keypoints = Keypoints::load(&args.keypoints).map_err(|e| anyhow!(e))?;
@@ -121,27 +165,24 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         eprintln!("warning: {}: {w}", args.hand);
     }
     // The object: the flag, else the keypoints file's.
-    let (object_name, object_path, object_transform) = match (&args.object, &keypoints.object) {
+    let (object_name, object_mesh, object_transform) = match (&args.object, &keypoints.object) {
         (Some(o), _) => {
             let m = inputs::transform("--object-transform", args.object_transform.as_deref())?;
-            (o.clone(), o.clone(), m)
+            (o.clone(), dina::demo::MeshSource::parse(o, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?, m)
         }
-        (None, Some((path, m))) => {
+        (None, Some((mesh, m))) => {
             anyhow::ensure!(
                 args.object_transform.is_none(),
                 "--object-transform without --object: the keypoints file gives the object's transform"
             );
-            (path.display().to_string(), path.display().to_string(), *m)
+            (mesh.name(), mesh.clone(), *m)
         }
         (None, None) => bail!(
             "no object: give --object MESH, or an \"object\" in {} (the demo needs the object the hand holds)",
             args.keypoints.display()
         ),
     };
-    let source = dina::demo::Object {
-        mesh: dina::demo::MeshSource::parse(&object_path, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
-        transform: object_transform,
-    };
+    let source = dina::demo::Object { mesh: object_mesh.clone(), transform: object_transform };
     let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
     for w in mesh_warnings {
         eprintln!("warning: {object_name}: {w}");
@@ -168,8 +209,8 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     say!("fit error: mean {:.2} mm, max {:.2} mm", fitted.mean_error() * 1e3, fitted.max_error() * 1e3);
     if normalise {
         let raw: Vec<f64> = {
-            let k = dina::hand::keypoints::keypoints(&model, &fitted.articulation, &tips);
-            (0..21).map(|i| (fitted.placement.apply(&k[i]) - keypoints.mano_order[i]).norm()).collect()
+            let k = posed_keypoints(&model, &fitted, &tips);
+            (0..21).map(|i| (k[i] - keypoints.mano_order[i]).norm()).collect()
         };
         say!(
             "  against the keypoints as captured (before normalisation): mean {:.2} mm, max {:.2} mm",
@@ -192,6 +233,19 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     );
     if touching == 0 {
         eprintln!("warning: the fitted hand does not touch {object_name}; check the object's transform against the keypoints' frame");
+    }
+    let prepare = |t: &[Point3<f64>; 21]| if normalise { normalise_bones(&model, &tips, t) } else { *t };
+    for w in suspicions(&model, &tips, &keypoints, fitted.mean_error(), &prepare) {
+        eprintln!("warning: {}: {w}", args.keypoints.display());
+    }
+    if volume > SUSPECT_PENETRATION {
+        let palm = dina::hand::fit::palm_centre(&posed_keypoints(&model, &fitted, &tips));
+        let inside = if surface.contains(&palm) { " with its palm inside the object" } else { "" };
+        eprintln!(
+            "warning: the fitted hand is {:.1} cm^3 inside {object_name}{inside} (above {:.0} cm^3, which a grasp's soft contact does not reach): check the object's transform against the keypoints' frame (the same origin, the same units)",
+            volume * 1e6,
+            SUSPECT_PENETRATION * 1e6
+        );
     }
 
     let mut placement = Matrix4::identity();
@@ -225,7 +279,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         side,
         &placement,
         &pose,
-        &inputs::name_in_file(&object_path, out_dir),
+        &inputs::name_in_file(&object_mesh.name(), out_dir),
         &object_transform,
     );
     std::fs::write(&args.output, text)

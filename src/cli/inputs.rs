@@ -11,7 +11,7 @@ pub fn transform(flag: &str, value: Option<&str>) -> anyhow::Result<Matrix4<f64>
     let path = Path::new(value);
     let (text, origin) = if path.is_file() {
         (
-            std::fs::read_to_string(path).with_context(|| format!("{flag}: cannot read {}", path.display()))?,
+            dina::text::read_text(path).with_context(|| format!("{flag}: cannot read {}", path.display()))?,
             format!("{flag} {}", path.display()),
         )
     } else {
@@ -42,6 +42,15 @@ pub fn mesh(role: &str, path: &Path, world: &Matrix4<f64>, weld_tolerance: f64) 
 pub fn print_warnings(role: &str, path: &Path, warnings: &[dina::mesh::validate::MeshWarning]) {
     for w in warnings {
         eprintln!("warning: {} ({role}): {w}", path.display());
+    }
+}
+
+/// A `--weld-tolerance`: vertices closer than this (mesh units) are merged on loading; a finite
+/// number >= 0 (0 merges only identical vertices).
+pub fn weld_tolerance(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(t) if t >= 0.0 && t.is_finite() => Ok(t),
+        _ => Err(format!("'{text}': the weld tolerance is a finite number >= 0 (mesh units; the default is 1e-6)")),
     }
 }
 

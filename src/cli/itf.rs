@@ -40,7 +40,7 @@ pub struct ItfArgs {
     seed: u64,
     /// Vertices closer than this (mesh units) are merged on loading (default 1e-6); for mesh
     /// files only.
-    #[arg(long)]
+    #[arg(long, value_parser = super::inputs::weld_tolerance)]
     weld_tolerance: Option<f64>,
     /// Write samples, shell, ITF and IBS as JSON.
     #[arg(long)]
@@ -101,9 +101,6 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         bail!("--weld-tolerance applies to mesh files; the built-in demo has none (give --anchor and --source)");
     }
     let weld_tolerance = args.weld_tolerance.unwrap_or(DEFAULT_WELD_TOLERANCE);
-    if !(weld_tolerance >= 0.0 && weld_tolerance.is_finite()) {
-        bail!("--weld-tolerance must be a finite number >= 0");
-    }
     let t_load = Instant::now();
     let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;
     let source_transform = inputs::transform("--source-transform", args.source_transform.as_deref())?;
@@ -144,6 +141,11 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     };
     let summary = summary_text(&names, &anchor, &source, &interaction, load_time);
     say!("{}", summary.trim_end());
+    let (anchor_surface, source_surface) = (SurfaceDistance::new(&anchor), SurfaceDistance::new(&source));
+    let overlap = dina::evaluate::interpenetration_cm3(&anchor_surface, &source_surface);
+    if let Some(w) = dina::evaluate::interpenetration_warning(&format!("{} and {}", names.0, names.1), overlap) {
+        eprintln!("warning: {w}");
+    }
 
     if let Some(path) = &args.export {
         let json = serde_json::to_vec(&interface_json(&interaction, &settings))?;
@@ -151,7 +153,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         say!("export: {}", path.display());
     }
     if let (Some(recorder), Some(path)) = (recorder, &args.record) {
-        let clearance = ibs_clearance(&interaction.ibs, &SurfaceDistance::new(&anchor), &SurfaceDistance::new(&source));
+        let clearance = ibs_clearance(&interaction.ibs, &anchor_surface, &source_surface);
         for m in scene::itf_scene(&anchor, &source, &interaction, &clearance, summary.clone()) {
             recorder.send(m);
         }

@@ -8,9 +8,8 @@ use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object};
 use dina::interface::cache::{default_folder, InterfaceCache};
 use dina::mesh::write::write_mesh;
-use dina::pipeline::library::{run_library, target_mesh, Library};
+use dina::pipeline::library::{run_library_listed, target_mesh, Library, Listed};
 use dina::pipeline::report::Report;
-use dina::pipeline::Options;
 use dina::recorder::bridge::{demo_name, library_messages, library_ranking_markdown};
 use dina::recorder::{Layout, Recorder, Sink};
 use std::path::{Path, PathBuf};
@@ -58,13 +57,26 @@ impl dina::optimise::Observer for StopOnInterrupt {
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let t0 = std::time::Instant::now();
     let spec = args.demos.as_deref().unwrap_or_default();
-    let mut demos = Vec::new();
-    // Every demo file is read and checked before any work starts.
+    // Every demo file is read and checked before any work starts. One that cannot be read is a
+    // failed demo (ranked last with its error, as one whose mesh is missing); a flag that does
+    // not apply fails the run.
+    let mut demos: Vec<Listed> = Vec::new();
     for f in demo_files(spec)? {
-        let mut demo = Demo::load(&f)?;
-        super::run::apply_method_flags(&args, &mut demo)?;
-        demos.push(demo);
+        match Demo::load(&f) {
+            Ok(mut demo) => {
+                super::run::apply_method_flags(&args, &mut demo)?;
+                demos.push(Ok(demo));
+            }
+            Err(e) => {
+                eprintln!("warning: {e} (this demo is ranked last)");
+                demos.push(Err((f, e.to_string())));
+            }
+        }
     }
+    anyhow::ensure!(
+        demos.iter().any(|d| d.is_ok()),
+        "--demos {spec}: no demo file could be read (their errors above)"
+    );
     let name =
         args.target.clone().ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
     let transform = super::inputs::transform("--target-transform", args.target_transform.as_deref())?;
@@ -81,7 +93,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
     );
     let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
-    let options = Options { score: args.score, variant, ..Options::default() };
+    let options = super::run::options(&args, variant);
     let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
     for w in warnings {
         eprintln!("warning: {w}");
@@ -101,18 +113,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         indicatif::ProgressStyle::with_template("library {bar:40} {pos}/{len} demos, {eta} left")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let library = run_library(&demos, &target, &options, &cache, &StopOnInterrupt, &|_| progress.inc(1));
+    let library = run_library_listed(&demos, &target, &options, &cache, &StopOnInterrupt, &|_| progress.inc(1));
     progress.finish_and_clear();
     let interrupted = INTERRUPTED.load(Ordering::Relaxed);
     say!("{}", library_ranking_markdown(&library));
-    for e in &library.entries {
+    // Entries are in the demos' order; an unreadable file's error was printed before the work.
+    for (e, _) in library.entries.iter().zip(&demos).filter(|(_, d)| d.is_ok()) {
         match &e.result {
             Ok((analogy, outcome)) => {
                 for w in analogy.warnings.iter().chain(&outcome.warnings) {
                     eprintln!("warning: {w}");
                 }
             }
-            Err(error) => eprintln!("warning: {}: {error}", e.demo.path.display()),
+            Err(error) => eprintln!("warning: {}: {error}", e.path.display()),
         }
     }
     let total_ms = t0.elapsed().as_secs_f64() * 1000.0;
@@ -152,7 +165,7 @@ fn write_outputs(
             let e = &library.entries[k];
             serde_json::json!({
                 "rank": rank + 1,
-                "demo": e.demo.path.display().to_string(),
+                "demo": e.path.display().to_string(),
                 "score_mm": e.score.map(|s| s * 1000.0),
                 "scores": e.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied()),
                 "error": e.result.as_ref().err(),
@@ -164,11 +177,11 @@ fn write_outputs(
         for (rank, &k) in library.ranking.iter().enumerate() {
             let e = &library.entries[k];
             let Ok((analogy, outcome)) = &e.result else { continue };
-            let stem = dir.join(format!("{:02}_{}", rank + 1, demo_name(&e.demo)));
+            let stem = dir.join(format!("{:02}_{}", rank + 1, demo_name(&e.path)));
             let report = Report::new(analogy, outcome, target, interrupted, total_ms);
             std::fs::write(stem.with_extension("json"), report.to_json())
                 .with_context(|| format!("{}: cannot write", stem.with_extension("json").display()))?;
-            let comment = format!("dina {}: {} on {target}", env!("CARGO_PKG_VERSION"), e.demo.path.display());
+            let comment = format!("dina {}: {} on {target}", env!("CARGO_PKG_VERSION"), e.path.display());
             write_mesh(&stem.with_extension("obj"), &analogy.final_mesh(outcome), &comment)?;
         }
         say!("every demo's result: {}", dir.display());
@@ -180,7 +193,7 @@ fn write_outputs(
     if let Some(path) = &args.output {
         let json = serde_json::json!({
             "target": target,
-            "winner": w.demo.path.display().to_string(),
+            "winner": w.path.display().to_string(),
             "score": "the final objective per ITF point of L_ITF, mm (lower is better)",
             "ranking": ranking,
             "result": serde_json::from_str::<serde_json::Value>(&report.to_json())?,
@@ -190,7 +203,7 @@ fn write_outputs(
         say!("output: {}", path.display());
     }
     let comment =
-        format!("dina {}: {} on {target} (the library's winner)", env!("CARGO_PKG_VERSION"), w.demo.path.display());
+        format!("dina {}: {} on {target} (the library's winner)", env!("CARGO_PKG_VERSION"), w.path.display());
     if let Some(path) = &args.output_mesh {
         write_mesh(path, &analogy.final_mesh(outcome), &format!("{comment}: the final anchor (world)"))?;
         say!("mesh: {}", path.display());

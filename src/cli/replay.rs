@@ -74,7 +74,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     }
     let dir = std::env::temp_dir().join(format!("dina-replay-{}", std::process::id()));
     let result = plan.unpack(&dir, &args.recording).map_err(anyhow::Error::from).and_then(|(demo, target)| {
-        execute(&RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone()))
+        let mut settings = RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone());
+        settings.options.weld_tolerance = plan.weld_tolerance;
+        execute(&settings)
     });
     let _ = std::fs::remove_dir_all(&dir);
     let replayed = result?;

@@ -10,6 +10,7 @@ use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
 use dina::evaluate::{ScoreLevel, Scores};
 use dina::geometry::{Matrix4, Vector3};
 use dina::interface::cache::{default_folder, InterfaceCache};
+use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::mesh::write::{check_format, write_mesh};
 use dina::pipeline::report::Report;
 use dina::pipeline::{Analogy, Options, Outcome};
@@ -80,6 +81,10 @@ pub struct RunArgs {
     /// `one_step@0.1`, `dina@dina.starts=3`, ...; see the README).
     #[arg(long, default_value = "dina")]
     pub(super) variant: String,
+    /// Vertices closer than this (mesh units) are merged when the demo's and the target's mesh
+    /// files are loaded (default 1e-6; 0 merges only identical vertices).
+    #[arg(long, value_parser = super::inputs::weld_tolerance)]
+    pub(super) weld_tolerance: Option<f64>,
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
     pub(super) seed: Option<u64>,
@@ -169,6 +174,13 @@ pub(super) fn apply_method_flags(args: &RunArgs, demo: &mut Demo) -> anyhow::Res
     Ok(())
 }
 
+/// The pipeline's options from the flags (`dina run` and `dina run --demos` alike).
+pub(super) fn options(args: &RunArgs, variant: dina::pipeline::Variant) -> Options {
+    let mut options = Options { score: args.score, variant, ..Options::default() };
+    options.weld_tolerance = args.weld_tolerance.unwrap_or(DEFAULT_WELD_TOLERANCE);
+    options
+}
+
 /// An output file's folder must exist before the work starts, not be found missing after it.
 pub(super) fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> anyhow::Result<()> {
     let Some(p) = path else { return Ok(()) };
@@ -253,7 +265,7 @@ impl RunSettings {
                 ibs_samples: args.ibs_samples,
                 record_every: args.record_every,
             },
-            options: Options { score: args.score, variant, ..Options::default() },
+            options: options(&args, variant),
             outputs,
             cache_folder: if args.no_cache { None } else { default_folder() },
         })

@@ -26,6 +26,13 @@ pub struct Bundle {
     pub target_name: String,
     /// Input files by key, base64.
     pub files: BTreeMap<String, String>,
+    /// The weld tolerance the meshes were loaded with (`dina run --weld-tolerance`).
+    #[serde(default = "default_weld_tolerance")]
+    pub weld_tolerance: f64,
+}
+
+fn default_weld_tolerance() -> f64 {
+    crate::mesh::load::DEFAULT_WELD_TOLERANCE
 }
 
 fn err(message: String) -> BundleError {
@@ -62,7 +69,7 @@ fn pack_object(files: &mut BTreeMap<String, String>, role: &str, o: &Object) -> 
 }
 
 impl Bundle {
-    pub fn pack(demo: &Demo, target: &Object, target_name: &str) -> Result<Self, BundleError> {
+    pub fn pack(demo: &Demo, target: &Object, target_name: &str, weld_tolerance: f64) -> Result<Self, BundleError> {
         let mut files = BTreeMap::new();
         let mut packed = demo.clone();
         packed.anchor = match &demo.anchor {
@@ -79,7 +86,7 @@ impl Bundle {
                     },
                     HandSource::Skinned(path) => {
                         // The JSON names its mesh relative to itself: store both.
-                        let text = std::fs::read_to_string(path)
+                        let text = crate::text::read_text(path)
                             .map_err(|e| err(format!("{}: cannot read ({e})", path.display())))?;
                         let json: serde_json::Value = serde_json::from_str(&text)
                             .map_err(|e| err(format!("{}: not JSON ({e})", path.display())))?;
@@ -101,6 +108,7 @@ impl Bundle {
             target: pack_object(&mut files, "target", target)?,
             target_name: target_name.into(),
             files,
+            weld_tolerance,
         })
     }
 
@@ -185,7 +193,7 @@ impl Bundle {
                             self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
                                 err(format!("{}: the recording lacks the hand's mesh", origin.display()))
                             })?;
-                        let text = std::fs::read_to_string(&path).map_err(io)?;
+                        let text = crate::text::read_text(&path).map_err(io)?;
                         let mut json: serde_json::Value =
                             serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", path.display())))?;
                         json["mesh"] = mesh.clone().into();
@@ -217,13 +225,17 @@ mod tests {
             target: demo.source.clone(),
             target_name: "t".into(),
             files: BTreeMap::new(),
+            weld_tolerance: 1e-4,
         };
         let mut value: serde_json::Value = serde_json::from_str(&plan.to_json()).unwrap();
         let objective = value.pointer_mut("/demo/objective").unwrap().as_object_mut().unwrap();
         for key in ["dina_max_itf_points", "dina_itf_falloff", "dina_pen_scale"] {
             assert!(objective.remove(key).is_some(), "{key}");
         }
+        assert!(value.as_object_mut().unwrap().remove("weld_tolerance").is_some());
         let old = Bundle::from_json(&value.to_string(), "old.rrd".as_ref()).unwrap();
+        assert_eq!(old.weld_tolerance, crate::mesh::load::DEFAULT_WELD_TOLERANCE);
+        assert_eq!(Bundle::from_json(&plan.to_json(), "new.rrd".as_ref()).unwrap().weld_tolerance, 1e-4);
         let o = &old.demo.objective;
         assert_eq!((o.dina_max_itf_points, o.dina_itf_falloff, o.dina_pen_scale), (o.max_itf_points, 0.0, 1.0));
         // A plan of today's reads back as written.

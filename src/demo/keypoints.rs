@@ -18,7 +18,8 @@ use crate::geometry::{Matrix4, Point3};
 use crate::hand::keypoints::KeypointOrder;
 use crate::hand::Side;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use super::MeshSource;
+use std::path::Path;
 
 /// A parsed `keypoints/1` file: the points in metres, rearranged into the `mano` order.
 #[derive(Clone, Debug)]
@@ -26,8 +27,8 @@ pub struct Keypoints {
     pub order: KeypointOrder,
     pub side: Option<Side>,
     pub mano_order: [Point3<f64>; 21],
-    /// The object's mesh (resolved against the file) and its transform.
-    pub object: Option<(PathBuf, Matrix4<f64>)>,
+    /// The object's mesh (a path resolved against the file, or a built-in) and its transform.
+    pub object: Option<(MeshSource, Matrix4<f64>)>,
     pub warnings: Vec<String>,
 }
 
@@ -56,17 +57,21 @@ struct RawObject {
 const LARGEST_HAND: f64 = 0.5;
 /// One below this is not a hand in millimetres.
 const SMALLEST_HAND_MM: f64 = 20.0;
+/// Spans (metres, as the file's units give them) beyond these are no hand's in any units a
+/// capture is written in: even micrometres read as metres, or metres read as millimetres, fall
+/// inside. Fitting a hand to them only gives NaN.
+const SPAN_LIMITS: (f64, f64) = (1e-5, 1e3);
 
 impl Keypoints {
     pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::text::read_text(path)
             .map_err(|e| format!("{}: cannot read the keypoints file ({e}); check the path", path.display()))?;
         Self::parse(&text, path)
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
         let fail = |m: String| format!("{}: {m}", path.display());
-        let raw: Raw = serde_json::from_str(text).map_err(|e| {
+        let raw: Raw = serde_json::from_str(crate::text::strip_bom(text)).map_err(|e| {
             // Python's json writes NaN and Infinity, which JSON (and so serde) does not know.
             if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
                 fail("the keypoints hold NaN or Infinity; each keypoint is 3 finite numbers (a joint the capture lost must be filled in)".into())
@@ -117,6 +122,18 @@ impl Keypoints {
         if span == 0.0 {
             return Err(fail("every keypoint is at the same place".into()));
         }
+        if !(SPAN_LIMITS.0..=SPAN_LIMITS.1).contains(&span) {
+            return Err(fail(format!(
+                "the keypoints span {span:e} m from the wrist: no hand does (a hand spans about 0.2 m, 200 in millimetres); check the coordinates and \"units\""
+            )));
+        }
+        // As for meshes: far from the origin against its size, f64 no longer keeps the shape.
+        let magnitude = mano_order.iter().map(|p| p.coords.abs().max()).fold(0.0, f64::max);
+        if span < 1e-9 * magnitude {
+            return Err(fail(format!(
+                "the keypoints lie {magnitude:e} m from the origin and span only {span:e} m: at that distance floating point cannot keep the hand's shape; give them near the object"
+            )));
+        }
         let side = match raw.side.as_deref() {
             None => None,
             Some("right") => Some(Side::Right),
@@ -140,7 +157,8 @@ impl Keypoints {
                         m
                     }
                 };
-                Some((base.join(o.mesh), m))
+                let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| fail(format!("object.mesh: {e}")))?;
+                Some((mesh, m))
             }
         };
         Ok(Self { order, side, mano_order, object, warnings })
@@ -188,5 +206,17 @@ mod tests {
         assert!(k.warnings[0].contains("millimetres"), "{:?}", k.warnings);
         let k = Keypoints::parse(&doc("mano", "millimetres", 21, 1000.0), p).unwrap();
         assert!(k.warnings.is_empty() && (k.mano_order[1].x - 0.01).abs() < 1e-12);
+        // No hand spans 1e300 m (its fit would be NaN) or a nanometre.
+        for scale in [1e300, 1e8, 1e-7] {
+            let e = Keypoints::parse(&doc("mano", "metres", 21, scale), p).unwrap_err();
+            assert!(e.contains("/k/grasp.json") && e.contains("no hand does") && e.contains("units"), "{e}");
+        }
+        let pts: Vec<[f64; 3]> = (0..21).map(|i| [1e12 + i as f64 * 0.01, 0.002 * (i % 3) as f64, 0.0]).collect();
+        let far = serde_json::json!({"format": "keypoints/1", "order": "mano", "units": "m", "keypoints": pts});
+        let e = Keypoints::parse(&far.to_string(), p).unwrap_err();
+        assert!(e.contains("floating point"), "{e}");
+        // A byte-order mark at the start is not an error.
+        let k = Keypoints::parse(&format!("\u{feff}{}", doc("mano", "metres", 21, 1.0)), p).unwrap();
+        assert!((k.mano_order[1].x - 0.01).abs() < 1e-12);
     }
 }

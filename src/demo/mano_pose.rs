@@ -90,7 +90,7 @@ fn read_arrays(path: &Path) -> Result<BTreeMap<String, Vec<f64>>, String> {
             Ok(out)
         }
         Some("json") => {
-            let text = std::fs::read_to_string(path).map_err(|e| format!("{show}: cannot read it ({e})"))?;
+            let text = crate::text::read_text(path).map_err(|e| format!("{show}: cannot read it ({e})"))?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| format!("{show}: not JSON ({e})"))?;
             let serde_json::Value::Object(map) = value else { return Err(format!("{show}: not a JSON object")) };

@@ -56,14 +56,14 @@ struct RawMethod {
 impl Demo {
     pub fn load(path: &Path) -> Result<Self, DemoError> {
         let text =
-            std::fs::read_to_string(path).map_err(|source| DemoError::Unreadable { path: path.into(), source })?;
+            crate::text::read_text(path).map_err(|source| DemoError::Unreadable { path: path.into(), source })?;
         Self::parse(&text, path)
     }
 
     /// Parses demo text; `path` names it in errors and anchors relative mesh paths.
     pub fn parse(text: &str, path: &Path) -> Result<Self, DemoError> {
         let invalid = |message: String| DemoError::Invalid { path: path.into(), message };
-        let raw: RawDemo = toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
+        let raw: RawDemo = toml::from_str(crate::text::strip_bom(text)).map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let object = |name: &str, o: RawObject| -> Result<Object, DemoError> {
             let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| invalid(format!("{name}.mesh: {e}")))?;

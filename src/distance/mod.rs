@@ -416,6 +416,21 @@ mod tests {
     }
 
     #[test]
+    fn a_nan_or_huge_point_gets_one_of_the_mesh_triangles() {
+        let m = crate::builtin::sphere(0.05, 8, 16);
+        let q = SurfaceDistance::new(&m);
+        for p in [Point3::new(1e300, 0.0, 0.0), Point3::new(f64::NAN, 0.0, 0.0), Point3::new(0.0, -1e200, 1e200)] {
+            for c in [q.closest(&p), q.closest_near(&p, 3)] {
+                assert!((c.triangle as usize) < m.triangles.len(), "{p:?}: triangle {}", c.triangle);
+                assert!(!c.distance.is_finite() || c.distance > 1e100, "{p:?}: {}", c.distance);
+                // The inside test reads the triangle's normal: it must not index out of bounds.
+                let _ = q.signed(&p, c);
+            }
+            assert!(!q.contains(&p), "{p:?} is not inside");
+        }
+    }
+
+    #[test]
     fn matches_brute_force_on_an_offset_mesh() {
         // A tetrahedron far from the origin, where a naive f32 conversion would lose precision.
         let o = Vector3::new(1000.0, -2000.0, 500.0);

@@ -39,7 +39,7 @@ struct RawHand {
 /// Loads a `skinned-hand/1` JSON file and the mesh it names.
 pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
     let fail = |message: String| HandError { path: path.into(), message };
-    let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
+    let text = crate::text::read_text(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => fail("no such file; check the path".into()),
         _ => fail(format!("cannot read the file ({e}); check that it is a readable file")),
     })?;

@@ -13,7 +13,7 @@
 //! bone's direction from its parent at the model's length, so that the fit matches the pose
 //! rather than stretching the hand.
 
-use super::keypoints::{keypoints, parent};
+use super::keypoints::{in_order, keypoints, parent, to_mano_order, KeypointOrder};
 use super::HandModel;
 use crate::geometry::pose::Placement;
 use crate::geometry::{Point3, Vector3};
@@ -157,6 +157,113 @@ pub fn fit(model: &HandModel, tips: &[usize; 5], targets: &[Point3<f64>; 21]) ->
     Fit { placement: Placement { rotation: r, translation: t }, articulation: theta, errors }
 }
 
+/// A mean fit error above this (metres) means the keypoints are not the hand's as read.
+pub const SUSPECT_ERROR: f64 = 0.010;
+
+/// A mistake a capture is often written with, which a fit that goes wrong is checked against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mistake {
+    /// The keypoints are of the other hand (mirrored, they fit much better).
+    OtherSide,
+    /// The keypoints are in this order, not the one the file says.
+    Order(KeypointOrder),
+    /// Two digits' keypoints are exchanged (thumb, index, middle, ring, pinky numbering).
+    Digits(usize, usize),
+}
+
+impl std::fmt::Display for Mistake {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Mistake::OtherSide => write!(f, "wrong side? mirrored, they fit much better: give the other \"side\" (or --side)"),
+            Mistake::Order(o) => write!(f, "wrong joint order? read in the {} order, they fit much better: set \"order\": \"{}\"", o.name(), o.name()),
+            Mistake::Digits(a, b) => write!(
+                f,
+                "digits swapped? with the {} and {} keypoints exchanged, they fit much better: check the file's digit order",
+                DIGITS[*a], DIGITS[*b]
+            ),
+        }
+    }
+}
+
+const DIGITS: [&str; 5] = ["thumb", "index", "middle", "ring", "pinky"];
+
+/// Each digit's keypoints in the `mano` order (thumb, index, middle, ring, pinky): three joints, then the tip.
+const DIGIT_KEYPOINTS: [[usize; 4]; 5] = [[13, 14, 15, 16], [1, 2, 3, 17], [4, 5, 6, 18], [10, 11, 12, 19], [7, 8, 9, 20]];
+
+/// The keypoints (`mano` order, as read in `order`) with `mistake` undone.
+pub fn undo(mistake: Mistake, targets: &[Point3<f64>; 21], order: KeypointOrder) -> [Point3<f64>; 21] {
+    match mistake {
+        Mistake::OtherSide => targets.map(|p| Point3::new(-p.x, p.y, p.z)),
+        Mistake::Order(other) => to_mano_order(&in_order(targets, order), other),
+        Mistake::Digits(a, b) => {
+            let mut out = *targets;
+            for (&i, &j) in DIGIT_KEYPOINTS[a].iter().zip(&DIGIT_KEYPOINTS[b]) {
+                out.swap(i, j);
+            }
+            out
+        }
+    }
+}
+
+/// The mistakes tried on a capture that fits badly: the other side, the other joint orders,
+/// and each pair of digits exchanged.
+pub fn candidate_mistakes(order: KeypointOrder) -> Vec<Mistake> {
+    let mut out = vec![Mistake::OtherSide];
+    out.extend(KeypointOrder::ALL.into_iter().filter(|&o| o != order).map(Mistake::Order));
+    for a in 0..5 {
+        out.extend((a + 1..5).map(|b| Mistake::Digits(a, b)));
+    }
+    out
+}
+
+/// The likeliest mistake behind a fit of mean error `error` (metres) to `targets` (`mano`
+/// order, read in `order`): the one whose undoing fits best, if it fits at most half as far
+/// off and under [`SUSPECT_ERROR`]; `prepare` turns keypoints into fit targets as the fit did
+/// (its bone normalisation). The fits run in parallel; the answer does not depend on the thread
+/// count (ties go to the earlier candidate).
+pub fn likely_mistake(
+    model: &HandModel,
+    tips: &[usize; 5],
+    targets: &[Point3<f64>; 21],
+    order: KeypointOrder,
+    error: f64,
+    prepare: &(dyn Fn(&[Point3<f64>; 21]) -> [Point3<f64>; 21] + Sync),
+) -> Option<(Mistake, f64)> {
+    use rayon::prelude::*;
+    let tried: Vec<(Mistake, f64)> = candidate_mistakes(order)
+        .into_par_iter()
+        .map(|m| (m, fit(model, tips, &prepare(&undo(m, targets, order))).mean_error()))
+        .collect();
+    tried
+        .into_iter()
+        .filter(|&(_, e)| e.is_finite())
+        .reduce(|best, next| if next.1 < best.1 { next } else { best })
+        .filter(|&(_, e)| e <= 0.5 * error && e < SUSPECT_ERROR)
+}
+
+/// The centre of the palm's keypoints (the wrist and the five digits' roots).
+pub fn palm_centre(keypoints: &[Point3<f64>; 21]) -> Point3<f64> {
+    Point3::from(PALM.iter().map(|&i| keypoints[i].coords).sum::<Vector3<f64>>() / PALM.len() as f64)
+}
+
+/// How far (0 to 1) the keypoints are from lying on a line: the second largest of their spreads
+/// along the principal axes over the largest. A hand's are well above 0.1.
+pub fn flatness_ratio(targets: &[Point3<f64>; 21]) -> f64 {
+    let mean = targets.iter().map(|p| p.coords).sum::<Vector3<f64>>() / 21.0;
+    let mut cov = Matrix3::zeros();
+    for p in targets {
+        let d = p.coords - mean;
+        cov += d * d.transpose();
+    }
+    let mut values: Vec<f64> = cov.symmetric_eigenvalues().iter().map(|v| v.max(0.0).sqrt()).collect();
+    values.sort_by(|a, b| b.total_cmp(a));
+    if values[0] > 0.0 {
+        values[1] / values[0]
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,5 +292,46 @@ mod tests {
         let normalised = normalise_bones(&hand, &tips, &big);
         let refit = super::fit(&hand, &tips, &normalised);
         assert!(refit.mean_error() < 1e-3, "{}", refit.mean_error());
+    }
+
+    /// The builtin hand's keypoints in a bent pose, turned and moved (`mano` order).
+    fn captured() -> (crate::hand::HandModel, [usize; 5], [Point3<f64>; 21]) {
+        let hand = crate::hand::builtin::builtin_hand();
+        let tips = tip_vertices(&hand);
+        let mut theta = hand.rest_articulation();
+        for (k, d) in hand.dofs.iter().enumerate() {
+            theta[k] = d.lower + (d.upper - d.lower) * (0.3 + 0.2 * ((k as f64 * 1.3).cos() * 0.5 + 0.5));
+        }
+        let r = Rotation3::from_euler_angles(-0.3, 0.8, 1.4).into_inner();
+        let k = keypoints(&hand, &theta, &tips);
+        (hand, tips, k.map(|p| Point3::from(r * p.coords + Vector3::new(0.1, 0.05, -0.2))))
+    }
+
+    #[test]
+    fn each_mistake_is_found_by_undoing_it() {
+        let (hand, tips, good) = captured();
+        let same = |t: &[Point3<f64>; 21]| *t;
+        assert!(fit(&hand, &tips, &good).mean_error() < 1e-3);
+        let order = KeypointOrder::Mano;
+        for mistake in [Mistake::OtherSide, Mistake::Order(KeypointOrder::Openpose), Mistake::Digits(1, 3)] {
+            // The mistake made: each is its own inverse but the order, undone the other way.
+            let made = match mistake {
+                Mistake::Order(o) => to_mano_order(&in_order(&good, o), order),
+                m => undo(m, &good, order),
+            };
+            let error = fit(&hand, &tips, &made).mean_error();
+            assert!(error > SUSPECT_ERROR, "{mistake:?}: {error}");
+            let (found, e) = likely_mistake(&hand, &tips, &made, order, error, &same).expect("found");
+            assert_eq!(found, mistake, "{mistake:?} fits at {e}, not {found:?}");
+            assert!(e < 1e-3, "{e}");
+        }
+        // A good capture with noise has no likelier mistake than none.
+        let noisy: [Point3<f64>; 21] = std::array::from_fn(|i| good[i] + Vector3::new(0.0, 0.004 * (i as f64).sin(), 0.0));
+        let error = fit(&hand, &tips, &noisy).mean_error();
+        assert_eq!(likely_mistake(&hand, &tips, &noisy, order, error, &same), None);
+        assert!(flatness_ratio(&good) > 0.1, "{}", flatness_ratio(&good));
+        let line: [Point3<f64>; 21] = std::array::from_fn(|i| Point3::new(0.01 * i as f64, 0.0, 0.0));
+        assert!(flatness_ratio(&line) < 1e-9);
+        assert_eq!(candidate_mistakes(order).len(), 12);
     }
 }

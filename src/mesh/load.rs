@@ -8,8 +8,12 @@ use std::path::{Path, PathBuf};
 /// Why a mesh file could not be used. Every message names the file and says what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
-    #[error("{}: no such file; check the path (relative paths start from the current directory)", .path.display())]
+    #[error("{}: no such file: looked for it in {} (a relative path in a demo, keypoints or manifest file starts from that file's folder, one on the command line from the current directory); check the path", .path.display(), looked_in(.path))]
     NotFound { path: PathBuf },
+    #[error("{}: the file is {format}-compressed; decompress it first and give dina the .obj, .ply or .stl inside", .path.display())]
+    Compressed { path: PathBuf, format: &'static str },
+    #[error("{}: the file is empty (0 bytes); give a mesh file with its vertices and faces", .path.display())]
+    Empty { path: PathBuf },
     #[error("{}: cannot read the file ({source}); check that it is a readable file", .path.display())]
     Unreadable { path: PathBuf, source: std::io::Error },
     #[error("{}: unknown mesh format '{ext}'; dina reads .obj, .ply and .stl files", .path.display())]
@@ -18,6 +22,34 @@ pub enum MeshError {
     Parse { path: PathBuf, format: &'static str, detail: String },
     #[error("{}: {problem}", .path.display())]
     Invalid { path: PathBuf, problem: MeshProblem },
+}
+
+/// The folder a missing file was looked for in, absolute, so that a path resolved against a
+/// demo's folder is told apart from one taken from the current directory.
+fn looked_in(path: &Path) -> String {
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let absolute = if folder.is_absolute() {
+        folder.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(folder)).unwrap_or_else(|_| folder.to_path_buf())
+    };
+    // `a/./b` and a trailing `/.` say nothing: drop the `.` components.
+    let clean: PathBuf = absolute.components().filter(|c| !matches!(c, std::path::Component::CurDir)).collect();
+    clean.display().to_string()
+}
+
+/// The compressed formats a mesh file is sometimes given in, by their first bytes.
+const COMPRESSED: [(&[u8], &str); 5] = [
+    (&[0x1f, 0x8b], "gzip"),
+    (b"PK\x03\x04", "zip"),
+    (&[0xfd, b'7', b'z', b'X', b'Z', 0x00], "xz"),
+    (&[0x28, 0xb5, 0x2f, 0xfd], "zstd"),
+    (b"BZh", "bzip2"),
+];
+
+/// The compression format whose magic bytes `head` starts with.
+fn compression(head: &[u8]) -> Option<&'static str> {
+    COMPRESSED.iter().find(|(magic, _)| head.starts_with(magic)).map(|&(_, name)| name)
 }
 
 /// A mesh as loaded, with what was odd about it.
@@ -35,11 +67,15 @@ pub const DEFAULT_WELD_TOLERANCE: f64 = 1e-6;
 /// Reads and checks a mesh file as written: no welding, no cleaning, vertex order kept (for
 /// files whose vertex indices other data refers to, like a skinned hand's weights).
 pub fn load_raw(path: &Path) -> Result<Mesh, MeshError> {
-    read_checked(path, read_obj_in_order)
+    read_checked(path, read_obj_in_order).map(|(mesh, _)| mesh)
 }
 
-/// Reads a mesh file (OBJ through `read_obj`) and checks its indices and coordinates.
-fn read_checked(path: &Path, read_obj: fn(&Path) -> Result<RawMesh, MeshError>) -> Result<Mesh, MeshError> {
+/// Reads a mesh file (OBJ through `read_obj`) and checks its indices and coordinates; with what
+/// the reader dropped.
+fn read_checked(
+    path: &Path,
+    read_obj: fn(&Path) -> Result<RawMesh, MeshError>,
+) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => MeshError::NotFound { path: path.into() },
         _ => MeshError::Unreadable { path: path.into(), source: e },
@@ -52,8 +88,23 @@ fn read_checked(path: &Path, read_obj: fn(&Path) -> Result<RawMesh, MeshError>) 
         };
         return Err(MeshError::Unreadable { path: path.into(), source: std::io::Error::other(what) });
     }
+    if meta.len() == 0 {
+        return Err(MeshError::Empty { path: path.into() });
+    }
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let (vertices, faces) = match ext.as_str() {
+    let mut head = Vec::with_capacity(8);
+    {
+        use std::io::Read;
+        let file = std::fs::File::open(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+        file.take(8).read_to_end(&mut head).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    }
+    // A binary STL's 80-byte header is free text: one of the right length is an STL whatever it
+    // starts with.
+    let binary_stl = ext == "stl" && meta.len() >= 84 && (meta.len() - 84) % 50 == 0;
+    if let Some(format) = compression(&head).filter(|_| !binary_stl) {
+        return Err(MeshError::Compressed { path: path.into(), format });
+    }
+    let RawMesh { vertices, faces, warnings } = match ext.as_str() {
         "obj" => read_obj(path)?,
         "ply" => read_ply(path)?,
         "stl" => read_stl(path)?,
@@ -63,18 +114,54 @@ fn read_checked(path: &Path, read_obj: fn(&Path) -> Result<RawMesh, MeshError>) 
     validate::check_indices(&faces, vertices.len()).map_err(invalid)?;
     let raw = Mesh::new(vertices, faces.iter().map(|f| f.map(|i| i as u32)).collect());
     validate::check(&raw).map_err(invalid)?;
-    Ok(raw)
+    Ok((raw, warnings))
+}
+
+/// An OBJ file's statements, each with the number of the line it starts on: a line ending in
+/// `\` goes on on the next (the OBJ specification's continuation lines).
+struct Statements<'a> {
+    lines: std::iter::Enumerate<std::str::Lines<'a>>,
+}
+
+impl<'a> Iterator for Statements<'a> {
+    type Item = (usize, std::borrow::Cow<'a, str>);
+    fn next(&mut self) -> Option<Self::Item> {
+        let (n, line) = self.lines.next()?;
+        let Some(first) = line.trim_end().strip_suffix('\\') else { return Some((n + 1, line.into())) };
+        let mut joined = first.to_string();
+        for (_, next) in self.lines.by_ref() {
+            joined.push(' ');
+            match next.trim_end().strip_suffix('\\') {
+                Some(body) => joined.push_str(body),
+                None => {
+                    joined.push_str(next);
+                    break;
+                }
+            }
+        }
+        Some((n + 1, joined.into()))
+    }
+}
+
+fn statements(text: &str) -> Statements<'_> {
+    Statements { lines: text.lines().enumerate() }
 }
 
 /// OBJ positions and faces exactly as the file numbers them (tobj renumbers vertices in the
 /// order faces first use them, which breaks data indexed by the file's vertex numbers).
 /// Reads `v` and `f` lines (`f a/b/c ...`, negative indices, polygons fanned); ignores the rest.
 fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
-    let (mut vertices, mut faces) = (Vec::new(), Vec::new());
-    for (n, line) in text.lines().enumerate() {
-        let bad = |what: &str| parse_error(path, "OBJ", format!("line {}: {what}", n + 1));
-        let mut words = line.split_whitespace();
+    let text = crate::text::read_text(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    parse_obj_in_order(path, &text)
+}
+
+/// [`read_obj_in_order`] of the file's text (`path` names it in errors). Also checks that `vt`
+/// and `vn` records hold numbers, so that it finds the line of any error tobj reports.
+fn parse_obj_in_order(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
+    let (mut vertices, mut faces, mut short) = (Vec::new(), Vec::new(), ShortFaces::default());
+    for (line, statement) in statements(text) {
+        let bad = |what: &str| parse_error(path, "OBJ", format!("line {line}: {what}"));
+        let mut words = statement.split_whitespace();
         match words.next() {
             Some("v") => {
                 let c: Vec<f64> = words
@@ -86,6 +173,11 @@ fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
                     return Err(bad("a vertex needs x, y and z"));
                 }
                 vertices.push(Point3::new(c[0], c[1], c[2]));
+            }
+            Some(kind @ ("vt" | "vn")) => {
+                if words.any(|w| w.parse::<f64>().is_err()) {
+                    return Err(bad(&format!("a '{kind}' value is not a number")));
+                }
             }
             Some("f") => {
                 let idx: Vec<u64> = words
@@ -100,6 +192,9 @@ fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
                         u64::try_from(resolved).map_err(|_| bad("a face index is 0 or before the first vertex"))
                     })
                     .collect::<Result<_, _>>()?;
+                if idx.len() < 3 {
+                    short.add(line);
+                }
                 for j in 1..idx.len().saturating_sub(1) {
                     faces.push([idx[0], idx[j], idx[j + 1]]);
                 }
@@ -107,14 +202,70 @@ fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
             _ => {}
         }
     }
-    Ok((vertices, faces))
+    short.checked(path, vertices.len(), 0, faces.is_empty())?;
+    Ok(RawMesh { vertices, faces, warnings: short.warning().into_iter().collect() })
+}
+
+/// The first `v` record of an OBJ text with a NaN or infinite coordinate, as an error.
+fn non_finite_vertex(path: &Path, text: &str) -> Option<MeshError> {
+    let mut vertex = 0;
+    for (line, statement) in statements(text) {
+        let mut words = statement.split_whitespace();
+        if words.next() != Some("v") {
+            continue;
+        }
+        vertex += 1;
+        if words.take(3).any(|w| w.parse::<f64>().is_ok_and(|x| !x.is_finite())) {
+            return Some(parse_error(
+                path,
+                "OBJ",
+                format!("line {line}: vertex {vertex} has a NaN or infinite coordinate; fix or remove it"),
+            ));
+        }
+    }
+    None
+}
+
+/// The OBJ `f` records with fewer than 3 vertices (no surface), which are dropped.
+#[derive(Default)]
+struct ShortFaces {
+    count: usize,
+    first_line: usize,
+}
+
+impl ShortFaces {
+    fn add(&mut self, line: usize) {
+        if self.count == 0 {
+            self.first_line = line;
+        }
+        self.count += 1;
+    }
+
+    fn warning(&self) -> Option<MeshWarning> {
+        (self.count > 0).then_some(MeshWarning::ShortFaces { count: self.count, first_line: self.first_line })
+    }
+
+    /// A file without a face is refused for what it holds instead: vertices, polylines, short faces.
+    fn checked(&self, path: &Path, vertices: usize, lines: usize, no_faces: bool) -> Result<(), MeshError> {
+        if !no_faces {
+            return Ok(());
+        }
+        let problem = match self.count {
+            0 => MeshProblem::NoFaces { vertices, lines },
+            _ => MeshProblem::OnlyShortFaces { vertices, count: self.count, first_line: self.first_line },
+        };
+        Err(MeshError::Invalid { path: path.into(), problem })
+    }
 }
 
 /// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
 /// and zero-area faces dropped (with a warning).
 pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
-    let raw = read_checked(path, read_obj)?;
-    cleaned(path, raw, weld_tolerance)
+    let (raw, mut read) = read_checked(path, read_obj)?;
+    let mut loaded = cleaned(path, raw, weld_tolerance)?;
+    read.append(&mut loaded.warnings);
+    loaded.warnings = read;
+    Ok(loaded)
 }
 
 /// Checks and cleans a mesh given in memory exactly as [`load_mesh`] does a file's (`name`
@@ -134,6 +285,11 @@ fn cleaned(path: &Path, raw: Mesh, weld_tolerance: f64) -> Result<LoadedMesh, Me
     let faces = raw.triangles.len();
     let (welded, collapsed) = raw.welded(weld_tolerance);
     if welded.triangles.is_empty() {
+        // Faces with an area that the weld collapsed: the tolerance, not the file, is the cause.
+        let extent = raw.bounds().map_or(0.0, |(lo, hi)| (hi - lo).max());
+        if (0..faces).any(|t| raw.triangle_area(t) > 0.0) {
+            return Err(invalid(MeshProblem::WeldedAway { faces, extent, tolerance: weld_tolerance }));
+        }
         return Err(invalid(MeshProblem::AllDegenerate { faces }));
     }
     let (mesh, mut warnings) = validate::clean_and_warn(welded);
@@ -149,7 +305,19 @@ fn cleaned(path: &Path, raw: Mesh, weld_tolerance: f64) -> Result<LoadedMesh, Me
     Ok(LoadedMesh { path: path.into(), mesh, warnings })
 }
 
-type RawMesh = (Vec<Point3<f64>>, Vec<[u64; 3]>);
+/// A file's mesh as read: positions, triangles (indices not yet checked) and what the reader
+/// dropped.
+struct RawMesh {
+    vertices: Vec<Point3<f64>>,
+    faces: Vec<[u64; 3]>,
+    warnings: Vec<MeshWarning>,
+}
+
+impl From<(Vec<Point3<f64>>, Vec<[u64; 3]>)> for RawMesh {
+    fn from((vertices, faces): (Vec<Point3<f64>>, Vec<[u64; 3]>)) -> Self {
+        RawMesh { vertices, faces, warnings: Vec::new() }
+    }
+}
 
 fn parse_error(path: &Path, format: &'static str, detail: impl std::fmt::Display) -> MeshError {
     MeshError::Parse { path: path.into(), format, detail: detail.to_string() }
@@ -157,18 +325,44 @@ fn parse_error(path: &Path, format: &'static str, detail: impl std::fmt::Display
 
 fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
-    let text = std::fs::read_to_string(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
-    // Polylines (`l`) are not faces, whatever their length (tobj fans long ones into triangles).
-    let is_line = |l: &str| l.trim_start().strip_prefix('l').is_some_and(|r| r.starts_with([' ', '\t']));
-    let lines = text.lines().filter(|l| is_line(l)).count();
-    let faces_only: String = text.lines().filter(|l| !is_line(l)).flat_map(|l| [l, "\n"]).collect();
-    let (models, _materials) =
-        tobj::load_obj_buf(&mut faces_only.as_bytes(), &options, |_| Err(tobj::LoadError::OpenFileFailed))
-            .map_err(|e| parse_error(path, "OBJ", e))?;
-    if models.iter().all(|m| m.mesh.indices.is_empty()) && lines > 0 {
-        let vertices = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
-        return Err(MeshError::Invalid { path: path.into(), problem: MeshProblem::NoFaces { vertices, lines } });
+    let text = crate::text::read_text(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    // What tobj reads: continuation lines joined, without polylines (`l`: not faces, whatever
+    // their length; tobj fans long ones into triangles) or faces of fewer than 3 vertices.
+    let (mut kept, mut lines, mut short, mut vertex_records) = (String::with_capacity(text.len()), 0, ShortFaces::default(), 0);
+    for (line, statement) in statements(&text) {
+        let mut words = statement.split_whitespace();
+        match words.next() {
+            Some("l") => {
+                lines += 1;
+                continue;
+            }
+            Some("f") if words.count() < 3 => {
+                short.add(line);
+                continue;
+            }
+            Some("v") => vertex_records += 1,
+            _ => {}
+        }
+        kept.push_str(&statement);
+        kept.push('\n');
     }
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut kept.as_bytes(), &options, |_| Err(tobj::LoadError::OpenFileFailed)).map_err(|e| {
+            // tobj does not say where: the same text read line by line does.
+            match parse_obj_in_order(path, &text) {
+                Err(located @ MeshError::Parse { .. }) => located,
+                _ => parse_error(path, "OBJ", e),
+            }
+        })?;
+    let no_faces = models.iter().all(|m| m.mesh.indices.is_empty());
+    // tobj numbers vertices its own way: a NaN is told by its line in the file.
+    let finite = |c: &[f64]| c.iter().all(|x| x.is_finite());
+    if models.iter().any(|m| !finite(&m.mesh.positions)) {
+        if let Some(e) = non_finite_vertex(path, &text) {
+            return Err(e);
+        }
+    }
+    short.checked(path, vertex_records, lines, no_faces)?;
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for model in models {
@@ -182,13 +376,14 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
                 .map(|c| [c[0] as u64 + offset, c[1] as u64 + offset, c[2] as u64 + offset]),
         );
     }
-    Ok((vertices, faces))
+    Ok(RawMesh { vertices, faces, warnings: short.warning().into_iter().collect() })
 }
 
 fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
     use ply_rs_bw::{parser::Parser, ply::DefaultElement, ply::Property};
-    let mut file = std::fs::File::open(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
-    let ply = Parser::<DefaultElement>::new().read_ply(&mut file).map_err(|e| parse_error(path, "PLY", e))?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    let mut reader = std::io::Cursor::new(crate::text::strip_bom_bytes(&bytes));
+    let ply = Parser::<DefaultElement>::new().read_ply(&mut reader).map_err(|e| parse_error(path, "PLY", e))?;
     let scalar = |p: &Property| -> Option<f64> {
         Some(match *p {
             Property::Float(v) => v as f64,
@@ -237,11 +432,17 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
             faces.push([idx[0] as u64, idx[j] as u64, idx[j + 1] as u64]);
         }
     }
-    Ok((vertices, faces))
+    Ok((vertices, faces).into())
 }
 
 fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     let bytes = std::fs::read(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    // An ASCII STL may start with a byte-order mark; a binary one of the right length keeps its
+    // header as it is.
+    let bytes = match crate::text::strip_bom_bytes(&bytes) {
+        stripped if stripped.starts_with(b"solid") => stripped.to_vec(),
+        _ => bytes,
+    };
     // A binary STL is an 80-byte header, a triangle count and 50 bytes per triangle: a file of
     // another length was cut short or damaged (an ASCII STL starts with "solid").
     if !bytes.starts_with(b"solid") {
@@ -268,5 +469,5 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     let stl = stl_io::read_stl(&mut std::io::Cursor::new(bytes)).map_err(|e| parse_error(path, "STL", e))?;
     let vertices = stl.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
     let faces = stl.faces.iter().map(|f| f.vertices.map(|i| i as u64)).collect();
-    Ok((vertices, faces))
+    Ok((vertices, faces).into())
 }

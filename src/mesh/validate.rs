@@ -12,9 +12,26 @@ pub enum MeshProblem {
         vertices: usize,
         lines: usize,
     },
+    /// Every vertex at the same place.
+    OnePoint {
+        vertices: usize,
+    },
     /// Faces, but none with an area.
     AllDegenerate {
         faces: usize,
+    },
+    /// OBJ `f` records, but none with 3 vertices or more (`first_line` the first of them).
+    OnlyShortFaces {
+        vertices: usize,
+        count: usize,
+        first_line: usize,
+    },
+    /// Faces with an area, all collapsed by merging vertices closer than the weld tolerance: the
+    /// mesh is smaller than it.
+    WeldedAway {
+        faces: usize,
+        extent: f64,
+        tolerance: f64,
     },
     /// The coordinates are so large against the mesh's size that f64 no longer separates them.
     PrecisionLost {
@@ -46,6 +63,18 @@ impl std::fmt::Display for MeshProblem {
                 f,
                 "all {faces} faces have zero area (their corners are collinear or repeated): the mesh has no surface to sample"
             ),
+            MeshProblem::OnePoint { vertices } => write!(
+                f,
+                "all its {vertices} vertices are at one point: the mesh has no surface; check the file's vertex records"
+            ),
+            MeshProblem::OnlyShortFaces { vertices, count, first_line } => write!(
+                f,
+                "the file has {vertices} vertices but no face with 3 or more: its {count} 'f' records (the first at line {first_line}) have fewer than 3 vertices, which is a line or a point, not a surface"
+            ),
+            MeshProblem::WeldedAway { faces, extent, tolerance } => write!(
+                f,
+                "the weld tolerance ({tolerance:e}) merged its vertices: the mesh is only {extent:e} across, so all its {faces} faces collapsed; give a smaller --weld-tolerance (0 merges only identical vertices), or check the units (dina reads metres)"
+            ),
             MeshProblem::PrecisionLost { magnitude, extent } => write!(
                 f,
                 "its coordinates reach {magnitude:e} while it is only {extent:e} across: at that distance from the origin floating point cannot tell its vertices apart; move it near the origin (and check the units: dina reads metres)"
@@ -71,6 +100,11 @@ pub enum MeshWarning {
     BoundaryEdges(usize),
     NonManifoldEdges(usize),
     DegenerateFaces(usize),
+    /// OBJ `f` records with fewer than 3 vertices, dropped (`first_line` the first of them).
+    ShortFaces {
+        count: usize,
+        first_line: usize,
+    },
     LooksLikeMillimetres {
         extent: f64,
     },
@@ -90,6 +124,10 @@ impl std::fmt::Display for MeshWarning {
             MeshWarning::BoundaryEdges(n) => write!(f, "{n} boundary edges (the surface has holes); inside tests near them are less reliable"),
             MeshWarning::NonManifoldEdges(n) => write!(f, "{n} non-manifold edges (shared by more than two faces)"),
             MeshWarning::DegenerateFaces(n) => write!(f, "{n} degenerate faces (repeated or collinear corners) were dropped"),
+            MeshWarning::ShortFaces { count, first_line } => write!(
+                f,
+                "{count} 'f' records with fewer than 3 vertices (the first at line {first_line}) were dropped: they have no surface"
+            ),
             MeshWarning::LooksLikeMillimetres { extent } => write!(
                 f,
                 "the mesh is {extent:.1} units across: dina works in metres and this looks like millimetres; scale it by 0.001 with a transform"
@@ -128,6 +166,9 @@ pub fn check(mesh: &Mesh) -> Result<(), MeshProblem> {
     let (lo, hi) = mesh.bounds().unwrap_or_default();
     let magnitude = lo.coords.abs().max().max(hi.coords.abs().max());
     let extent = (hi - lo).max();
+    if extent == 0.0 {
+        return Err(MeshProblem::OnePoint { vertices: mesh.vertices.len() });
+    }
     // f64 carries about 16 digits; below 1e-9 relative, vertices merge or lose their shape.
     if magnitude > 0.0 && extent < 1e-9 * magnitude {
         return Err(MeshProblem::PrecisionLost { magnitude, extent });
@@ -245,6 +286,8 @@ mod tests {
         m.vertices[2].y = f64::NAN;
         assert_eq!(check(&m), Err(MeshProblem::NonFinite { vertex: 2 }));
         assert_eq!(check(&Mesh::new(tetra().vertices, vec![])), Err(MeshProblem::NoFaces { vertices: 4, lines: 0 }));
+        let same = Mesh::new(vec![Point3::new(0.1, 0.2, 0.3); 3], vec![[0, 1, 2]]);
+        assert_eq!(check(&same), Err(MeshProblem::OnePoint { vertices: 3 }));
         assert_eq!(
             check_indices(&[[0, 1, 7]], 4),
             Err(MeshProblem::IndexOutOfRange { face: 0, index: 7, vertices: 4 })

@@ -17,10 +17,16 @@ use crate::interface::cache::InterfaceCache;
 use crate::mesh::Mesh;
 use crate::optimise::Observer;
 use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// One demo of a library: its file read, or why it could not be (a failed demo, like one
+/// whose mesh is missing).
+pub type Listed = Result<Demo, (PathBuf, String)>;
 
 /// One demo's analogy on the library's target.
 pub struct Entry {
-    pub demo: Demo,
+    /// The demo's file.
+    pub path: PathBuf,
     pub result: Result<(Analogy, Outcome), String>,
     /// The mean ITF error (metres; lower is better), `None` for a demo that failed.
     pub score: Option<f64>,
@@ -49,10 +55,7 @@ pub fn library_score(analogy: &Analogy, outcome: &Outcome) -> f64 {
     total / analogy.setup.itf_points().0.len().max(1) as f64
 }
 
-/// Runs the analogy of every demo on `target` (world coordinates, loaded once for all), in
-/// parallel, and ranks them by [`library_score`] (ties to the earlier demo). A demo that fails
-/// (its files, its interface) is kept with its error and ranked last. The result does not depend
-/// on the thread count: each analogy is deterministic and the ranking uses only their results.
+/// [`run_library_listed`] of demos all read.
 pub fn run_library(
     demos: &[Demo],
     target: &Mesh,
@@ -61,15 +64,37 @@ pub fn run_library(
     observer: &dyn Observer,
     on_done: &(dyn Fn(&Entry) + Sync),
 ) -> Library {
+    let listed: Vec<Listed> = demos.iter().cloned().map(Ok).collect();
+    run_library_listed(&listed, target, options, cache, observer, on_done)
+}
+
+/// Runs the analogy of every demo on `target` (world coordinates, loaded once for all), in
+/// parallel, and ranks them by [`library_score`] (ties to the earlier demo). A demo that fails
+/// (its file, its meshes, its interface) is kept with its error and ranked last. The result does
+/// not depend on the thread count: each analogy is deterministic and the ranking uses only their
+/// results.
+pub fn run_library_listed(
+    demos: &[Listed],
+    target: &Mesh,
+    options: &Options,
+    cache: &InterfaceCache,
+    observer: &dyn Observer,
+    on_done: &(dyn Fn(&Entry) + Sync),
+) -> Library {
     let entries: Vec<Entry> = demos
         .par_iter()
-        .map(|demo| {
-            let result = Analogy::prepare_on(demo, target.clone(), options, cache).map(|analogy| {
-                let outcome = analogy.run(observer);
-                (analogy, outcome)
-            });
-            let score = result.as_ref().ok().map(|(a, o)| library_score(a, o)).filter(|s| s.is_finite());
-            let entry = Entry { demo: demo.clone(), result: result.map_err(|e| e.to_string()), score };
+        .map(|listed| {
+            let entry = match listed {
+                Ok(demo) => {
+                    let result = Analogy::prepare_on(demo, target.clone(), options, cache).map(|analogy| {
+                        let outcome = analogy.run(observer);
+                        (analogy, outcome)
+                    });
+                    let score = result.as_ref().ok().map(|(a, o)| library_score(a, o)).filter(|s| s.is_finite());
+                    Entry { path: demo.path.clone(), result: result.map_err(|e| e.to_string()), score }
+                }
+                Err((path, error)) => Entry { path: path.clone(), result: Err(error.clone()), score: None },
+            };
             on_done(&entry);
             entry
         })

@@ -21,7 +21,8 @@ pub use variant::{variant, Step, Variant, VARIANTS};
 
 use crate::analogy::{AnalogySetup, HandSetup};
 use crate::demo::{Demo, LoadedAnchor, Object};
-use crate::evaluate::{ScoreLevel, Scorer, Scores};
+use crate::distance::SurfaceDistance;
+use crate::evaluate::{interpenetration_cm3, interpenetration_warning, ScoreLevel, Scorer, Scores};
 use crate::geometry::pose::RigidPose;
 use crate::interface::cache::InterfaceCache;
 use crate::interface::{IbsError, InterfaceSettings};
@@ -409,7 +410,7 @@ impl Analogy {
         let mut timings = self.timings;
         let level = self.options.score;
         let t0 = Instant::now();
-        let ((rina, rina_ms), (scorer, reference_ms)) = rayon::join(
+        let ((rina, rina_ms), (scorer, interpenetration, reference_ms)) = rayon::join(
             || {
                 let r = self.rina(self.demo.interface.seed, observer);
                 (r, ms(t0.elapsed()))
@@ -417,7 +418,13 @@ impl Analogy {
             || {
                 let t = Instant::now();
                 let s = self.scorer(level);
-                (s, ms(t.elapsed()))
+                // The demo's reference measures it when scoring; without scoring, it is
+                // measured here, so that an interpenetrating demo is warned about either way.
+                let v = match &s {
+                    Some(s) => s.reference.penetration_cm3,
+                    None => interpenetration_cm3(&self.setup.anchor_surface, &SurfaceDistance::new(&self.setup.source)),
+                };
+                (s, v, ms(t.elapsed()))
             },
         );
         timings.rina = rina_ms;
@@ -447,13 +454,8 @@ impl Analogy {
         };
         // Scoring's own time, whether or not it overlapped the optimisers.
         timings.score = reference_ms + score_ms + ms(t2.elapsed());
-        let mut warnings = Vec::new();
-        if let Some(v) = scorer.as_ref().map(|s| s.reference.penetration_cm3).filter(|&v| v > 0.0) {
-            warnings.push(format!(
-                "{}: the demo's anchor and source interpenetrate ({v:.2} cm^3 of the source is inside the anchor): the ITF distances there are 0 and mean little, and an analogy that reproduces them penetrates too; fix the demo's placement",
-                self.demo.path.display()
-            ));
-        }
+        let warnings =
+            interpenetration_warning(&self.demo.path.display().to_string(), interpenetration).into_iter().collect();
         Outcome { rina, dina, rina_scores, dina_scores, timings, warnings }
     }
 

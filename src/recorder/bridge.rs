@@ -471,7 +471,7 @@ pub fn library_messages(library: &crate::pipeline::library::Library, target: &cr
         let mesh = analogy.final_mesh(outcome);
         let winner = rank == 0;
         let color = if winner { ANCHOR_COLOR } else { [ANCHOR_COLOR[0], ANCHOR_COLOR[1], ANCHOR_COLOR[2], 110] };
-        batch.push(mesh_message(&paths::library_demo(rank + 1, &demo_name(&entry.demo)), &mesh, color));
+        batch.push(mesh_message(&paths::library_demo(rank + 1, &demo_name(&entry.path)), &mesh, color));
         if winner {
             batch.push(mesh_message(paths::LIBRARY_WINNER_ANCHOR, &mesh, ANCHOR_COLOR));
         }
@@ -482,9 +482,9 @@ pub fn library_messages(library: &crate::pipeline::library::Library, target: &cr
     Message::Batch(batch)
 }
 
-/// A demo's short name: its file name without the extension.
-pub fn demo_name(demo: &crate::demo::Demo) -> String {
-    demo.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| demo.path.display().to_string())
+/// A demo's short name: its file's name without the extension.
+pub fn demo_name(path: &std::path::Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string())
 }
 
 /// The ranking as a markdown table: rank, demo, score (mean ITF error, mm), the final result's
@@ -495,7 +495,7 @@ pub fn library_ranking_markdown(library: &crate::pipeline::library::Library) -> 
     );
     for (rank, &k) in library.ranking.iter().enumerate() {
         let e = &library.entries[k];
-        let name = demo_name(&e.demo);
+        let name = demo_name(&e.path);
         let mark = if rank == 0 && e.score.is_some() { " (winner)" } else { "" };
         match &e.result {
             Ok((_, outcome)) => {

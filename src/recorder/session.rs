@@ -121,6 +121,7 @@ fn record_provenance(r: &Recorder, session: &Session, analogy: &Analogy) -> Resu
         "source_transform": rows::of(&demo.source.transform),
         "target_transform": rows::of(&session.target.transform),
         "score": analogy.options.score,
+        "weld_tolerance": analogy.options.weld_tolerance,
         "ibs_every": session.record.ibs_every,
         "ibs_samples": session.record.ibs_samples,
         "record_every": session.record.record_every,
@@ -132,7 +133,7 @@ fn record_provenance(r: &Recorder, session: &Session, analogy: &Analogy) -> Resu
         ("target", session.target_name.to_string()),
     ];
     r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
-    let bundle = Bundle::pack(demo, session.target, session.target_name).map_err(|e| SessionError(e.to_string()))?;
+    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance).map_err(|e| SessionError(e.to_string()))?;
     r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
     Ok(())
 }
