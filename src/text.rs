@@ -29,8 +29,8 @@ fn decode(bytes: Vec<u8>) -> std::io::Result<String> {
     if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
         return Err(invalid("the file is UTF-16 text; save it as UTF-8"));
     }
-    let mut text =
-        String::from_utf8(bytes).map_err(|e| invalid(&format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))?;
+    let mut text = String::from_utf8(bytes)
+        .map_err(|e| invalid(&format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))?;
     if text.starts_with(BOM) {
         text.drain(..BOM.len_utf8());
     }

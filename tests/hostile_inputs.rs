@@ -17,7 +17,8 @@ const RIGID_DEMO: &str = "[anchor]\nmesh = \"builtin:rack\"\n[source]\nmesh = \"
 /// `dina itf` of `anchor` against a good tetrahedron: its output and stderr.
 fn itf(dir: &Path, anchor: &str) -> (std::process::Output, String) {
     let good = write(dir, "good.obj", TETRA);
-    let out = dina(&["itf", "--anchor", anchor, "--source", &good, "--source-transform", &shifted(0.2), "--samples", "60"]);
+    let out =
+        dina(&["itf", "--anchor", anchor, "--source", &good, "--source-transform", &shifted(0.2), "--samples", "60"]);
     let err = text(&out).1;
     (out, err)
 }
@@ -42,7 +43,11 @@ fn obj_errors_name_their_line_and_continuations_are_read() {
     let bad_normal = write(&d, "vn.obj", &format!("{TETRA}vn 0 0 one\n"));
     fails(&["itf", "--anchor", &bad_normal, "--source", &bad_normal], &["vn.obj", "line 9", "'vn'"]);
     // `\` goes on on the next line (the OBJ specification): a legal file.
-    let continued = write(&d, "cont.obj", &TETRA.replacen("f 1 3 2\n", "f 1 \\\n 3 2\n", 1).replacen("v 0 0 0.05", "v 0 \\\n0 0.05", 1));
+    let continued = write(
+        &d,
+        "cont.obj",
+        &TETRA.replacen("f 1 3 2\n", "f 1 \\\n 3 2\n", 1).replacen("v 0 0 0.05", "v 0 \\\n0 0.05", 1),
+    );
     let (out, err) = itf(&d, &continued);
     assert!(out.status.success(), "{err}");
     assert!(anchor_line(&out).contains("(4 vertices, 4 triangles)"), "{}", text(&out).0);
@@ -54,9 +59,15 @@ fn faces_of_two_vertices_are_warned_about_and_a_file_of_them_refused() {
     let some = write(&d, "some.obj", &format!("{TETRA}f 1 2\nf 3 4\n"));
     let (out, err) = itf(&d, &some);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("some.obj") && err.contains("2 'f' records with fewer than 3 vertices (the first at line 9)"), "{err}");
+    assert!(
+        err.contains("some.obj") && err.contains("2 'f' records with fewer than 3 vertices (the first at line 9)"),
+        "{err}"
+    );
     let only = write(&d, "only.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\nf 2 3\n");
-    fails(&["itf", "--anchor", &only, "--source", &some], &["only.obj", "3 vertices but no face with 3 or more", "line 4"]);
+    fails(
+        &["itf", "--anchor", &only, "--source", &some],
+        &["only.obj", "3 vertices but no face with 3 or more", "line 4"],
+    );
     let points = write(&d, "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
     fails(&["itf", "--anchor", &points, "--source", &some], &["points.obj", "no faces (3 vertices"]);
 }
@@ -91,13 +102,20 @@ fn compressed_empty_and_directory_meshes_are_named_for_what_they_are() {
 fn a_mesh_smaller_than_the_weld_tolerance_is_blamed_on_it_and_run_takes_the_flag() {
     let d = scratch("weld");
     let tiny = write(&d, "tiny.obj", &TETRA.replace("0.05", "0.0000005"));
-    let err = fails(&["itf", "--anchor", &tiny, "--source", &tiny], &["tiny.obj", "weld tolerance", "--weld-tolerance"]);
+    let err =
+        fails(&["itf", "--anchor", &tiny, "--source", &tiny], &["tiny.obj", "weld tolerance", "--weld-tolerance"]);
     assert!(!err.contains("zero area"), "{err}");
     // `dina run` reads the flag and loads the demo's meshes with it.
     let demo = write(&d, "demo.toml", &RIGID_DEMO.replace("builtin:rack", "good.obj"));
     write(&d, "good.obj", TETRA);
-    fails(&["run", &demo, "--target", "builtin:mug", "--weld-tolerance", "-1"], &["--weld-tolerance", "finite number >= 0"]);
-    fails(&["run", &demo, "--target", "builtin:mug", "--weld-tolerance", "0.1"], &["good.obj", "weld tolerance (1e-1)"]);
+    fails(
+        &["run", &demo, "--target", "builtin:mug", "--weld-tolerance", "-1"],
+        &["--weld-tolerance", "finite number >= 0"],
+    );
+    fails(
+        &["run", &demo, "--target", "builtin:mug", "--weld-tolerance", "0.1"],
+        &["good.obj", "weld tolerance (1e-1)"],
+    );
     let out = dina(&["run", &demo, "--target", "builtin:mug", "--weld-tolerance", "1e-5", "--score", "none"]);
     assert!(out.status.success(), "{}", text(&out).1);
 }
@@ -111,7 +129,8 @@ fn a_missing_mesh_says_which_folder_it_was_looked_for_in() {
     let err = fails(&["run", &demo, "--target", "builtin:mug"], &["rack.obj", "no such file", "that file's folder"]);
     assert!(err.contains(&format!("looked for it in {}", sub.display())), "{err}");
     // On the command line, relative to the current directory (the test's, the crate's root).
-    let err = fails(&["itf", "--anchor", "nowhere/a.obj", "--source", "b.obj"], &["nowhere/a.obj", "current directory"]);
+    let err =
+        fails(&["itf", "--anchor", "nowhere/a.obj", "--source", "b.obj"], &["nowhere/a.obj", "current directory"]);
     let here = std::env::current_dir().unwrap().join("nowhere");
     assert!(err.contains(&here.display().to_string()), "{err}");
 }
@@ -183,7 +202,10 @@ fn keypoints_no_hand_could_span_are_refused_before_fitting() {
         points.resize(n, serde_json::json!([0.0, 0.0, 0.0]));
         doc["keypoints"] = points.into();
         let k = write(&d, "count.json", &doc.to_string());
-        fails(&["fit", "--keypoints", &k, "--object", "builtin:mug", "-o", o], &["count.json", &format!("{n} keypoints"), "21"]);
+        fails(
+            &["fit", "--keypoints", &k, "--object", "builtin:mug", "-o", o],
+            &["count.json", &format!("{n} keypoints"), "21"],
+        );
     }
 }
 
@@ -193,7 +215,8 @@ fn fit_says_what_is_likely_wrong_with_a_bad_capture() {
     let good = captured();
     let fit = |name: &str, doc: String| {
         let k = write(&d, name, &doc);
-        let out = dina(&["fit", "--keypoints", &k, "--object", "builtin:mug", "-o", d.join("out.toml").to_str().unwrap()]);
+        let out =
+            dina(&["fit", "--keypoints", &k, "--object", "builtin:mug", "-o", d.join("out.toml").to_str().unwrap()]);
         let (stdout, err) = text(&out);
         assert!(out.status.success(), "{name}: {err}");
         assert!(!err.contains("panicked"), "{err}");
@@ -224,7 +247,10 @@ fn fit_says_what_is_likely_wrong_with_a_bad_capture() {
     let out = dina(&["fit", "--keypoints", &k, "-o", d.join("out.toml").to_str().unwrap()]);
     let err = text(&out).1;
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("cm^3 inside builtin:mug") && err.contains("above 10 cm^3") && err.contains("transform"), "{err}");
+    assert!(
+        err.contains("cm^3 inside builtin:mug") && err.contains("above 10 cm^3") && err.contains("transform"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -252,7 +278,17 @@ fn an_unreadable_demo_in_a_library_is_ranked_last() {
     let bad = write(&d, "b_bad.toml", "[anchor]\nmesh = 3\n");
     let json = d.join("ranking.json");
     let out = dina_within(
-        &["run", "--demos", &format!("{bad},{good}"), "--target", "builtin:mug", "--score", "none", "--output", json.to_str().unwrap()],
+        &[
+            "run",
+            "--demos",
+            &format!("{bad},{good}"),
+            "--target",
+            "builtin:mug",
+            "--score",
+            "none",
+            "--output",
+            json.to_str().unwrap(),
+        ],
         300,
     );
     let (stdout, err) = text(&out);
@@ -268,10 +304,22 @@ fn an_unreadable_demo_in_a_library_is_ranked_last() {
 fn sweep_obj_forms_nan_vertices_and_identical_vertices() {
     let d = scratch("sweep");
     // Negative (relative) indices and v/vt/vn forms, with and without texture coordinates.
-    let negative = write(&d, "neg.obj", "v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nf -4 -2 -3\nf -4 -3 -1\nf -3 -2 -1\nf -4 -1 -2\n");
+    let negative = write(
+        &d,
+        "neg.obj",
+        "v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nf -4 -2 -3\nf -4 -3 -1\nf -3 -2 -1\nf -4 -1 -2\n",
+    );
     let (out, err) = itf(&d, &negative);
     assert!(out.status.success(), "{err}");
-    let slashes = write(&d, "slash.obj", &format!("{}vt 0 0\nvn 0 0 1\n{}", &TETRA[..TETRA.find('f').unwrap()], "f 1/1/1 3/1/1 2/1/1\nf 1//1 2//1 4//1\nf 2/1 3/1 4/1\nf 1 4 3\n"));
+    let slashes = write(
+        &d,
+        "slash.obj",
+        &format!(
+            "{}vt 0 0\nvn 0 0 1\n{}",
+            &TETRA[..TETRA.find('f').unwrap()],
+            "f 1/1/1 3/1/1 2/1/1\nf 1//1 2//1 4//1\nf 2/1 3/1 4/1\nf 1 4 3\n"
+        ),
+    );
     let (out, err) = itf(&d, &slashes);
     assert!(out.status.success(), "{err}");
     assert!(anchor_line(&out).contains("(4 vertices, 4 triangles)"), "{}", text(&out).0);

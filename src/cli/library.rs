@@ -73,10 +73,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
         }
     }
-    anyhow::ensure!(
-        demos.iter().any(|d| d.is_ok()),
-        "--demos {spec}: no demo file could be read (their errors above)"
-    );
+    anyhow::ensure!(demos.iter().any(|d| d.is_ok()), "--demos {spec}: no demo file could be read (their errors above)");
     let name =
         args.target.clone().ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
     let transform = super::inputs::transform("--target-transform", args.target_transform.as_deref())?;

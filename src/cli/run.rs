@@ -213,6 +213,7 @@ impl RunSettings {
         };
         apply_method_flags(&args, &mut demo)?;
         let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
+        let options = options(&args, variant);
         inputs::check_memory(&format!("{}: interface.samples", demo.path.display()), 2 * demo.interface.samples)?;
         let outputs = Outputs {
             json: args.output,
@@ -265,7 +266,7 @@ impl RunSettings {
                 ibs_samples: args.ibs_samples,
                 record_every: args.record_every,
             },
-            options: options(&args, variant),
+            options,
             outputs,
             cache_folder: if args.no_cache { None } else { default_folder() },
         })

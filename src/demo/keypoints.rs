@@ -14,11 +14,11 @@
 //! }
 //! ```
 
+use super::MeshSource;
 use crate::geometry::{Matrix4, Point3};
 use crate::hand::keypoints::KeypointOrder;
 use crate::hand::Side;
 use serde::{Deserialize, Serialize};
-use super::MeshSource;
 use std::path::Path;
 
 /// A parsed `keypoints/1` file: the points in metres, rearranged into the `mano` order.

@@ -63,7 +63,8 @@ impl Demo {
     /// Parses demo text; `path` names it in errors and anchors relative mesh paths.
     pub fn parse(text: &str, path: &Path) -> Result<Self, DemoError> {
         let invalid = |message: String| DemoError::Invalid { path: path.into(), message };
-        let raw: RawDemo = toml::from_str(crate::text::strip_bom(text)).map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
+        let raw: RawDemo = toml::from_str(crate::text::strip_bom(text))
+            .map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let object = |name: &str, o: RawObject| -> Result<Object, DemoError> {
             let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| invalid(format!("{name}.mesh: {e}")))?;

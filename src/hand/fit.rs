@@ -188,7 +188,8 @@ impl std::fmt::Display for Mistake {
 const DIGITS: [&str; 5] = ["thumb", "index", "middle", "ring", "pinky"];
 
 /// Each digit's keypoints in the `mano` order (thumb, index, middle, ring, pinky): three joints, then the tip.
-const DIGIT_KEYPOINTS: [[usize; 4]; 5] = [[13, 14, 15, 16], [1, 2, 3, 17], [4, 5, 6, 18], [10, 11, 12, 19], [7, 8, 9, 20]];
+const DIGIT_KEYPOINTS: [[usize; 4]; 5] =
+    [[13, 14, 15, 16], [1, 2, 3, 17], [4, 5, 6, 18], [10, 11, 12, 19], [7, 8, 9, 20]];
 
 /// The keypoints (`mano` order, as read in `order`) with `mistake` undone.
 pub fn undo(mistake: Mistake, targets: &[Point3<f64>; 21], order: KeypointOrder) -> [Point3<f64>; 21] {
@@ -326,7 +327,8 @@ mod tests {
             assert!(e < 1e-3, "{e}");
         }
         // A good capture with noise has no likelier mistake than none.
-        let noisy: [Point3<f64>; 21] = std::array::from_fn(|i| good[i] + Vector3::new(0.0, 0.004 * (i as f64).sin(), 0.0));
+        let noisy: [Point3<f64>; 21] =
+            std::array::from_fn(|i| good[i] + Vector3::new(0.0, 0.004 * (i as f64).sin(), 0.0));
         let error = fit(&hand, &tips, &noisy).mean_error();
         assert_eq!(likely_mistake(&hand, &tips, &noisy, order, error, &same), None);
         assert!(flatness_ratio(&good) > 0.1, "{}", flatness_ratio(&good));

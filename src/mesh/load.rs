@@ -328,7 +328,8 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     let text = crate::text::read_text(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
     // What tobj reads: continuation lines joined, without polylines (`l`: not faces, whatever
     // their length; tobj fans long ones into triangles) or faces of fewer than 3 vertices.
-    let (mut kept, mut lines, mut short, mut vertex_records) = (String::with_capacity(text.len()), 0, ShortFaces::default(), 0);
+    let (mut kept, mut lines, mut short, mut vertex_records) =
+        (String::with_capacity(text.len()), 0, ShortFaces::default(), 0);
     for (line, statement) in statements(&text) {
         let mut words = statement.split_whitespace();
         match words.next() {

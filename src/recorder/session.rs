@@ -133,7 +133,8 @@ fn record_provenance(r: &Recorder, session: &Session, analogy: &Analogy) -> Resu
         ("target", session.target_name.to_string()),
     ];
     r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
-    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance).map_err(|e| SessionError(e.to_string()))?;
+    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance)
+        .map_err(|e| SessionError(e.to_string()))?;
     r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
     Ok(())
 }
