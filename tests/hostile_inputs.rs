@@ -324,7 +324,7 @@ fn sweep_obj_forms_nan_vertices_and_identical_vertices() {
     assert!(out.status.success(), "{err}");
     assert!(anchor_line(&out).contains("(4 vertices, 4 triangles)"), "{}", text(&out).0);
     let nan = write(&d, "nan.obj", &TETRA.replacen("v 0.05 0 0", "v nan 0 0", 1));
-    fails(&["itf", "--anchor", &nan, "--source", &nan], &["nan.obj", "vertex 2 (1-based)", "NaN"]);
+    fails(&["itf", "--anchor", &nan, "--source", &nan], &["nan.obj", "line 2: vertex 2", "NaN"]);
     // A hundred thousand copies of one point, with faces between them: no surface.
     let mut same = "v 0.01 0.02 0.03\n".repeat(100_000);
     same.push_str("f 1 2 3\nf 4 5 6\n");

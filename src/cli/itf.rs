@@ -40,7 +40,7 @@ pub struct ItfArgs {
     seed: u64,
     /// Vertices closer than this (mesh units) are merged on loading (default 1e-6); for mesh
     /// files only.
-    #[arg(long, value_parser = super::inputs::weld_tolerance)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::weld_tolerance)]
     weld_tolerance: Option<f64>,
     /// Write samples, shell, ITF and IBS as JSON.
     #[arg(long)]

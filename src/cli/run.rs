@@ -83,7 +83,7 @@ pub struct RunArgs {
     pub(super) variant: String,
     /// Vertices closer than this (mesh units) are merged when the demo's and the target's mesh
     /// files are loaded (default 1e-6; 0 merges only identical vertices).
-    #[arg(long, value_parser = super::inputs::weld_tolerance)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::weld_tolerance)]
     pub(super) weld_tolerance: Option<f64>,
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
