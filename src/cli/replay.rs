@@ -168,7 +168,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     }
     let dir = TempFolder::new("dina-replay-")?;
     let result = plan.unpack(&dir.0, &args.recording).map_err(anyhow::Error::from).and_then(|(demo, target)| {
-        execute(&RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone()))
+        let mut settings = RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone());
+        settings.options.weld_tolerance = plan.weld_tolerance;
+        execute(&settings)
     });
     drop(dir);
     let replayed = result?;
