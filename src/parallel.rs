@@ -8,6 +8,21 @@
 //! initialiser on a thread and a pool of its own, which take no other job, while the caller
 //! blocks without stealing: every waiter then only waits for work that is running.
 
+/// The cores this process may use (1 when unknown).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1)
+}
+
+/// The worker threads to start when `requested` are asked for on `cores` cores: at most one a
+/// core. More only slow the work down (thousands of them make no progress at all), and results
+/// never depend on the count. `Err` for 0.
+pub fn useful_threads(requested: usize, cores: usize) -> Result<usize, String> {
+    match requested {
+        0 => Err("must be at least 1".into()),
+        n => Ok(n.min(cores.max(1))),
+    }
+}
+
 /// `f()` on a new thread in a new rayon pool as large as the caller's, the caller blocked until
 /// it returns (a panic in `f` goes on in the caller).
 pub fn isolated<T: Send>(f: impl FnOnce() -> T + Send) -> T {
@@ -68,6 +83,15 @@ mod tests {
     fn a_panic_in_the_initialiser_reaches_the_caller() {
         let r = std::panic::catch_unwind(|| isolated(|| -> u32 { panic!("bad input") }));
         assert!(r.is_err());
+    }
+
+    #[test]
+    fn threads_are_capped_at_the_cores() {
+        use super::useful_threads;
+        assert_eq!(useful_threads(100_000, 2), Ok(2));
+        assert_eq!(useful_threads(1, 8), Ok(1));
+        assert_eq!(useful_threads(3, 0), Ok(1));
+        assert!(useful_threads(0, 4).unwrap_err().contains("at least 1"));
     }
 
     #[test]

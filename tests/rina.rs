@@ -161,3 +161,28 @@ fn self_analogy_ycb_mug_on_rack() {
         "YCB mug on the rack",
     );
 }
+
+/// An observer told to stop from the start, counting the restarts that begin.
+struct StoppedAtOnce(std::sync::atomic::AtomicUsize);
+
+impl dina::optimise::Observer for StoppedAtOnce {
+    fn should_stop(&self) -> bool {
+        true
+    }
+    fn restart_begins(&self, _restart: usize, _pose: &RigidPose) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+#[test]
+fn a_stop_during_the_setup_begins_no_restart_and_skips_the_screening() {
+    let setup = builtin_setup(&Matrix4::identity(), Weights::default(), &InterfaceCache::default());
+    // Many restarts (no screening: fewer candidates than restarts), then the default screening.
+    for settings in [RinaSettings { restarts: 500, ..Default::default() }, RinaSettings::default()] {
+        let stopped = StoppedAtOnce(Default::default());
+        let result = run_rina(&setup.objective(), &setup.frame, &settings, 0, &stopped);
+        assert_eq!(result.restarts.len(), settings.restarts);
+        assert!(result.restarts.iter().all(|r| r.never_ran()), "a restart ran after the stop");
+        assert_eq!(stopped.0.load(std::sync::atomic::Ordering::Relaxed), 0, "a restart began after the stop");
+    }
+}

@@ -215,8 +215,8 @@ type RunResult<'py> = Bound<'py, PyDict>;
 /// scores, as `dina run` with the same inputs runs it. `target` is (vertices, faces) bytes or a
 /// mesh file (or builtin:NAME); `preset` and `seed` as `dina run --preset/--seed`; `variant` as
 /// `dina run --variant`; `record` writes the recording `dina run --record` writes; `threads`
-/// runs this analogy on its own pool of that many threads (default: the shared pool of all
-/// cores). Results do not depend on the thread count.
+/// runs this analogy on its own pool of that many threads, at most one a core (default: the
+/// shared pool of all cores). Results do not depend on the thread count.
 #[pyfunction]
 #[pyo3(signature = (demo, target, target_name, target_transform=None, seed=None, preset=None, variant="dina", score="all", record=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
@@ -287,17 +287,23 @@ fn run<'py>(
         warnings.extend(finished.outcome.warnings.iter().cloned());
         Ok((finished.report_json, final_mesh, rina_mesh, analogy.setup.target.clone(), warnings))
     };
+    // At most one thread a core (more only slow the work; results never depend on it).
+    let cores = dina::parallel::cores();
+    let threads = threads.map(|n| dina::parallel::useful_threads(n, cores).map(|t| (n, t))).transpose();
+    let threads = threads.map_err(|e| error(format!("threads: {e}")))?;
     let result = py.detach(|| match threads {
         None => work(None),
-        Some(0) => Err("threads: at least 1".to_string()),
-        Some(n) => work(Some(
+        Some((_, n)) => work(Some(
             &rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
                 .map_err(|e| format!("threads: cannot start {n} threads ({e})"))?,
         )),
     });
-    let (report, final_mesh, rina_mesh, target_mesh, warnings) = result.map_err(error)?;
+    let (report, final_mesh, rina_mesh, target_mesh, mut warnings) = result.map_err(error)?;
+    if let Some((asked, n)) = threads.filter(|(asked, n)| n < asked) {
+        warnings.push(format!("threads = {asked} is more than the {cores} cores here: ran {n}"));
+    }
     let out = PyDict::new(py);
     out.set_item("report", report)?;
     out.set_item("vertices", vertex_bytes(py, &final_mesh.vertices))?;

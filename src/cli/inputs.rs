@@ -57,17 +57,39 @@ fn available_memory() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
 }
 
+/// Says so when an IBS of `samples` points (both objects) takes seconds: about 9 microseconds
+/// a sample on this kind of machine.
+fn announce_ibs(samples: usize) {
+    if samples > 200_000 {
+        eprintln!("building the IBS of {samples} samples: about {:.0} s", samples as f64 * 9e-6);
+    }
+}
+
 /// Refuses an IBS of `samples` points (both objects) that would not fit in memory, before the
 /// work starts rather than being killed in the middle of it. `what` names the setting.
 pub fn check_memory(what: &str, samples: usize) -> anyhow::Result<()> {
     let needed = dina::interface::memory_estimate(samples);
-    // About 9 microseconds a sample on this kind of machine.
-    if samples > 200_000 {
-        eprintln!("building the IBS of {samples} samples: about {:.0} s", samples as f64 * 9e-6);
-    }
+    announce_ibs(samples);
     if let Some(free) = available_memory().filter(|&f| needed > f) {
         anyhow::bail!(
             "{what}: an IBS of {samples} samples needs about {:.1} GB of memory and {:.1} GB is available; use fewer samples",
+            needed as f64 / 1e9,
+            free as f64 / 1e9
+        );
+    }
+    Ok(())
+}
+
+/// Refuses the settings of a run of `demo` that would not fit in the memory available
+/// ([`dina::demo::limits::memory_needed`]), naming the setting that needs the most; announces
+/// the IBS build when it takes seconds.
+pub fn check_settings_memory(demo: &dina::demo::Demo) -> anyhow::Result<()> {
+    announce_ibs(demo.interface.samples.saturating_mul(2));
+    let (needed, largest) = dina::demo::limits::memory_needed(demo);
+    if let Some(free) = available_memory().filter(|&f| needed > f) {
+        anyhow::bail!(
+            "{}: {largest}: these settings need about {:.1} GB of memory and {:.1} GB is available; lower {largest}",
+            demo.path.display(),
             needed as f64 / 1e9,
             free as f64 / 1e9
         );

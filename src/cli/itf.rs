@@ -26,7 +26,7 @@ pub struct ItfArgs {
     /// Source's world transform: 16 numbers, row-major, or a file holding them.
     #[arg(long, allow_hyphen_values = true)]
     source_transform: Option<String>,
-    /// Surface samples per object (the paper authors' IBS code uses 5000).
+    /// Surface samples per object (the paper authors' IBS code uses 5000), 50 to 10000000.
     #[arg(long, default_value_t = dina::sampling::DEFAULT_SAMPLES)]
     samples: usize,
     /// Anchor samples, overriding --samples.
@@ -86,17 +86,16 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         source_samples: args.source_samples.unwrap_or(args.samples),
         seed: args.seed,
     };
-    let min = dina::sampling::MIN_SAMPLES;
     for (flag, n) in [
         ("--samples", Some(args.samples)),
         ("--anchor-samples", args.anchor_samples),
         ("--source-samples", args.source_samples),
     ] {
-        if let Some(n) = n.filter(|&n| n < min) {
-            bail!("{flag} {n}: an IBS needs at least {min} samples per object");
+        if let Some(problem) = n.and_then(dina::demo::limits::samples_problem) {
+            bail!("{flag} {}: {problem}", n.unwrap_or_default());
         }
     }
-    inputs::check_memory("--samples", settings.anchor_samples + settings.source_samples)?;
+    inputs::check_memory("--samples", settings.anchor_samples.saturating_add(settings.source_samples))?;
     if args.weld_tolerance.is_some() && args.anchor.is_none() && args.source.is_none() {
         bail!("--weld-tolerance applies to mesh files; the built-in demo has none (give --anchor and --source)");
     }

@@ -81,6 +81,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
     );
     let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
+    for demo in &demos {
+        super::run::check_as_run(&args, demo, &variant)?;
+    }
     let options = Options { score: args.score, variant, ..Options::default() };
     let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
     for w in warnings {

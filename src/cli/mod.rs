@@ -26,7 +26,8 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "dina", version, about = "Deformable INteraction Analogy (DINA) with a Rerun visual debugger")]
 pub struct Cli {
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads (default: all cores; at most one a core, as more only slow dina down).
+    /// Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -65,14 +66,14 @@ pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::Atomi
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
     if let Some(n) = cli.threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
-        if n > cores {
+        let cores = dina::parallel::cores();
+        let threads = dina::parallel::useful_threads(n, cores).map_err(|e| anyhow::anyhow!("--threads {n}: {e}"))?;
+        if threads < n {
             eprintln!(
-                "warning: --threads {n} is more than the {cores} cores here; more threads than cores only slow dina down (the results are the same)"
+                "warning: --threads {n} is more than the {cores} cores here: running {threads} (more threads than cores only slow dina down; the results are the same)"
             );
         }
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
     }
     match cli.command {
         Command::Itf(args) => itf::run(args),

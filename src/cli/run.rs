@@ -83,24 +83,24 @@ pub struct RunArgs {
     /// Overrides the demo's seed.
     #[arg(long, allow_hyphen_values = true, value_parser = super::inputs::seed)]
     pub(super) seed: Option<u64>,
-    /// Overrides the demo's rina.restarts.
+    /// Overrides the demo's rina.restarts (1 to 10000).
     #[arg(long)]
     pub(super) restarts: Option<usize>,
-    /// Overrides the demo's rina.iterations.
+    /// Overrides the demo's rina.iterations (1 to 1000000).
     #[arg(long)]
     pub(super) iterations: Option<usize>,
     /// Record the IBS of the current interaction every K-th iteration of each restart and of
     /// DINA (0: never). Each costs about 10 ms against well under 1 ms for an optimiser
     /// iteration, and about 150 kB of recording, so the default is every 20th; it is computed
-    /// off the optimiser's threads.
+    /// off the optimiser's threads. At most 1000000.
     #[arg(long, default_value_t = 20)]
     pub(super) ibs_every: usize,
     /// Samples per object for the recorded per-iteration IBS (the demo's own IBS uses the demo's
-    /// sample count).
+    /// sample count), 50 to 10000000.
     #[arg(long, default_value_t = 1200)]
     pub(super) ibs_samples: usize,
     /// Record every K-th iteration of each restart and of DINA (the pose, ITF, deformed hand
-    /// and losses), for long runs; 1 records every iteration.
+    /// and losses), for long runs; 1 records every iteration. At most 1000000.
     #[arg(long, default_value_t = 1)]
     pub(super) record_every: usize,
 }
@@ -150,7 +150,8 @@ pub struct RunSettings {
     pub cache_folder: Option<PathBuf>,
 }
 
-/// `--preset`, `--seed`, `--restarts` and `--iterations` on top of a demo file's settings.
+/// `--preset`, `--seed`, `--restarts` and `--iterations` on top of a demo file's settings,
+/// checked as the demo file's own (their bounds: [`dina::demo::limits`]).
 pub(super) fn apply_method_flags(args: &RunArgs, demo: &mut Demo) -> anyhow::Result<()> {
     if let Some(preset) = args.preset {
         dina::demo::preset::apply(preset, demo);
@@ -158,15 +159,38 @@ pub(super) fn apply_method_flags(args: &RunArgs, demo: &mut Demo) -> anyhow::Res
     if let Some(seed) = args.seed {
         demo.interface.seed = seed;
     }
-    if let Some(r) = args.restarts {
-        anyhow::ensure!(r >= 1, "--restarts must be at least 1");
-        demo.rina.restarts = r;
-    }
-    if let Some(i) = args.iterations {
-        anyhow::ensure!(i >= 1, "--iterations must be at least 1");
-        demo.rina.iterations = i;
+    for (flag, value, key) in
+        [("--restarts", args.restarts, "rina.restarts"), ("--iterations", args.iterations, "rina.iterations")]
+    {
+        let Some(n) = value else { continue };
+        let mut set = demo.clone();
+        match key {
+            "rina.restarts" => set.rina.restarts = n,
+            _ => set.rina.iterations = n,
+        }
+        dina::demo::limits::check(&set).map_err(|e| anyhow!("{flag} {n}: {e}"))?;
+        *demo = set;
     }
     Ok(())
+}
+
+/// The demo as `variant` runs it, checked before any work: its settings (a variant's setting
+/// may not contradict a flag: `--restarts 5 --variant dina@rina.restarts=2`), and the memory
+/// they need against what the machine has.
+pub(super) fn check_as_run(args: &RunArgs, demo: &Demo, variant: &dina::pipeline::Variant) -> anyhow::Result<()> {
+    for (flag, given, key) in [
+        ("--restarts", args.restarts.is_some(), "rina.restarts"),
+        ("--iterations", args.iterations.is_some(), "rina.iterations"),
+    ] {
+        anyhow::ensure!(
+            !(given && variant.sets(key)),
+            "{flag} and --variant {}: both set {key}; give it once",
+            args.variant
+        );
+    }
+    let mut run = demo.clone();
+    variant.apply(&mut run).map_err(|e| anyhow!("--variant {}: {}: {e}", args.variant, demo.path.display()))?;
+    inputs::check_settings_memory(&run)
 }
 
 /// An output file's folder must exist before the work starts, not be found missing after it.
@@ -188,20 +212,23 @@ pub(super) fn check_output(flag: &str, path: &Option<PathBuf>, mesh: bool) -> an
 impl RunSettings {
     /// The flags, checked.
     pub fn from_args(args: RunArgs) -> anyhow::Result<Self> {
-        anyhow::ensure!(args.record_every >= 1, "--record-every must be at least 1");
-        let min = dina::sampling::MIN_SAMPLES;
-        anyhow::ensure!(
-            args.ibs_every == 0 || args.ibs_samples >= min,
-            "--ibs-samples {}: the recorded IBS needs at least {min} samples per object (or --ibs-every 0 for none)",
-            args.ibs_samples
-        );
+        let most = dina::demo::limits::MAX_ITERATIONS;
+        for (flag, every, least) in [("--record-every", args.record_every, 1), ("--ibs-every", args.ibs_every, 0)] {
+            anyhow::ensure!(
+                (least..=most).contains(&every),
+                "{flag} {every}: must be from {least} to {most} (the most iterations a run has)"
+            );
+        }
+        if let Some(problem) = dina::demo::limits::samples_problem(args.ibs_samples).filter(|_| args.ibs_every > 0) {
+            bail!("--ibs-samples {}: the recorded IBS: {problem} (or --ibs-every 0 for none)", args.ibs_samples);
+        }
         let mut demo = match &args.demo {
             Some(path) => Demo::load(path)?,
             None => Demo::parse(BUILTIN_DEMO, Path::new("builtin:demo"))?,
         };
         apply_method_flags(&args, &mut demo)?;
         let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
-        inputs::check_memory(&format!("{}: interface.samples", demo.path.display()), 2 * demo.interface.samples)?;
+        check_as_run(&args, &demo, &variant)?;
         let outputs = Outputs {
             json: args.output,
             mesh: args.output_mesh,
@@ -303,10 +330,11 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     }
     .with_stop(&INTERRUPTED);
     let analogy = prepare(settings, target, &cache)?;
+    // The settings as run: the variant's applied.
     eprintln!(
         "RINA: {} restarts x {} iterations; ITF {} points ({} used), demo IBS {:.0} ms{}",
-        demo.rina.restarts,
-        demo.rina.iterations,
+        analogy.demo.rina.restarts,
+        analogy.demo.rina.iterations,
         analogy.setup.demo.itf.len(),
         analogy.setup.itf_points().0.len(),
         analogy.timings.itf,

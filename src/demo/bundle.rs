@@ -133,8 +133,11 @@ impl Bundle {
             objective.entry("dina_itf_falloff").or_insert(0.0.into());
             objective.entry("dina_pen_scale").or_insert(1.0.into());
         }
-        serde_json::from_value(value)
-            .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))
+        let bundle: Self = serde_json::from_value(value)
+            .map_err(|e| err(format!("{}: the replay plan cannot be read ({e})", origin.display())))?;
+        // A plan's settings are a demo file's: within the same bounds.
+        bundle.demo.check().map_err(|e| err(format!("{}: the replay plan's settings: {e}", origin.display())))?;
+        Ok(bundle)
     }
 
     /// Writes the files into `dir` and returns the demo and target pointing at them; the demo's

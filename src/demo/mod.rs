@@ -33,6 +33,7 @@
 
 pub mod bundle;
 pub mod keypoints;
+pub mod limits;
 pub mod load;
 pub mod mano_pose;
 pub mod overrides;

@@ -50,7 +50,9 @@ impl Override {
                 ))
             }
         }
-        demo.check().map_err(|e| format!("{}.{} = {}: {e}", self.section, self.field, self.value))
+        // The check names this setting when it is the one outside its range; else says which.
+        let key = format!("{}.{}", self.section, self.field);
+        demo.check().map_err(|e| if e.starts_with(&key) { e } else { format!("{key} = {}: {e}", self.value) })
     }
 
     /// The section with this field set, through its TOML form (so the field's name and type are
@@ -78,9 +80,17 @@ fn builtin() -> Demo {
     Demo::parse(super::BUILTIN_DEMO, std::path::Path::new("builtin:demo")).expect("the built-in demo parses")
 }
 
-/// Parses a comma-separated list of settings.
+/// Parses a comma-separated list of settings; a setting given twice is refused (which one was
+/// meant?).
 pub fn parse_list(text: &str) -> Result<Vec<Override>, String> {
-    text.split(',').filter(|s| !s.trim().is_empty()).map(Override::parse).collect()
+    let list: Vec<Override> =
+        text.split(',').filter(|s| !s.trim().is_empty()).map(Override::parse).collect::<Result<_, _>>()?;
+    for (i, o) in list.iter().enumerate() {
+        if list[..i].iter().any(|p| (&p.section, &p.field) == (&o.section, &o.field)) {
+            return Err(format!("{}.{} is given twice; give each setting once", o.section, o.field));
+        }
+    }
+    Ok(list)
 }
 
 #[cfg(test)]

@@ -11,6 +11,10 @@ use crate::optimise::rina::RinaSettings;
 use serde::Deserialize;
 use std::path::Path;
 
+/// The largest MANO shape coefficient a demo may give: betas are in standard deviations of the
+/// model's shape space, and captured hands stay within a few.
+const MAX_BETA: f64 = 100.0;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObject {
@@ -100,8 +104,10 @@ impl Demo {
                         return Err(invalid(format!("anchor.pca_components: {components}; MANO has 1 to 45")));
                     }
                     let betas = raw.anchor.betas.clone().unwrap_or_default();
-                    if betas.len() > 10 || betas.iter().any(|b| !b.is_finite()) {
-                        return Err(invalid("anchor.betas: at most 10 finite numbers (MANO's shape)".into()));
+                    if betas.len() > 10 || betas.iter().any(|b| !b.is_finite() || b.abs() > MAX_BETA) {
+                        return Err(invalid(format!(
+                            "anchor.betas: at most 10 numbers from -{MAX_BETA} to {MAX_BETA} (MANO's shape, in standard deviations)"
+                        )));
                     }
                     HandSource::Mano {
                         path: base.join(&hand),
@@ -198,13 +204,7 @@ impl Demo {
                 let (section, name) = key.split_once('.').unwrap_or((key, ""));
                 table.get(section).and_then(|s| s.get(name)).is_some()
             };
-            if method.preset == super::preset::Preset::Paper {
-                if let Some(key) = super::preset::PAPER_KEYS.iter().find(|k| given(k)) {
-                    return Err(invalid(format!(
-                        "{key}: the paper preset sets it ([method] preset = \"paper\"); remove one of them"
-                    )));
-                }
-            }
+            super::preset::check_clash(method.preset, given, "[method] preset = \"paper\"").map_err(invalid)?;
             super::preset::apply(method.preset, &mut demo);
         }
         if raw.dina.is_some() && matches!(demo.anchor, Anchor::Rigid(_)) {
@@ -214,71 +214,9 @@ impl Demo {
         Ok(demo)
     }
 
+    /// Every method setting within its range ([`super::limits`]).
     pub(crate) fn check(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("{name} must be a positive number, found {v}"))
-            }
-        };
-        let non_negative = |name: &str, v: f64| {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("{name} must be a number >= 0, found {v}"))
-            }
-        };
-        let min = crate::sampling::MIN_SAMPLES;
-        if self.interface.samples < min {
-            return Err(format!(
-                "interface.samples = {}: an IBS needs at least {min} samples per object",
-                self.interface.samples
-            ));
-        }
-        let r = &self.rina;
-        if r.restarts == 0 || r.iterations == 0 {
-            return Err("rina.restarts and rina.iterations must be at least 1".into());
-        }
-        if self.objective.max_itf_points == 0
-            || self.objective.dina_max_itf_points == 0
-            || r.screen_points == 0
-            || r.round == 0
-        {
-            return Err("objective.max_itf_points, objective.dina_max_itf_points, rina.screen_points and rina.round must be at least 1".into());
-        }
-        if r.patience == 0 || self.dina.patience == 0 {
-            return Err("rina.patience and dina.patience must be at least 1 (0 would stop after one iteration)".into());
-        }
-        non_negative("objective.dina_itf_falloff", self.objective.dina_itf_falloff)?;
-        non_negative("objective.dina_pen_scale", self.objective.dina_pen_scale)?;
-        non_negative("rina.prune_ratio", r.prune_ratio)?;
-        positive("rina.lr_rotation", r.lr_rotation)?;
-        positive("rina.lr_translation", r.lr_translation)?;
-        positive("rina.lr_final_fraction", r.lr_final_fraction)?;
-        non_negative("rina.translation_std", r.translation_std)?;
-        non_negative("rina.min_improvement", r.min_improvement)?;
-        non_negative("rina.merge_translation", r.merge_translation)?;
-        non_negative("rina.merge_rotation_deg", r.merge_rotation_deg)?;
-        non_negative("rina.merge_itf_rms", r.merge_itf_rms)?;
-        let d = &self.dina;
-        if d.iterations == 0 || d.starts == 0 {
-            return Err("dina.iterations and dina.starts must be at least 1".into());
-        }
-        positive("dina.lr_rotation", d.lr_rotation)?;
-        positive("dina.lr_translation", d.lr_translation)?;
-        positive("dina.lr_articulation", d.lr_articulation)?;
-        positive("dina.lr_final_fraction", d.lr_final_fraction)?;
-        non_negative("dina.min_improvement", d.min_improvement)?;
-        non_negative("dina.regulariser", d.regulariser)?;
-        let w = &self.objective.weights;
-        non_negative("objective.itf", w.itf)?;
-        non_negative("objective.pen", w.pen)?;
-        non_negative("objective.lambda", w.lambda)?;
-        if w.itf == 0.0 && w.pen == 0.0 {
-            return Err("objective.itf and objective.pen are both 0: there is nothing to optimise".into());
-        }
-        Ok(())
+        super::limits::check(self)
     }
 }
 

@@ -32,19 +32,31 @@ impl std::str::FromStr for Preset {
     }
 }
 
-/// The settings a preset decides, as `table.key` (a demo file may not set them beside it).
-pub const PAPER_KEYS: [&str; 10] = [
+/// The settings a preset decides, as `table.key` (a demo file or a variant spec may not set them
+/// beside it).
+pub const PAPER_KEYS: [&str; 11] = [
     "objective.max_itf_points",
     "objective.dina_max_itf_points",
     "objective.dina_itf_falloff",
     "objective.dina_pen_scale",
     "rina.restarts",
     "rina.init",
+    "rina.translation_std",
     "rina.screen",
     "rina.prune_ratio",
     "rina.merge_translation",
     "rina.merge_itf_rms",
 ];
+
+/// Refuses a setting that `preset` decides, given beside it (`given` says whether `table.key`
+/// is set there): one of the two would override the other unseen. `beside` names where the
+/// preset came from.
+pub fn check_clash(preset: Preset, given: impl Fn(&str) -> bool, beside: &str) -> Result<(), String> {
+    match PAPER_KEYS.iter().find(|k| preset == Preset::Paper && given(k)) {
+        Some(key) => Err(format!("{key}: the paper preset sets it ({beside}); remove one of them")),
+        None => Ok(()),
+    }
+}
 
 /// Sets what `preset` decides in `demo` (and records the preset there).
 pub fn apply(preset: Preset, demo: &mut Demo) {

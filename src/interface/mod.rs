@@ -54,7 +54,7 @@ pub struct Interaction {
 /// its peak: the Delaunay tetrahedra, the Voronoi faces and the samples, measured at 1.1 kB per
 /// sample from 10^4 to 4 x 10^5 samples, plus what the rest of a run holds.
 pub fn memory_estimate(samples: usize) -> u64 {
-    samples as u64 * 1200 + (64 << 20)
+    (samples as u64).saturating_mul(1200).saturating_add(64 << 20)
 }
 
 /// Random streams of the two objects' samples (so adding a stream never shifts another).

@@ -54,22 +54,63 @@ pub fn contact_score(predicted: &[bool], truth: &[bool]) -> ContactScore {
 /// The paper's voxel edge for the penetration volume: 5 mm.
 pub const PENETRATION_VOXEL: f64 = 0.005;
 
+/// The most voxels [`penetration_volume`] tests (about 10 s on two cores): 1.3 m of overlap at
+/// 5 mm.
+pub const MAX_PENETRATION_VOXELS: f64 = (1u64 << 24) as f64;
+
+/// The voxel grid of the penetration volume over a target box `target` and an anchor box
+/// `anchor`: the edge (`voxel`, doubled until the voxels where the two boxes overlap are at most
+/// [`MAX_PENETRATION_VOXELS`]), the grid's cells along each axis over the target's box, and the
+/// range of cells along each axis that can reach the anchor's box.
+fn penetration_grid(
+    target: &(Point3<f64>, Point3<f64>),
+    anchor: &(Point3<f64>, Point3<f64>),
+    voxel: f64,
+) -> (f64, [std::ops::Range<usize>; 3]) {
+    let ((lo, hi), (alo, ahi)) = (target, anchor);
+    let mut voxel = voxel;
+    loop {
+        // Cells whose centre lo + (i + 0.5) voxel can lie in [alo, ahi], one cell of margin each
+        // side (the exact test is per centre).
+        let range = [0, 1, 2].map(|k| {
+            let n = ((hi[k] - lo[k]) / voxel).ceil().max(1.0);
+            let first = ((alo[k] - lo[k]) / voxel - 1.5).floor().clamp(0.0, n);
+            let last = ((ahi[k] - lo[k]) / voxel + 1.5).ceil().clamp(0.0, n);
+            (first, last)
+        });
+        let cells: f64 = range.iter().map(|(a, b)| b - a).product();
+        if cells.is_nan() || cells <= MAX_PENETRATION_VOXELS || !voxel.is_finite() {
+            return (voxel, range.map(|(a, b)| a as usize..b as usize));
+        }
+        voxel *= 2.0;
+    }
+}
+
+/// The voxel edge [`penetration_volume`] uses for these boxes: `voxel`, or coarser when the
+/// boxes' overlap holds more than [`MAX_PENETRATION_VOXELS`] of it (a kilometre-sized target
+/// against a kilometre-sized anchor).
+pub fn penetration_voxel(target: &(Point3<f64>, Point3<f64>), anchor: &(Point3<f64>, Point3<f64>), voxel: f64) -> f64 {
+    penetration_grid(target, anchor, voxel).0
+}
+
 /// Penetration volume V (section 4.1), cubic metres: the target's bounding box is cut into
 /// cubes of edge `voxel` (starting at its lower corner); a cube counts when its centre is inside
 /// the target and inside the anchor; V is their number times voxel^3. (The paper reports cm^3:
-/// multiply by 1e6.) |dV| compares it with the demo's own V.
+/// multiply by 1e6.) |dV| compares it with the demo's own V. Only the cubes that can reach the
+/// anchor's box are visited (the others cannot count), and where those are more than
+/// [`MAX_PENETRATION_VOXELS`] the edge is doubled until they are not ([`penetration_voxel`]).
 pub fn penetration_volume(target: &SurfaceDistance, anchor: &SurfaceDistance, voxel: f64) -> f64 {
-    let (lo, hi) = *target.bounds();
-    let n = [0, 1, 2].map(|k| (((hi[k] - lo[k]) / voxel).ceil() as usize).max(1));
+    let lo = target.bounds().0;
     let (alo, ahi) = *anchor.bounds();
+    let (voxel, [ri, rj, rk]) = penetration_grid(target.bounds(), anchor.bounds(), voxel);
     // Slabs in parallel; a count is a sum of integers, the same in any order.
     use rayon::prelude::*;
-    let count: usize = (0..n[0])
+    let count: usize = ri
         .into_par_iter()
         .map(|i| {
             let mut count = 0usize;
-            for j in 0..n[1] {
-                for k in 0..n[2] {
+            for j in rj.clone() {
+                for k in rk.clone() {
                     let c = lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * voxel;
                     // Cheap rejections first: outside the anchor's box cannot be inside it.
                     if (0..3).any(|a| c[a] < alo[a] || c[a] > ahi[a]) {
@@ -206,6 +247,26 @@ mod tests {
         let a = crate::builtin::sphere(0.03, 48, 96);
         let b = a.transformed(&crate::geometry::Matrix4::new_translation(&Vector3::new(0.06, 0.0, 0.0)));
         assert_eq!(penetration_volume(&SurfaceDistance::new(&a), &SurfaceDistance::new(&b), PENETRATION_VOXEL), 0.0);
+    }
+
+    #[test]
+    fn the_penetration_grid_visits_only_the_anchors_box_and_is_bounded() {
+        use nalgebra::Vector3;
+        let b = |lo: f64, hi: f64| (Point3::new(lo, lo, lo), Point3::new(hi, hi, hi));
+        // A 1 km target box and a 20 cm anchor: 5 mm voxels, about 44 cells a side, not 2 x 10^5.
+        let (voxel, range) = penetration_grid(&b(-500.0, 500.0), &b(0.0, 0.2), PENETRATION_VOXEL);
+        assert_eq!(voxel, PENETRATION_VOXEL);
+        assert!(range.iter().all(|r| r.len() <= 44 && r.len() >= 40), "{range:?}");
+        // A 1 km anchor on it: coarsened until the bound holds, and said so by its edge.
+        let (voxel, range) = penetration_grid(&b(-500.0, 500.0), &b(-500.0, 500.0), PENETRATION_VOXEL);
+        assert!(voxel > 1.0 && range.iter().map(|r| r.len() as f64).product::<f64>() <= MAX_PENETRATION_VOXELS);
+        assert_eq!(penetration_voxel(&b(-500.0, 500.0), &b(-500.0, 500.0), PENETRATION_VOXEL), voxel);
+        // The volume of two overlapping cubes, one of them far larger than the other, is the same
+        // whether the grid starts at the large cube's corner or not: only whole 5 mm cells count.
+        let small = SurfaceDistance::new(&crate::builtin::cuboid(Vector3::new(0.02, 0.02, 0.02), 4));
+        let huge = SurfaceDistance::new(&crate::builtin::cuboid(Vector3::new(400.0, 400.0, 400.0), 4));
+        let v = penetration_volume(&huge, &small, PENETRATION_VOXEL);
+        assert!((v * 1e6 - 64.0).abs() < 1e-6, "{} cm^3", v * 1e6);
     }
 
     #[test]

@@ -143,6 +143,17 @@ impl Hints {
             target_clear: vec![(Point3::origin(), -1.0); objective.target_samples.len()],
         }
     }
+
+    /// No hints, for a state that never evaluates.
+    pub fn empty() -> Self {
+        Self {
+            itf: Vec::new(),
+            anchor: Vec::new(),
+            target: Vec::new(),
+            anchor_clear: Vec::new(),
+            target_clear: Vec::new(),
+        }
+    }
 }
 
 /// Loss terms, the gradient `[d delta (3), d t (3)]`, and d(T p, O_t) for every ITF point.

@@ -127,12 +127,14 @@ fn candidate_rotations(n: usize, settings: &RinaSettings, seed: u64) -> Vec<Unit
 }
 
 /// The initial poses of all restarts: rotations (screened when `settings.screen > 0`) about the
-/// source centroid, placed on the target centroid, plus N(0, sigma^2) translation noise.
+/// source centroid, placed on the target centroid, plus N(0, sigma^2) translation noise. The
+/// screening gives up soon after `observer` says stop (the run then begins no restart).
 pub fn initial_poses(
     objective: &RigidObjective,
     frame: &CentroidFrame,
     settings: &RinaSettings,
     seed: u64,
+    observer: &dyn Observer,
 ) -> Vec<RigidPose> {
     let at = |rotation| RigidPose { rotation, translation: frame.target.coords, pivot: frame.source };
     let rotations = if settings.screen > settings.restarts {
@@ -148,7 +150,12 @@ pub fn initial_poses(
         };
         let scores: Vec<f64> = candidates
             .par_iter()
-            .map(|r| coarse.evaluate(&at(*r), &mut crate::objective::Hints::new(&coarse)).terms.itf)
+            .map(|r| {
+                if observer.should_stop() {
+                    return f64::INFINITY;
+                }
+                coarse.evaluate(&at(*r), &mut crate::objective::Hints::new(&coarse)).terms.itf
+            })
             .collect();
         let best_first = |scores: &[f64]| {
             let mut order: Vec<usize> = (0..scores.len()).collect();
@@ -165,7 +172,7 @@ pub fn initial_poses(
             .par_iter()
             .map(|&i| {
                 let mut state = RestartState::new(&coarse, at(candidates[i]), i);
-                while !state.done {
+                while !state.done && !observer.should_stop() {
                     state.step(&coarse, &quick, &Silent);
                 }
                 (state.best.0, state.best.1.rotation)
@@ -198,15 +205,18 @@ pub fn run_rina(
     seed: u64,
     observer: &dyn Observer,
 ) -> RinaResult {
-    let starts = initial_poses(objective, frame, settings, seed);
-    let mut states: Vec<RestartState> = starts
-        .iter()
-        .enumerate()
-        .map(|(k, &start)| {
-            observer.restart_begins(k, &start);
-            RestartState::new(objective, start, k)
-        })
-        .collect();
+    let starts = initial_poses(objective, frame, settings, seed, observer);
+    // Each state holds its own search hints (about 145 kB at the defaults): with many restarts
+    // their setup takes seconds, and a stop there leaves the rest unbegun.
+    let mut states: Vec<RestartState> = Vec::with_capacity(starts.len());
+    for (k, &start) in starts.iter().enumerate() {
+        if observer.should_stop() {
+            states.push(RestartState::unbegun(start, k));
+            continue;
+        }
+        observer.restart_begins(k, &start);
+        states.push(RestartState::new(objective, start, k));
+    }
     let round = settings.round.max(1);
     while states.iter().any(|s| !s.done) {
         states.par_iter_mut().filter(|s| !s.done).for_each(|s| {
@@ -287,12 +297,16 @@ struct RestartState {
 
 impl RestartState {
     fn new(objective: &RigidObjective, start: RigidPose, restart: usize) -> Self {
+        Self::with_hints(start, restart, Hints::new(objective))
+    }
+
+    fn with_hints(start: RigidPose, restart: usize, hints: Hints) -> Self {
         Self {
             restart,
             start,
             pose: start,
             adam: Adam::new(6),
-            hints: Hints::new(objective),
+            hints,
             best: (f64::INFINITY, start, LossTerms::default(), 0),
             last_improvement: (f64::INFINITY, 0),
             iteration: 0,
@@ -300,6 +314,11 @@ impl RestartState {
             stopped: StopReason::Stopped,
             itf_distance: Vec::new(),
         }
+    }
+
+    /// A restart that never begins (the run stopped during the setup): no hints, already done.
+    fn unbegun(start: RigidPose, restart: usize) -> Self {
+        Self { done: true, ..Self::with_hints(start, restart, Hints::empty()) }
     }
 
     fn stop(&mut self, reason: StopReason) {

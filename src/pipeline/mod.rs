@@ -214,12 +214,7 @@ impl Analogy {
     ) -> Result<Self, PipelineError> {
         let t0 = Instant::now();
         let mut demo = demo.clone();
-        if options.variant.preset == crate::demo::preset::Preset::Paper {
-            crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
-        }
-        for o in &options.variant.overrides {
-            o.apply(&mut demo).map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
-        }
+        options.variant.apply(&mut demo).map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
         let interaction = cache.get(&anchor.mesh, &source, &interface_settings(&demo))?;
         if interaction.itf.is_empty() {
             return Err(PipelineError::Input(format!(
@@ -234,12 +229,19 @@ impl Analogy {
         let mut setup = AnalogySetup::new(anchor.mesh, source, target, interaction, demo.interface.seed, &objective);
         setup.select_points(v.points, demo.interface.seed);
         let hand = anchor.hand.map(|h| setup.hand(h));
+        let mut warnings = Vec::new();
+        if hand.is_some() && v.points == crate::analogy::PointSelection::Bps {
+            warnings.push(format!(
+                "variant {}: RINA alone on this hand demo (a basis point set's points off the hand cannot follow its joints): DINA does not run",
+                v.name
+            ));
+        }
         Ok(Self {
             demo,
             setup,
             hand,
             options: options.clone(),
-            warnings: Vec::new(),
+            warnings,
             timings: Timings { itf: ms(t0.elapsed()), ..Timings::default() },
         })
     }
@@ -454,7 +456,18 @@ impl Analogy {
                 self.demo.path.display()
             ));
         }
-        Outcome { rina, dina, rina_scores, dina_scores, timings, warnings }
+        let mut outcome = Outcome { rina, dina, rina_scores, dina_scores, timings, warnings };
+        if let Some(anchor) = scorer.as_ref().and_then(|_| self.final_mesh(&outcome).bounds()) {
+            use crate::metrics::{penetration_voxel, MAX_PENETRATION_VOXELS, PENETRATION_VOXEL};
+            let voxel = penetration_voxel(self.setup.target_surface.bounds(), &anchor, PENETRATION_VOXEL);
+            if voxel != PENETRATION_VOXEL {
+                outcome.warnings.push(format!(
+                    "the penetration volume is counted in voxels of {:.0} mm, not the paper's 5 mm: the result and the target overlap over more than {MAX_PENETRATION_VOXELS} voxels of 5 mm (are the meshes in millimetres?)",
+                    voxel * 1e3
+                ));
+            }
+        }
+        outcome
     }
 
     /// The anchor where RINA put it (world coordinates).

@@ -126,14 +126,19 @@ pub fn variant(spec: &str) -> Result<Variant, String> {
     if v.name == "one_step" {
         // one_step@W, then settings as for any variant: one_step@0.1,dina.iterations=300.
         let (weight, rest) = settings.split_once(',').unwrap_or((settings, ""));
-        let w: f64 = weight.trim().parse().ok().filter(|w: &f64| *w >= 0.0 && w.is_finite()).ok_or_else(|| {
+        let w: f64 = weight.trim().parse().map_err(|_| {
             format!("variant '{spec}': one_step needs the L1 weight after @, a number >= 0 (one_step@0.1)")
         })?;
+        crate::demo::limits::check_l1_weight(w).map_err(|e| format!("variant '{spec}': {e}"))?;
         v.step = Step::OneStep(w);
         v.overrides = crate::demo::overrides::parse_list(rest).map_err(|e| format!("variant '{spec}': {e}"))?;
-        return Ok(v);
+    } else {
+        v.overrides = crate::demo::overrides::parse_list(settings).map_err(|e| format!("variant '{spec}': {e}"))?;
     }
-    v.overrides = crate::demo::overrides::parse_list(settings).map_err(|e| format!("variant '{spec}': {e}"))?;
+    // The same rule as a demo file's: a setting the paper preset decides, beside it, is refused.
+    let beside = format!("the variant {}", v.name);
+    crate::demo::preset::check_clash(v.preset, |key| v.sets(key), &beside)
+        .map_err(|e| format!("variant '{spec}': {e}"))?;
     Ok(v)
 }
 
@@ -145,6 +150,25 @@ impl Default for Variant {
 }
 
 impl Variant {
+    /// Whether the variant's settings set `key` (`section.field`).
+    pub fn sets(&self, key: &str) -> bool {
+        self.overrides.iter().any(|o| format!("{}.{}", o.section, o.field) == key)
+    }
+
+    /// The demo as this variant runs it: its preset, then its settings, each checked as a demo
+    /// file's would be. A demo under the paper preset (its `[method]`, or `--preset paper`) may
+    /// not have a setting the preset decides changed by the variant either.
+    pub fn apply(&self, demo: &mut crate::demo::Demo) -> Result<(), String> {
+        use crate::demo::preset::{self, Preset};
+        if demo.preset == Preset::Paper && self.preset != Preset::Paper {
+            preset::check_clash(Preset::Paper, |key| self.sets(key), "the demo's preset")?;
+        }
+        if self.preset == Preset::Paper {
+            preset::apply(Preset::Paper, demo);
+        }
+        self.overrides.iter().try_for_each(|o| o.apply(demo))
+    }
+
     /// DINA follows RINA: a deforming variant on a hand anchor (BPS points cannot follow the
     /// hand's joints, so BPS stays rigid).
     pub fn deforms(&self) -> bool {
@@ -157,13 +181,36 @@ mod tests {
     use super::variant;
 
     #[test]
+    fn specs_that_contradict_themselves_or_their_preset_are_refused() {
+        let e = variant("dina@rina.restarts=2,rina.restarts=3").unwrap_err();
+        assert!(e.contains("rina.restarts") && e.contains("twice"), "{e}");
+        let e = variant("paper@rina.screen=5").unwrap_err();
+        assert!(e.contains("rina.screen") && e.contains("paper preset"), "{e}");
+        // Settings the preset leaves alone are fine beside it.
+        assert_eq!(variant("paper@dina.starts=2").unwrap().overrides.len(), 1);
+        // A demo under the paper preset refuses them through any variant; others apply them.
+        let mut demo = crate::demo::Demo::parse(crate::demo::BUILTIN_DEMO, "builtin:demo".as_ref()).unwrap();
+        let screen = variant("dina@rina.screen=5").unwrap();
+        screen.apply(&mut demo.clone()).unwrap();
+        crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
+        let e = screen.apply(&mut demo).unwrap_err();
+        assert!(e.contains("rina.screen") && e.contains("preset"), "{e}");
+        let mut d = demo.clone();
+        variant("dina@rina.restarts=2").unwrap().apply(&mut d).unwrap_err();
+        variant("dina@dina.starts=2").unwrap().apply(&mut d).unwrap();
+        assert_eq!(d.dina.starts, 2);
+    }
+
+    #[test]
     fn variants_parse_with_their_settings() {
         assert_eq!(variant("dina").unwrap().overrides.len(), 0);
         assert_eq!(variant("dina@dina.starts=3").unwrap().overrides.len(), 1);
         let v = variant("one_step@0.1").unwrap();
         assert_eq!((v.name, v.step, v.overrides.len()), ("one_step", super::Step::OneStep(0.1), 0));
         assert_eq!(variant("one_step@1,dina.iterations=300").unwrap().overrides.len(), 1);
-        for bad in ["one_step", "one_step@-1", "one_step@x", "nope", "dina@dina.nope=1"] {
+        for bad in
+            ["one_step", "one_step@-1", "one_step@x", "one_step@1e300", "one_step@inf", "nope", "dina@dina.nope=1"]
+        {
             assert!(variant(bad).is_err(), "{bad}");
         }
         assert!(variant("one_step").unwrap_err().contains("one_step@0.1"));

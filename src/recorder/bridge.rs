@@ -36,6 +36,9 @@ impl Default for RecordOptions {
     }
 }
 
+/// How often a run shows its progress as a line when stderr is not a terminal.
+const PLAIN_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// One loss value as recorded: entity (absolute path), step, value.
 pub type LossSample = (String, i64, f64);
 
@@ -131,7 +134,8 @@ impl RunRecording<'_> {
         let (tx, rx) = bounded::<Event>(256);
         let last_step = AtomicI64::new(0);
         let demo = &analogy.demo;
-        let total = demo.rina.restarts * demo.rina.iterations + analogy.deformable_iterations();
+        let total =
+            demo.rina.restarts.saturating_mul(demo.rina.iterations).saturating_add(analogy.deformable_iterations());
         let (outcome, losses) = std::thread::scope(|s| {
             let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
                 let (recorder_failure, pool) = (self.recorder.map(|r| r.failure_handle()), self.pool);
@@ -183,6 +187,17 @@ impl RunRecording<'_> {
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         progress.set_prefix("RINA");
+        // The bar is drawn on terminals only; elsewhere (a log file, a CI job) a line now and then.
+        let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let mut said = std::time::Instant::now();
+        let mut tick = |phase: &str| {
+            progress.inc(1);
+            if plain && said.elapsed() >= PLAIN_PROGRESS_EVERY {
+                said = std::time::Instant::now();
+                let (at, of) = (progress.position(), total.max(1) as u64);
+                eprintln!("{phase}: {at}/{of} iterations ({:.0} %)", 100.0 * at as f64 / of as f64);
+            }
+        };
         // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
         let pending = crossbeam::sync::WaitGroup::new();
         let mut dina_begun = false;
@@ -217,7 +232,7 @@ impl RunRecording<'_> {
                     );
                 }
                 Event::Iteration(s) => {
-                    progress.inc(1);
+                    tick("RINA");
                     let step = view.step(s.restart, s.iteration);
                     last_step.fetch_max(step, Ordering::Relaxed);
                     keep(&|t| paths::restart_loss(s.restart, t), step, &s.terms);
@@ -232,7 +247,7 @@ impl RunRecording<'_> {
                     }
                 }
                 Event::Dina(s) => {
-                    progress.inc(1);
+                    tick("DINA");
                     progress.set_prefix("DINA");
                     let step = view.dina_step(s.iteration);
                     last_step.fetch_max(step, Ordering::Relaxed);
