@@ -21,7 +21,8 @@ fn counts_beyond_their_bounds_are_refused_with_the_settings_name() {
     let d = scratch("counts");
     let ok = demo(&d, "ok.toml", "", "");
     let m = "builtin:mug";
-    let run = |extra: &[&str]| [&["run", ok.as_str(), "--target", m][..], extra].concat();
+    let base = ["run", ok.as_str(), "--target", m];
+    let run = |extra: &[&'static str]| [&base[..], extra].concat();
     // Once a capacity overflow, then an allocation abort.
     for n in ["9223372036854775807", "1000000000000", "10001"] {
         fails(&run(&["--restarts", n]), &["--restarts", "rina.restarts", "at most 10000"]);
@@ -96,7 +97,8 @@ fn variant_specs_that_contradict_themselves_the_flags_or_the_preset_are_refused(
     let d = scratch("specs");
     let ok = demo(&d, "ok.toml", "", "");
     let m = "builtin:mug";
-    let run = |extra: &[&str]| [&["run", ok.as_str(), "--target", m][..], extra].concat();
+    let base = ["run", ok.as_str(), "--target", m];
+    let run = |extra: &[&'static str]| [&base[..], extra].concat();
     fails(&run(&["--variant", "dina@rina.restarts=2,rina.restarts=3"]), &["rina.restarts", "twice"]);
     fails(&run(&["--variant", "paper@rina.screen=5"]), &["rina.screen", "paper preset", "remove one"]);
     fails(&run(&["--preset", "paper", "--variant", "dina@rina.screen=5"]), &["rina.screen", "preset"]);
