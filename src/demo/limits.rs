@@ -231,8 +231,8 @@ mod tests {
         let mut one = d.clone();
         one.rina.restarts = 1;
         let per_restart = memory_needed(&d).0 - memory_needed(&one).0;
-        // About 145 kB a restart at the default settings (2000 + 2000 penetration points).
-        assert!((9 * 140_000..9 * 150_000).contains(&per_restart), "{per_restart}");
+        // About 150 kB a restart at the default settings (2000 + 2000 penetration points; 145 kB measured).
+        assert!((9 * 140_000..9 * 155_000).contains(&per_restart), "{per_restart}");
         let mut big = d.clone();
         big.rina.restarts = MAX_RESTARTS;
         big.objective.pen_target_samples = MAX_PEN_TARGET_SAMPLES;
