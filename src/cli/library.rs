@@ -87,7 +87,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
     );
     let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
-    for demo in &demos {
+    for demo in demos.iter().flatten() {
         super::run::check_as_run(&args, demo, &variant)?;
     }
     let options = super::run::options(&args, variant);
@@ -148,10 +148,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 /// The outputs against every input (the demo files and the files they name, the target) and
 /// each other, before the work. `--output-all` may write `RANK_NAME.json` and `.obj` for any
 /// rank of any demo.
-fn check_files(args: &RunArgs, demos: &[Demo], target: &MeshSource) -> anyhow::Result<()> {
+fn check_files(args: &RunArgs, demos: &[Listed], target: &MeshSource) -> anyhow::Result<()> {
     let mut files = super::outputs::Files::default();
-    for demo in demos {
-        files.demo(demo);
+    for listed in demos {
+        match listed {
+            Ok(demo) => files.demo(demo),
+            Err((path, _)) => files.input("--demos", path),
+        };
     }
     files
         .object("--target", &Object { mesh: target.clone(), transform: dina::geometry::Matrix4::identity() })
@@ -161,7 +164,11 @@ fn check_files(args: &RunArgs, demos: &[Demo], target: &MeshSource) -> anyhow::R
         let names = (1..=demos.len()).flat_map(|rank| {
             // Named as write_outputs names them.
             demos.iter().flat_map(move |d| {
-                let stem = PathBuf::from(format!("{rank:02}_{}", demo_name(d)));
+                let path = match d {
+                    Ok(demo) => &demo.path,
+                    Err((path, _)) => path,
+                };
+                let stem = PathBuf::from(format!("{rank:02}_{}", demo_name(path)));
                 ["json", "obj"].map(|x| stem.with_extension(x).display().to_string())
             })
         });
