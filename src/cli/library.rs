@@ -115,6 +115,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             Err(error) => eprintln!("warning: {}: {error}", e.demo.path.display()),
         }
     }
+    for w in cache.warnings() {
+        eprintln!("warning: {w}");
+    }
     let total_ms = t0.elapsed().as_secs_f64() * 1000.0;
     write_outputs(&args, &library, &name, interrupted, total_ms)?;
     if let (Some(r), Some(path)) = (recorder, &args.record) {

@@ -362,7 +362,7 @@ fn prepare(settings: &RunSettings, target: &Object, cache: &InterfaceCache) -> a
         }
         other => other?,
     };
-    for w in analogy.warnings.iter().cloned().chain(cache.folder_error()) {
+    for w in analogy.warnings.iter().cloned().chain(cache.warnings()) {
         eprintln!("warning: {w}");
     }
     Ok(analogy)

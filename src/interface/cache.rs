@@ -3,7 +3,8 @@
 //! targets pays for its IBS once: in memory within a process, and optionally in a folder on disk
 //! across processes ([`InterfaceCache::with_folder`]). The result is the same as computing it
 //! again (the computation is a pure function of those inputs, and a stored file is only used
-//! when it is whole and carries the same hash).
+//! when its checksum verifies and it carries the same hash); a file that does not verify is
+//! computed again and replaced, with a warning ([`InterfaceCache::warnings`]).
 
 use super::{stored, IbsError, Interaction, InterfaceSettings};
 use crate::mesh::Mesh;
@@ -27,6 +28,8 @@ pub struct InterfaceCache {
     read: AtomicUsize,
     /// Why the folder could not be written (the run goes on without it).
     folder_error: Mutex<Option<String>>,
+    /// Stored files that did not verify (each computed again and replaced).
+    refused: Mutex<Vec<String>>,
     /// Set (by a user's Ctrl-C) to stop an interface being computed.
     stop: Option<&'static std::sync::atomic::AtomicBool>,
 }
@@ -113,6 +116,7 @@ impl InterfaceCache {
             computed: AtomicUsize::new(0),
             read: AtomicUsize::new(0),
             folder_error: Mutex::new(None),
+            refused: Mutex::new(Vec::new()),
             stop: None,
         }
     }
@@ -135,9 +139,12 @@ impl InterfaceCache {
         (self.computed.load(Ordering::Relaxed), self.read.load(Ordering::Relaxed))
     }
 
-    /// Why the folder could not be written, if it could not.
-    pub fn folder_error(&self) -> Option<String> {
-        self.folder_error.lock().ok().and_then(|e| e.clone())
+    /// What the user should know of the folder: stored files that did not verify (computed
+    /// again and replaced), and why the folder could not be written, if it could not.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut all = self.refused.lock().map(|r| r.clone()).unwrap_or_default();
+        all.extend(self.folder_error.lock().ok().and_then(|e| e.clone()));
+        all
     }
 
     fn file(folder: &Path, key: &[u8; 32]) -> PathBuf {
@@ -152,10 +159,17 @@ impl InterfaceCache {
         settings: &InterfaceSettings,
     ) -> Result<Arc<Interaction>, IbsError> {
         if let Some(folder) = &self.folder {
-            let stored = std::fs::read(Self::file(folder, key)).ok().and_then(|b| stored::decode(key, &b));
-            if let Some(it) = stored {
-                self.read.fetch_add(1, Ordering::Relaxed);
-                return Ok(Arc::new(it));
+            let file = Self::file(folder, key);
+            match read(&file, key) {
+                Ok(Some(it)) => {
+                    self.read.fetch_add(1, Ordering::Relaxed);
+                    return Ok(Arc::new(it));
+                }
+                Ok(None) => {}
+                Err(why) => {
+                    let message = format!("{}: {why}; its interface is computed again and the file replaced", file.display());
+                    self.refused.lock().unwrap_or_else(|e| e.into_inner()).push(message);
+                }
             }
         }
         let stop = self.stop;
@@ -211,14 +225,31 @@ impl InterfaceCache {
     }
 }
 
-/// Writes the file whole or not at all (a temporary file renamed), then keeps the folder to its
-/// newest [`FOLDER_CAPACITY`] files.
+/// The interaction stored in `file` under `key`: `None` when there is no such file (nothing to
+/// warn of), an error saying why when there is one that cannot be used.
+fn read(file: &Path, key: &[u8; 32]) -> Result<Option<Interaction>, String> {
+    match std::fs::read(file) {
+        Ok(bytes) => stored::decode(key, &bytes).map(Some).map_err(|why| why.to_string()),
+        // Also a folder that does not exist, or that is a file: storing says so.
+        Err(e) if matches!(e.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory) => Ok(None),
+        Err(e) => Err(format!("cannot read it ({e})")),
+    }
+}
+
+/// Writes the file whole or not at all (a temporary file of this process and call, in the same
+/// folder, renamed over it: processes sharing the folder each see an old file or a whole new
+/// one), then keeps the folder to its newest [`FOLDER_CAPACITY`] files.
 fn store(folder: &Path, key: &[u8; 32], it: &Interaction) -> std::io::Result<()> {
+    static CALLS: AtomicUsize = AtomicUsize::new(0);
     std::fs::create_dir_all(folder)?;
     let path = InterfaceCache::file(folder, key);
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, stored::encode(key, it))?;
-    std::fs::rename(&tmp, &path)?;
+    let call = CALLS.fetch_add(1, Ordering::Relaxed);
+    let tmp = path.with_extension(format!("tmp{}-{call}", std::process::id()));
+    let written = std::fs::write(&tmp, stored::encode(key, it)).and_then(|_| std::fs::rename(&tmp, &path));
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     let mut files: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(folder)?
         .filter_map(|e| e.ok())
         .filter(|e| e.path().extension().is_some_and(|x| x == "itf"))
@@ -304,6 +335,48 @@ mod tests {
         let c = third.get(&anchor, &source, &settings).unwrap();
         assert_eq!(third.counts(), (1, 0));
         assert_eq!(c.itf, a.itf);
+        let warnings = third.warnings();
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(warnings[0].contains(&file.display().to_string()) && warnings[0].contains("cut short"), "{warnings:?}");
+        // Replaced by a whole file: the next cache reads it, with nothing to warn of.
+        assert_eq!(std::fs::read(&file).unwrap(), bytes);
+        let fourth = InterfaceCache::new(4).with_folder(folder.clone());
+        fourth.get(&anchor, &source, &settings).unwrap();
+        assert_eq!((fourth.counts(), fourth.warnings().len()), ((0, 1), 0));
+        // One bit of one stored value flipped: refused, computed again, replaced.
+        let mut flipped = bytes.clone();
+        flipped[bytes.len() / 2] ^= 4;
+        std::fs::write(&file, &flipped).unwrap();
+        let fifth = InterfaceCache::new(4).with_folder(folder.clone());
+        let e = fifth.get(&anchor, &source, &settings).unwrap();
+        assert_eq!(fifth.counts(), (1, 0));
+        assert_eq!((&e.itf, &e.ibs), (&a.itf, &a.ibs));
+        assert!(fifth.warnings()[0].contains("does not match its checksum"), "{:?}", fifth.warnings());
+        assert_eq!(std::fs::read(&file).unwrap(), bytes);
+        assert!(
+            std::fs::read_dir(&folder).unwrap().all(|f| f.unwrap().path().extension().is_some_and(|x| x == "itf")),
+            "no temporary file left"
+        );
         let _ = std::fs::remove_dir_all(&folder);
+    }
+
+    /// A cache folder that is a file: nothing read, the interface computed, and a warning that
+    /// it cannot be kept there.
+    #[test]
+    fn a_folder_that_is_a_file_is_a_warning() {
+        let anchor = crate::builtin::by_name("rack").unwrap();
+        let source = crate::builtin::by_name("ring").unwrap();
+        let settings = InterfaceSettings { anchor_samples: 200, source_samples: 200, seed: 1 };
+        let file = std::env::temp_dir().join(format!("dina-cache-file-{}", std::process::id()));
+        std::fs::write(&file, "not a folder").unwrap();
+        let cache = InterfaceCache::new(1).with_folder(file.clone());
+        cache.get(&anchor, &source, &settings).unwrap();
+        assert_eq!(cache.counts(), (1, 0));
+        let warnings = cache.warnings();
+        assert!(
+            warnings.len() == 1 && warnings[0].contains(&file.display().to_string()) && warnings[0].contains("cannot keep"),
+            "{warnings:?}"
+        );
+        let _ = std::fs::remove_file(&file);
     }
 }
