@@ -171,10 +171,13 @@ fn eval_repairs_a_torn_results_file_and_reports_failed_jobs() {
     let records: Vec<serde_json::Value> = body.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert!(records.iter().any(|r| r["variant"] == "only_itf"), "the next job's record is kept: {body}");
     assert!(out.join("results.jsonl.torn").exists());
-    // A job that fails: a summary of the errors and a failing exit.
+    // A pair whose target is missing: refused before any job, naming the pair and the file.
     let m = manifest(&d, "variants = [\"rina\"]\n[[pair]]\ndemo = \"DEMO\"\ntarget = \"missing.obj\"\n");
-    let err = fails(&["eval", &m, "--out", d.join("out2").to_str().unwrap()], &["1 of 1 jobs failed", "missing.obj"]);
-    assert!(err.contains("no such file"), "{err}");
+    let err = fails(
+        &["eval", &m, "--out", d.join("out2").to_str().unwrap()],
+        &["1 of 1 entries cannot run", "pair 0", "missing.obj"],
+    );
+    assert!(err.contains("No such file"), "{err}");
 }
 
 #[test]

@@ -1,12 +1,19 @@
 //! `dina eval MANIFEST`: the paper's evaluation (section 4.1, Table 2) over demo x target pairs
-//! and variants of the pipeline. Jobs (pair x seed x variant) run in parallel; each result is
-//! appended to `results.jsonl` as it finishes, and a rerun skips the jobs already there, so an
-//! interrupted evaluation loses nothing. `--shard K/N` runs every N-th job (cluster arrays);
-//! `dina eval merge` joins the parts. The table (markdown and CSV) averages every variant.
+//! and variants of the pipeline. Every pair's inputs are checked before any job runs. Jobs
+//! (pair x seed x variant) run in parallel; each result is appended to `results.jsonl` as it
+//! finishes, under a key of the job's content ([`content`]), and a rerun skips the jobs already
+//! there, so an interrupted evaluation loses nothing and a changed input runs again. One
+//! evaluation at a time writes an output folder ([`lock`]). `--shard K/N` runs every N-th job
+//! (cluster arrays); `dina eval merge` joins the parts. The table (markdown and CSV) averages
+//! every variant over the manifest's jobs alone.
+
+mod content;
+mod lock;
 
 use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand};
+use content::Digest;
 use dina::demo::{Demo, MeshSource, Object};
 use dina::evaluate::Scores;
 use dina::geometry::Matrix4;
@@ -165,74 +172,125 @@ fn radius(mesh: &dina::mesh::Mesh) -> f64 {
     mesh.vertices.iter().map(|p| (p.coords - c).norm()).fold(0.0, f64::max)
 }
 
-/// The target's random pose for a pair and seed: uniform rotation, up to 20 cm away.
-fn target_pose(pair: usize, seed: u64) -> Matrix4<f64> {
-    let mut rng = dina::sampling::rng(seed, 5000 + pair as u64);
-    let r = dina::geometry::pose::uniform_rotation(&mut rng);
-    let t = nalgebra::Vector3::from_fn(|_, _| 0.2 * (rand::Rng::random::<f64>(&mut rng) - 0.5));
-    nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous()
-}
+/// The most of each count a manifest may ask for (the paper's evaluation is 5100 pairs of one
+/// seed and a few variants): a larger one is a mistake, found before any work.
+const MAX_PAIRS: usize = 100_000;
+const MAX_LIBRARIES: usize = 10_000;
+const MAX_SEEDS: usize = 10_000;
+const MAX_VARIANTS: usize = 256;
+const MAX_JOBS: usize = 1_000_000;
 
-/// A pair's files, read once for all its seeds and variants (the target in its own frame).
-struct PairFiles {
+/// A pair's inputs, read and hashed before any job runs.
+struct PairInputs {
     demo: Demo,
-    anchor: dina::demo::LoadedAnchor,
-    source: dina::mesh::Mesh,
-    target: dina::mesh::Mesh,
+    demo_digest: Digest,
+    target: MeshSource,
+    target_digest: Digest,
 }
 
-fn read_pair(base: &Path, k: usize, e: &PairEntry) -> anyhow::Result<PairFiles> {
-    let demo = Demo::load(&base.join(&e.demo))?;
-    let anchor =
-        demo.anchor.load(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: anchor", demo.path.display()))?;
-    let source = demo.source.mesh(DEFAULT_WELD_TOLERANCE)?.0;
-    let mesh = MeshSource::parse(&e.target, base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
-    let target = Object { mesh, transform: Matrix4::identity() }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
-    Ok(PairFiles { demo, anchor, source, target })
+/// The pair's demo and target exist and parse (the demo's settings; its files and the target
+/// read whole, to hash them).
+fn check_pair(base: &Path, e: &PairEntry) -> Result<PairInputs, String> {
+    let demo = Demo::load(&base.join(&e.demo)).map_err(|e| e.to_string())?;
+    let demo_digest = content::demo_digest(&demo)?;
+    let target = MeshSource::parse(&e.target, base).map_err(|m| format!("target: {m}"))?;
+    let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;
+    Ok(PairInputs { demo, demo_digest, target, target_digest })
 }
 
-/// The target's pose in pair (or library job) `k` for a seed: random, then scaled by `scale`.
-fn target_transform(k: usize, scale: Option<f64>, seed: u64) -> anyhow::Result<Matrix4<f64>> {
-    let mut transform = target_pose(k, seed);
-    if let Some(s) = scale {
-        anyhow::ensure!(s > 0.0 && s.is_finite(), "pair {k}: scale must be a positive number");
-        transform *= Matrix4::new_scaling(s);
-    }
-    Ok(transform)
+/// A library's demos (less the target's own, when asked) and target, read and hashed.
+struct LibraryInputs {
+    demos: Vec<Demo>,
+    digests: Vec<Digest>,
+    target: MeshSource,
+    target_digest: Digest,
 }
 
-/// One library job: every demo of the library (less the target's own, when asked) on the
-/// target in its random pose; the winner's scores, the ranking and the winner's path.
-fn library_job(
-    base: &Path,
-    index: usize,
-    l: &LibraryEntry,
-    seed: u64,
-    cache: &InterfaceCache,
-) -> anyhow::Result<(Option<Scores>, Vec<Ranked>, String)> {
+fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInputs, String> {
     let mut files = Vec::new();
     for d in &l.demos {
         let spec = base.join(d);
-        files.extend(super::library::demo_files(&spec.display().to_string())?);
+        files.extend(super::library::demo_files(&spec.display().to_string()).map_err(|e| format!("{e:#}"))?);
     }
-    let target_path = MeshSource::parse(&l.target, base).map_err(|m| anyhow!("library {index}: target: {m}"))?;
+    let target = MeshSource::parse(&l.target, base).map_err(|m| format!("target: {m}"))?;
+    let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;
     let same_file = |a: &Path, b: &Path| a.canonicalize().ok().is_some_and(|a| b.canonicalize().ok() == Some(a));
-    let mut demos = Vec::new();
+    let (mut demos, mut digests) = (Vec::new(), Vec::new());
     for f in files {
-        let mut demo = Demo::load(&f)?;
-        let own = match (&demo.source.mesh, &target_path) {
+        let demo = Demo::load(&f).map_err(|e| e.to_string())?;
+        let own = match (&demo.source.mesh, &target) {
             (MeshSource::File(a), MeshSource::File(b)) => same_file(a, b),
             (a, b) => a == b,
         };
         if l.leave_out_own && own {
             continue;
         }
-        demo.interface.seed = seed;
+        digests.push(content::demo_digest(&demo)?);
         demos.push(demo);
     }
-    anyhow::ensure!(!demos.is_empty(), "library {index}: no demo left (all were of the target itself?)");
-    let transform = target_transform(index, l.scale, seed)?;
-    let target = Object { mesh: target_path, transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
+    if demos.is_empty() {
+        return Err("no demo left (all were of the target itself?)".into());
+    }
+    Ok(LibraryInputs { demos, digests, target, target_digest })
+}
+
+/// A pair's meshes, read once for all its seeds and variants (the target in its own frame).
+struct PairFiles {
+    anchor: dina::demo::LoadedAnchor,
+    source: dina::mesh::Mesh,
+    target: dina::mesh::Mesh,
+}
+
+fn read_pair(p: &PairInputs) -> anyhow::Result<PairFiles> {
+    let demo = &p.demo;
+    let anchor =
+        demo.anchor.load(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: anchor", demo.path.display()))?;
+    let source =
+        demo.source.mesh(DEFAULT_WELD_TOLERANCE).with_context(|| format!("{}: source", demo.path.display()))?.0;
+    let target = Object { mesh: p.target.clone(), transform: Matrix4::identity() }
+        .mesh(DEFAULT_WELD_TOLERANCE)
+        .context("target")?
+        .0;
+    Ok(PairFiles { anchor, source, target })
+}
+
+/// One job of a pair: its place in the manifest's job list (for the shards), pair, seed,
+/// variant and content key.
+struct PairJob {
+    index: usize,
+    pair: usize,
+    seed: u64,
+    variant: String,
+    key: String,
+}
+
+/// One library job.
+struct LibraryJob {
+    index: usize,
+    library: usize,
+    seed: u64,
+    key: String,
+}
+
+/// One library job: every demo of the library on the target in its random pose; the winner's
+/// scores, the ranking and the winner's path.
+fn library_job(
+    l: &LibraryEntry,
+    inputs: &LibraryInputs,
+    seed: u64,
+    cache: &InterfaceCache,
+) -> anyhow::Result<(Option<Scores>, Vec<Ranked>, String)> {
+    let demos: Vec<Demo> = inputs
+        .demos
+        .iter()
+        .map(|d| {
+            let mut demo = d.clone();
+            demo.interface.seed = seed;
+            demo
+        })
+        .collect();
+    let transform = content::target_pose(&inputs.target_digest, l.scale, seed);
+    let target = Object { mesh: inputs.target.clone(), transform }.mesh(DEFAULT_WELD_TOLERANCE)?.0;
     let library = dina::pipeline::library::run_library(
         &demos,
         &target,
@@ -257,7 +315,7 @@ fn library_job(
             }
         })
         .collect();
-    let winner = library.winner().ok_or_else(|| anyhow!("library {index}: every demo failed"))?;
+    let winner = library.winner().ok_or_else(|| anyhow!("every demo failed"))?;
     let scores = winner.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied());
     Ok((scores, ranking, winner.demo.path.display().to_string()))
 }
@@ -285,48 +343,101 @@ fn repair_tail(path: &Path) -> anyhow::Result<Option<String>> {
     )))
 }
 
-/// The records of a results file, one per job: a job run again (it had failed) counts by its
-/// last record.
-fn read_records(path: &Path) -> Vec<Record> {
-    let all: Vec<Record> = std::fs::read_to_string(path)
-        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
-        .unwrap_or_default();
+/// The records of a results file by key, one per job (a job run again, as it had failed,
+/// counts by its last record), and the numbers of the lines that are no record (from 1).
+fn read_records(path: &Path) -> (BTreeMap<String, Record>, Vec<usize>) {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
     let mut last: BTreeMap<String, Record> = BTreeMap::new();
-    for r in all {
-        last.insert(r.key.clone(), r);
+    let mut bad = Vec::new();
+    for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        match serde_json::from_str::<Record>(line) {
+            Ok(r) if r.scores.as_ref().is_none_or(plausible) => {
+                last.insert(r.key.clone(), r);
+            }
+            _ => bad.push(n + 1),
+        }
     }
-    last.into_values().collect()
+    (last, bad)
+}
+
+/// Scores within their ranges (a hand-edited or foreign line may hold anything).
+fn plausible(s: &Scores) -> bool {
+    let unit = |x: Option<f64>| x.is_none_or(|x| (0.0..=1.0).contains(&x));
+    let non_negative = |x: Option<f64>| x.is_none_or(|x| x >= 0.0 && x.is_finite());
+    unit(s.precision)
+        && unit(s.recall)
+        && unit(s.f1)
+        && non_negative(Some(s.penetration_cm3))
+        && s.dv_cm3.is_finite()
+        && non_negative(s.ibs_difference)
+        && non_negative(s.ibs_zhao)
+}
+
+/// A note on the lines of `path` that are no record, if any.
+fn bad_lines_note(path: &Path, bad: &[usize]) -> Option<String> {
+    let shown: Vec<String> = bad.iter().take(10).map(|n| n.to_string()).collect();
+    (!bad.is_empty()).then(|| {
+        format!(
+            "{}: {} line(s) are not dina eval records (line {}{}: not JSON, another program's, or scores out of range); they are ignored and their jobs run again",
+            path.display(),
+            bad.len(),
+            shown.join(", "),
+            if bad.len() > shown.len() { ", ..." } else { "" }
+        )
+    })
+}
+
+/// `dina eval merge`: the records of every part, a job in several keeping its last record,
+/// written whole to OUT/results.jsonl (a part may be that file itself), and the table.
+fn merge(parts: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(!parts.is_empty(), "dina eval merge: give the results.jsonl files to merge");
+    let mut all: BTreeMap<String, Record> = BTreeMap::new();
+    for p in parts {
+        anyhow::ensure!(p.is_file(), "{}: no such results file", p.display());
+        let (records, bad) = read_records(p);
+        anyhow::ensure!(
+            !records.is_empty(),
+            "{}: holds no dina eval records (one JSON record per line); is it a results.jsonl?",
+            p.display()
+        );
+        if let Some(note) = bad_lines_note(p, &bad) {
+            eprintln!("warning: {note}");
+        }
+        all.extend(records);
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let _lock = lock::lock(out)?;
+    let results = out.join("results.jsonl");
+    let tmp = out.join(format!("results.jsonl.tmp{}", std::process::id()));
+    let mut text = String::new();
+    for r in all.values() {
+        text += &(serde_json::to_string(r)? + "\n");
+    }
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, &results))
+        .with_context(|| format!("{}: cannot write", results.display()))?;
+    let records: Vec<Record> = all.into_values().collect();
+    write_tables(out, &records, None, "merged")
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    if let Some(EvalCommand::Merge { parts, out }) = args.command {
-        anyhow::ensure!(!parts.is_empty(), "dina eval merge: give the results.jsonl files to merge");
-        let mut all: BTreeMap<String, Record> = BTreeMap::new();
-        for p in &parts {
-            anyhow::ensure!(p.is_file(), "{}: no such results file", p.display());
-            let records = read_records(p);
-            anyhow::ensure!(
-                !records.is_empty(),
-                "{}: holds no dina eval records (one JSON record per line); is it a results.jsonl?",
-                p.display()
-            );
-            for r in records {
-                all.insert(r.key.clone(), r);
-            }
-        }
-        std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
-        let mut f = std::fs::File::create(out.join("results.jsonl"))?;
-        for r in all.values() {
-            writeln!(f, "{}", serde_json::to_string(r)?)?;
-        }
-        let records: Vec<Record> = all.into_values().collect();
-        return write_tables(&out, &records, None, "merged");
+    if let Some(EvalCommand::Merge { parts, out }) = &args.command {
+        return merge(parts, out);
     }
     let manifest_path = args.manifest.ok_or_else(|| anyhow!("give a manifest: dina eval MANIFEST.toml"))?;
     let text = std::fs::read_to_string(&manifest_path)
         .with_context(|| format!("{}: cannot read the manifest", manifest_path.display()))?;
     let manifest: Manifest =
         toml::from_str(&text).map_err(|e| anyhow!("{}: {}", manifest_path.display(), e.to_string().trim_end()))?;
+    let m = manifest_path.display();
+    for (what, n, max) in [
+        ("[[pair]] entries", manifest.pair.len(), MAX_PAIRS),
+        ("[[library]] entries", manifest.library.len(), MAX_LIBRARIES),
+        ("seeds", manifest.seeds.len(), MAX_SEEDS),
+        ("variants", manifest.variants.as_ref().map_or(0, |v| v.len()), MAX_VARIANTS),
+    ] {
+        anyhow::ensure!(n <= max, "{m}: {n} {what}; at most {max} (split the evaluation into several manifests)");
+    }
     let names: Vec<String> =
         // By default the variants of the paper's Table 2 (the paper preset, one_step@W and
         // the ContactOpt rows are asked for by name).
@@ -337,17 +448,25 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 .map(|v| v.name.to_string())
                 .collect()
         });
+    let jobs_asked = (manifest.pair.len() * names.len() + manifest.library.len()) * manifest.seeds.len();
+    anyhow::ensure!(
+        jobs_asked <= MAX_JOBS,
+        "{m}: {jobs_asked} jobs (pairs x seeds x variants, and libraries x seeds); at most {MAX_JOBS} (split the evaluation into several manifests)"
+    );
     for n in &names {
         if let Err(e) = variant(n) {
             bail!("{}: {e}", manifest_path.display());
         }
     }
-    let m = manifest_path.display();
     anyhow::ensure!(
         !manifest.pair.is_empty() || !manifest.library.is_empty(),
         "{m}: no [[pair]] or [[library]] entries"
     );
     anyhow::ensure!(!manifest.seeds.is_empty(), "{m}: seeds = []: give at least one seed (or leave seeds out for [0])");
+    anyhow::ensure!(
+        !names.is_empty() || manifest.pair.is_empty(),
+        "{m}: variants = []: give at least one variant (or leave variants out for all)"
+    );
     let duplicate = |items: Vec<String>| {
         let mut seen = std::collections::BTreeSet::new();
         items.into_iter().find(|i| !seen.insert(i.clone()))
@@ -368,6 +487,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             bail!("{m}: pairs {j} and {k} are the same (demo, target and scale); each pair runs once");
         }
     }
+    for (j, l) in manifest.library.iter().enumerate() {
+        if let Some(s) = l.scale {
+            anyhow::ensure!(s > 0.0 && s.is_finite(), "{m}: library {j}: scale = {s}; it must be a positive number");
+        }
+    }
     if let Some(&k) = args.record_pairs.iter().find(|&&k| k >= manifest.pair.len()) {
         bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", manifest.pair.len());
     }
@@ -385,54 +509,112 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     };
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let _lock = lock::lock(&out)?;
     let results = out.join("results.jsonl");
     if let Some(note) = repair_tail(&results)? {
         eprintln!("note: {note}");
     }
-    // Jobs that failed are run again (their input may have been fixed since).
-    let done: std::collections::HashSet<String> =
-        read_records(&results).into_iter().filter(|r| r.scores.is_some()).map(|r| r.key).collect();
-    let mut jobs = Vec::new();
-    for (k, p) in manifest.pair.iter().enumerate() {
+    let (previous, unreadable) = read_records(&results);
+    if let Some(note) = bad_lines_note(&results, &unreadable) {
+        eprintln!("warning: {note}");
+    }
+    // Every pair's and library's inputs, read and hashed before any job runs; all the bad ones
+    // are listed at once.
+    let progress = bar(manifest.pair.len() + manifest.library.len(), "inputs {bar:40} {pos}/{len} pairs, {eta} left");
+    let checked: Vec<Result<PairInputs, String>> =
+        manifest.pair.par_iter().map(|p| (check_pair(&base, p), progress.inc(1)).0).collect();
+    let checked_libraries: Vec<Result<LibraryInputs, String>> =
+        manifest.library.iter().map(|l| (check_library(&base, l), progress.inc(1)).0).collect();
+    progress.finish_and_clear();
+    // (the entry's place, what is wrong with it)
+    let mut bad: Vec<(usize, String)> = Vec::new();
+    for (k, (p, c)) in manifest.pair.iter().zip(&checked).enumerate() {
+        if let Err(e) = c {
+            bad.push((k, format!("pair {k} ({} on {}): {e}", p.demo, p.target)));
+        }
+    }
+    for (j, (l, c)) in manifest.library.iter().zip(&checked_libraries).enumerate() {
+        if let Err(e) = c {
+            bad.push((manifest.pair.len() + j, format!("library {j} (target {}): {e}", l.target)));
+        }
+    }
+    let refuse = |mut bad: Vec<(usize, String)>, entries: usize| -> anyhow::Error {
+        bad.sort();
+        anyhow!(
+            "{m}: {} of {entries} entries cannot run (no job was run):\n{}",
+            bad.len(),
+            bad.iter().map(|(_, b)| format!("- {b}")).collect::<Vec<_>>().join("\n")
+        )
+    };
+    let entries = manifest.pair.len() + manifest.library.len();
+    // The jobs of the good entries (the bad ones are refused below, after their meshes are read).
+    let pairs: Vec<Option<PairInputs>> = checked.into_iter().map(Result::ok).collect();
+    let libraries: Vec<Option<LibraryInputs>> = checked_libraries.into_iter().map(Result::ok).collect();
+    let mut pair_jobs = Vec::new();
+    for (k, (e, p)) in manifest.pair.iter().zip(&pairs).enumerate() {
+        let Some(p) = p else { continue };
         for &seed in &manifest.seeds {
             for n in &names {
-                jobs.push((k, p.clone(), seed, n.clone()));
+                let key = content::pair_key(&p.demo_digest, &p.target_digest, e.scale, seed, n);
+                pair_jobs.push(PairJob { index: pair_jobs.len(), pair: k, seed, variant: n.clone(), key });
             }
         }
     }
-    let key = |k: usize, p: &PairEntry, seed: u64, v: &str| {
-        format!("{k}|{}|{}|{}|{seed}|{v}", p.demo, p.target, p.scale.unwrap_or(1.0))
-    };
-    let pair_jobs = jobs.len();
-    let todo: Vec<_> = jobs
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| i % shards == shard)
-        .map(|(_, j)| j)
-        .filter(|(k, p, seed, v)| !done.contains(&key(*k, p, *seed, v)))
-        .collect();
-    // Library jobs are numbered after the pairs' (for the shards and the targets' poses).
-    let library_key = |j: usize, l: &LibraryEntry, seed: u64| {
-        format!("L{j}|{}|{}|{seed}|{}", l.target, l.scale.unwrap_or(1.0), l.variant())
-    };
-    let library_todo: Vec<(usize, LibraryEntry, u64)> = manifest
-        .library
+    // Library jobs are numbered after the pairs' (for the shards).
+    let mut library_jobs = Vec::new();
+    for (j, (l, inputs)) in manifest.library.iter().zip(&libraries).enumerate() {
+        let Some(inputs) = inputs else { continue };
+        for &seed in &manifest.seeds {
+            let key = content::library_key(&inputs.digests, &inputs.target_digest, l.scale, seed, &l.variant());
+            library_jobs.push(LibraryJob { index: pair_jobs.len() + library_jobs.len(), library: j, seed, key });
+        }
+    }
+    pair_jobs.retain(|job| job.index % shards == shard);
+    library_jobs.retain(|job| job.index % shards == shard);
+    // The jobs of this shard, each with its place in the manifest now: the table's.
+    let table_jobs: Vec<(String, usize)> = pair_jobs
         .iter()
-        .enumerate()
-        .flat_map(|(j, l)| manifest.seeds.iter().map(move |&seed| (j, l.clone(), seed)))
-        .enumerate()
-        .filter(|(i, _)| (pair_jobs + i) % shards == shard)
-        .map(|(_, job)| job)
-        .filter(|(j, l, seed)| !done.contains(&library_key(*j, l, *seed)))
+        .map(|j| (j.key.clone(), j.pair))
+        .chain(library_jobs.iter().map(|j| (j.key.clone(), manifest.pair.len() + j.library)))
         .collect();
+
+    // Jobs that failed are run again (their input may have been fixed since).
+    let done = |key: &str| previous.get(key).is_some_and(|r| r.scores.is_some());
+    let shard_jobs = pair_jobs.len() + library_jobs.len();
+    pair_jobs.retain(|job| !done(&job.key));
+    library_jobs.retain(|job| !done(&job.key));
     eprintln!(
         "dina eval: {} pairs x {} seeds x {} variants; {} jobs to run in this shard ({} already done)",
         manifest.pair.len(),
         manifest.seeds.len(),
         names.len(),
-        todo.len(),
-        done.len()
+        pair_jobs.len() + library_jobs.len(),
+        shard_jobs - pair_jobs.len() - library_jobs.len()
     );
+    // The meshes of the pairs with jobs to run, read side by side before any job.
+    let mut needed: Vec<usize> = pair_jobs.iter().map(|j| j.pair).collect();
+    needed.dedup();
+    let progress = bar(needed.len(), "meshes {bar:40} {pos}/{len} pairs, {eta} left");
+    let loaded: Vec<(usize, anyhow::Result<PairFiles>)> =
+        needed.par_iter().filter_map(|&k| Some((k, (read_pair(pairs[k].as_ref()?), progress.inc(1)).0))).collect();
+    progress.finish_and_clear();
+    let mut files: BTreeMap<usize, PairFiles> = BTreeMap::new();
+    for (k, f) in loaded {
+        match f {
+            Ok(f) => {
+                files.insert(k, f);
+            }
+            Err(e) => {
+                let p = &manifest.pair[k];
+                bad.push((k, format!("pair {k} ({} on {}): {e:#}", p.demo, p.target)));
+            }
+        }
+    }
+    if !bad.is_empty() {
+        return Err(refuse(bad, entries));
+    }
+    let pairs: Vec<PairInputs> = pairs.into_iter().flatten().collect();
+    let libraries: Vec<LibraryInputs> = libraries.into_iter().flatten().collect();
     let file = Mutex::new(
         std::fs::OpenOptions::new()
             .create(true)
@@ -440,13 +622,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             .open(&results)
             .with_context(|| format!("{}: cannot write", results.display()))?,
     );
-    let progress = indicatif::ProgressBar::new((todo.len() + library_todo.len()) as u64).with_style(
-        indicatif::ProgressStyle::with_template("eval {bar:40} {pos}/{len} jobs, {eta} left")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let progress = bar(pair_jobs.len() + library_jobs.len(), "eval {bar:40} {pos}/{len} jobs, {eta} left");
     let write_error = Mutex::new(None::<String>);
-    let files: Vec<std::sync::OnceLock<Result<PairFiles, String>>> =
-        manifest.pair.iter().map(|_| std::sync::OnceLock::new()).collect();
     // The variants of a (pair, seed) share the demo's interface.
     let cache = match (args.no_cache, dina::interface::cache::default_folder()) {
         (false, Some(folder)) => InterfaceCache::new(64).with_folder(folder),
@@ -465,20 +642,20 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         }
         progress.inc(1);
     };
-    todo.par_iter().for_each(|(k, p, seed, v)| {
+    pair_jobs.par_iter().for_each(|job| {
         if INTERRUPTED.load(Ordering::Relaxed) {
             return;
         }
         let t0 = std::time::Instant::now();
-        // Isolated: a pair's meshes are read side by side, from rayon's workers.
-        let files = files[*k]
-            .get_or_init(|| dina::parallel::isolated(|| read_pair(&base, *k, p).map_err(|e| format!("{e:#}"))));
-        let mesh_name = format!("meshes/pair-{k}-seed-{seed}-{v}.obj");
-        let outcome = files.as_ref().map_err(|e| anyhow!("{e}")).and_then(|f| {
-            let mut demo = f.demo.clone();
+        let (k, seed, v) = (job.pair, job.seed, &job.variant);
+        let (p, inputs, f) = (&manifest.pair[k], &pairs[k], &files[&k]);
+        // Named by the key too: another manifest's job of the same index never overwrites it.
+        let mesh_name = format!("meshes/pair-{k}-seed-{seed}-{v}-{}.obj", &job.key[..12]);
+        let outcome = (|| -> anyhow::Result<Scores> {
+            let mut demo = inputs.demo.clone();
             // The seed draws the target's pose, the demo's samples and RINA's restarts.
-            demo.interface.seed = *seed;
-            let target = f.target.transformed(&target_transform(*k, p.scale, *seed)?);
+            demo.interface.seed = seed;
+            let target = f.target.transformed(&content::target_pose(&inputs.target_digest, p.scale, seed));
             let options = Options { variant: variant(v).map_err(|e| anyhow!(e))?, ..Options::default() };
             let analogy = Analogy::from_loaded(&demo, f.anchor.clone(), f.source.clone(), target, &options, &cache)?;
             let outcome = analogy.run(&dina::optimise::Silent);
@@ -487,23 +664,22 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 dina::mesh::write::write_mesh(&out.join(&mesh_name), &analogy.final_mesh(&outcome), &comment)?;
             }
             outcome.final_scores().copied().ok_or_else(|| anyhow!("no scores"))
-        });
+        })();
         let (scores, error) = match outcome {
             Ok(s) => (Some(s), None),
             Err(e) => (None, Some(format!("{e:#}"))),
         };
         let mesh = (args.keep_meshes && scores.is_some()).then_some(mesh_name);
-        let size_ratio = files.as_ref().ok().and_then(|f| {
-            let scale = p.scale.unwrap_or(1.0);
-            let (t, s) = (radius(&f.target) * scale, radius(&f.source));
+        let size_ratio = {
+            let (t, s) = (radius(&f.target) * p.scale.unwrap_or(1.0), radius(&f.source));
             (s > 0.0).then(|| t / s)
-        });
+        };
         let record = Record {
-            key: key(*k, p, *seed, v),
-            pair: *k,
+            key: job.key.clone(),
+            pair: k,
             demo: p.demo.clone(),
             target: p.target.clone(),
-            seed: *seed,
+            seed,
             variant: v.clone(),
             scores,
             error,
@@ -514,23 +690,24 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         };
         append(&record);
     });
-    library_todo.par_iter().for_each(|(j, l, seed)| {
+    library_jobs.par_iter().for_each(|job| {
         if INTERRUPTED.load(Ordering::Relaxed) {
             return;
         }
         let t0 = std::time::Instant::now();
-        let index = manifest.pair.len() + j;
-        let result = library_job(&base, index, l, *seed, &cache);
+        let l = &manifest.library[job.library];
+        let index = manifest.pair.len() + job.library;
+        let result = library_job(l, &libraries[job.library], job.seed, &cache);
         let (scores, error, ranking, winner) = match result {
             Ok((s, ranking, winner)) => (s, None, Some(ranking), winner),
-            Err(e) => (None, Some(format!("{e:#}")), None, String::new()),
+            Err(e) => (None, Some(format!("library {}: {e:#}", job.library)), None, String::new()),
         };
         let record = Record {
-            key: library_key(*j, l, *seed),
+            key: job.key.clone(),
             pair: index,
             demo: winner,
             target: l.target.clone(),
-            seed: *seed,
+            seed: job.seed,
             variant: l.variant(),
             scores,
             error,
@@ -542,29 +719,50 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         append(&record);
     });
     progress.finish_and_clear();
+    let mut warnings = cache.warnings();
+    warnings.dedup();
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(e) = write_error.into_inner().unwrap_or(None) {
         bail!("{}: writing results failed ({e})", results.display());
     }
-    for &k in &args.record_pairs {
-        let Some(p) = manifest.pair.get(k) else {
-            bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", manifest.pair.len())
-        };
+    // Each pair once, however often it is listed.
+    let mut record_pairs = args.record_pairs.clone();
+    record_pairs.sort_unstable();
+    record_pairs.dedup();
+    for &k in &record_pairs {
+        let (p, inputs) = (&manifest.pair[k], &pairs[k]);
         for &seed in &manifest.seeds {
             if INTERRUPTED.load(Ordering::Relaxed) {
                 break;
             }
             let path = out.join(format!("pair-{k}-seed-{seed}.rrd"));
-            let mut demo = Demo::load(&base.join(&p.demo))?;
+            let mut demo = inputs.demo.clone();
             demo.interface.seed = seed;
-            let transform = target_transform(k, p.scale, seed)?;
-            let mesh = MeshSource::parse(&p.target, &base).map_err(|m| anyhow!("pair {k}: target: {m}"))?;
-            let settings =
-                super::run::RunSettings::of(demo, Object { mesh, transform }, p.target.clone(), Some(path.clone()));
+            let transform = content::target_pose(&inputs.target_digest, p.scale, seed);
+            let target = Object { mesh: inputs.target.clone(), transform };
+            let settings = super::run::RunSettings::of(demo, target, p.target.clone(), Some(path.clone()));
             super::run::execute(&settings)?;
             say!("recording: {}", path.display());
         }
     }
-    let records: Vec<Record> = read_records(&results);
+    // The table of this manifest's jobs (of this shard) alone, each at its place in it now.
+    let (mut stored, _) = read_records(&results);
+    let mut records: Vec<Record> = Vec::new();
+    for (key, place) in &table_jobs {
+        if let Some(mut r) = stored.remove(key) {
+            r.pair = *place;
+            records.push(r);
+        }
+    }
+    if !stored.is_empty() {
+        eprintln!(
+            "note: {} holds {} record(s) of jobs this manifest (or this shard) does not have: another manifest's, or of inputs changed since; they are kept there and left out of the table",
+            results.display(),
+            stored.len()
+        );
+    }
     write_tables(&out, &records, Some(&names), &manifest_path.display().to_string())?;
     if INTERRUPTED.load(Ordering::Relaxed) {
         return Err(super::run::Interrupted {
@@ -590,6 +788,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// A progress bar of `len` steps.
+fn bar(len: usize, template: &str) -> indicatif::ProgressBar {
+    indicatif::ProgressBar::new(len as u64).with_style(
+        indicatif::ProgressStyle::with_template(template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    )
 }
 
 /// The SVG plots beside the tables: the distribution of F1, V and the IBS difference per
@@ -708,8 +913,9 @@ fn write_tables(out: &Path, records: &[Record], order: Option<&[String]>, source
     }
     md += &VARIANTS.iter().map(|v| format!("`{}` {}", v.name, v.about)).collect::<Vec<_>>().join("; ");
     md += ".\n";
-    std::fs::write(out.join("table.md"), &md)?;
-    std::fs::write(out.join("table.csv"), &csv)?;
+    for (name, text) in [("table.md", &md), ("table.csv", &csv)] {
+        std::fs::write(out.join(name), text).with_context(|| format!("{}: cannot write", out.join(name).display()))?;
+    }
     write_plots(out, records, &names)?;
     say!("{md}");
     say!("results: {}, table: {}", out.join("results.jsonl").display(), out.join("table.md").display());

@@ -167,7 +167,8 @@ impl InterfaceCache {
                 }
                 Ok(None) => {}
                 Err(why) => {
-                    let message = format!("{}: {why}; its interface is computed again and the file replaced", file.display());
+                    let message =
+                        format!("{}: {why}; its interface is computed again and the file replaced", file.display());
                     self.refused.lock().unwrap_or_else(|e| e.into_inner()).push(message);
                 }
             }
@@ -374,7 +375,9 @@ mod tests {
         assert_eq!(cache.counts(), (1, 0));
         let warnings = cache.warnings();
         assert!(
-            warnings.len() == 1 && warnings[0].contains(&file.display().to_string()) && warnings[0].contains("cannot keep"),
+            warnings.len() == 1
+                && warnings[0].contains(&file.display().to_string())
+                && warnings[0].contains("cannot keep"),
             "{warnings:?}"
         );
         let _ = std::fs::remove_file(&file);

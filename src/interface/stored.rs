@@ -248,7 +248,10 @@ mod tests {
         let (it, key, bytes) = stored();
         // The last ITF distance: before the closest points (3 f64 each) and the checksum.
         let distance = bytes.len() - CHECKSUM - 8 * (1 + 3 * it.itf.closest.len()) - 8;
-        assert_eq!(f64::from_le_bytes(bytes[distance..distance + 8].try_into().unwrap()), *it.itf.distance.last().unwrap());
+        assert_eq!(
+            f64::from_le_bytes(bytes[distance..distance + 8].try_into().unwrap()),
+            *it.itf.distance.last().unwrap()
+        );
         let step = (bytes.len() / 97).max(1);
         for at in (0..bytes.len()).step_by(step).chain([distance, bytes.len() - 1]) {
             let mut damaged = bytes.clone();

@@ -49,4 +49,3 @@ pub fn fails(args: &[&str], expect: &[&str]) -> String {
     }
     err
 }
-
