@@ -83,7 +83,7 @@ fn bad_meshes_give_clear_errors() {
     );
     assert_fails(&["itf", "--samples", "0"], &["--samples"]);
     // An unwritable recording path is reported before any work.
-    assert_fails(&["itf", "--record", "/nonexistent-dir/x.rrd"], &["/nonexistent-dir/x.rrd", "cannot write"]);
+    assert_fails(&["itf", "--record", "/nonexistent-dir/x.rrd"], &["/nonexistent-dir/x.rrd", "does not exist"]);
 }
 
 #[test]

@@ -255,10 +255,11 @@ fn replay_tells_what_a_recording_is_and_checks_its_inputs() {
     assert_eq!(left, vec![std::ffi::OsString::from("dina-replay-1")], "replay left {left:?}");
     assert_eq!(std::fs::read_to_string(tmp.join("dina-replay-1/keep")).unwrap(), "mine");
 
-    // Full length with bytes changed in the middle: damaged, not cut short.
+    // Full length with its middle third changed (message headers among it, so that decoding
+    // fails; bytes inside a payload could change unseen): damaged, not cut short.
     let mut damaged = bytes.clone();
     let mid = damaged.len() / 3;
-    for b in &mut damaged[mid..mid + 64] {
+    for b in &mut damaged[mid..2 * mid] {
         *b = !*b;
     }
     let path = d.join("damaged.rrd");

@@ -479,7 +479,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 .map(|v| v.name.to_string())
                 .collect()
         });
-    let jobs_asked = (manifest.pair.len() * names.len() + manifest.library.len()) * manifest.seeds.len();
+    let jobs_asked = (manifest.pair.len().saturating_mul(names.len()).saturating_add(manifest.library.len()))
+        .saturating_mul(manifest.seeds.len());
     anyhow::ensure!(
         jobs_asked <= MAX_JOBS,
         "{m}: {jobs_asked} jobs (pairs x seeds x variants, and libraries x seeds); at most {MAX_JOBS} (split the evaluation into several manifests)"
@@ -508,18 +509,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(v) = duplicate(names.clone()) {
         bail!("{m}: variant '{v}' is listed twice; each variant runs once");
     }
-    // Each job is a whole analogy: far more than this is years of work, and its list alone fills memory.
-    const MAX_JOBS: usize = 1_000_000;
-    let jobs = (manifest.pair.len().saturating_mul(names.len()).saturating_add(manifest.library.len()))
-        .saturating_mul(manifest.seeds.len());
-    anyhow::ensure!(
-        jobs <= MAX_JOBS,
-        "{m}: ({} pairs x {} variants + {} libraries) x {} seeds = {jobs} jobs; at most {MAX_JOBS} (split the manifest, or use fewer seeds)",
-        manifest.pair.len(),
-        names.len(),
-        manifest.library.len(),
-        manifest.seeds.len()
-    );
     for (k, p) in manifest.pair.iter().enumerate() {
         if let Some(s) = p.scale {
             anyhow::ensure!(s > 0.0 && s.is_finite(), "{m}: pair {k}: scale = {s}; it must be a positive number");

@@ -313,9 +313,9 @@ impl TriangleBvh {
         }
         // A point whose distance to every triangle is NaN or overflows (a NaN or huge
         // coordinate) beat none of them: it gets the first, so that the triangle is always one
-        // of the mesh's and only its distance tells that the point was out of reach.
+        // of the mesh's, and keeps its infinite distance, which tells that it was out of reach.
         if best == u32::MAX && !self.corners.is_empty() {
-            (best_point, best_barycentric, best_d2) = measure(0);
+            (best_point, best_barycentric, _) = measure(0);
             best = 0;
         }
         // No triangles: nothing is nearer than infinity (u32::MAX, the point itself).

@@ -349,7 +349,8 @@ impl SurfaceDistance {
     pub fn signed(&self, p: &Point3<f64>, closest: Closest) -> SignedClosest {
         let tri = self.mesh.triangles[closest.triangle as usize];
         let normal = self.normals.at(&self.mesh, tri, closest.triangle, closest.barycentric);
-        let inside = (p - closest.point).dot(&normal) < 0.0;
+        // A point too far (or too undefined) for its distance to be a number is outside any mesh.
+        let inside = closest.distance.is_finite() && (p - closest.point).dot(&normal) < 0.0;
         SignedClosest { closest, inside, normal }
     }
 

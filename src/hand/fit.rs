@@ -217,6 +217,9 @@ pub fn candidate_mistakes(order: KeypointOrder) -> Vec<Mistake> {
     out
 }
 
+/// What is done to the keypoints before a fit (normalising bones to the model's, or nothing).
+pub type Prepare<'a> = dyn Fn(&[Point3<f64>; 21]) -> [Point3<f64>; 21] + Sync + 'a;
+
 /// The likeliest mistake behind a fit of mean error `error` (metres) to `targets` (`mano`
 /// order, read in `order`): the one whose undoing fits best, if it fits at most half as far
 /// off and under [`SUSPECT_ERROR`]; `prepare` turns keypoints into fit targets as the fit did
@@ -228,7 +231,7 @@ pub fn likely_mistake(
     targets: &[Point3<f64>; 21],
     order: KeypointOrder,
     error: f64,
-    prepare: &(dyn Fn(&[Point3<f64>; 21]) -> [Point3<f64>; 21] + Sync),
+    prepare: &Prepare<'_>,
 ) -> Option<(Mistake, f64)> {
     use rayon::prelude::*;
     let tried: Vec<(Mistake, f64)> = candidate_mistakes(order)

@@ -151,7 +151,8 @@ pub fn decode(key: &[u8; 32], bytes: &[u8]) -> Result<Interaction, Refused> {
     if bytes.len() >= 8 && &bytes[..8] == MAGIC_UNCHECKED {
         return Err(Refused::NoChecksum);
     }
-    if bytes.len() >= 8 && &bytes[..8] != MAGIC {
+    // Shorter than the magic word too: a cut file begins as it does.
+    if !bytes.starts_with(MAGIC) && !MAGIC.starts_with(bytes) {
         return Err(Refused::NotAnInterface);
     }
     if bytes.len() < HEADER + CHECKSUM {

@@ -174,11 +174,10 @@ fn parse_obj_in_order(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
                 }
                 vertices.push(Point3::new(c[0], c[1], c[2]));
             }
-            Some(kind @ ("vt" | "vn")) => {
-                if words.any(|w| w.parse::<f64>().is_err()) {
-                    return Err(bad(&format!("a '{kind}' value is not a number")));
-                }
+            Some(kind @ ("vt" | "vn")) if words.any(|w| w.parse::<f64>().is_err()) => {
+                return Err(bad(&format!("a '{kind}' value is not a number")));
             }
+            Some("vt" | "vn") => {}
             Some("f") => {
                 let idx: Vec<u64> = words
                     .map(|w| {
