@@ -79,7 +79,7 @@ fn suspicions(
     tips: &[usize; 5],
     keypoints: &Keypoints,
     error: f64,
-    prepare: &(dyn Fn(&[Point3<f64>; 21]) -> [Point3<f64>; 21] + Sync),
+    prepare: &dina::hand::fit::Prepare<'_>,
 ) -> Vec<String> {
     let mut out = Vec::new();
     let ratio = flatness_ratio(&keypoints.mano_order);

@@ -67,13 +67,16 @@ enum Kind {
     InFolder,
 }
 
+/// An output: its flag, its path and what is written there.
+type Output = (String, PathBuf, Kind);
+
 /// A command's inputs and outputs, to be checked together before the work.
 #[derive(Default)]
 pub struct Files {
     /// (what it is, e.g. `--target` or `the anchor mesh demo.toml names`; path).
     inputs: Vec<(String, PathBuf)>,
     /// (flag, path, kind).
-    outputs: Vec<(String, PathBuf, Kind)>,
+    outputs: Vec<Output>,
 }
 
 impl Files {
@@ -176,8 +179,7 @@ impl Files {
             .iter()
             .filter_map(|(what, p)| std::fs::metadata(p).ok().map(|m| (what, p, (m.dev(), m.ino()))))
             .collect();
-        let outputs: Vec<(&(String, PathBuf, Kind), Option<Identity>)> =
-            self.outputs.iter().map(|o| (o, identity(&o.1))).collect();
+        let outputs: Vec<(&Output, Option<Identity>)> = self.outputs.iter().map(|o| (o, identity(&o.1))).collect();
         for (k, ((flag, path, _), id)) in outputs.iter().enumerate() {
             let Some(id) = id else { continue };
             if let Some((what, input, _)) = inputs.iter().find(|(_, _, i)| *id == Identity::Inode(i.0, i.1)) {
