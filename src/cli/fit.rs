@@ -28,7 +28,7 @@ pub enum Normalise {
 
 #[derive(Args, Debug)]
 pub struct FitArgs {
-    /// The hand: `builtin`, a skinned-hand/1 .json file, or a MANO model (.pkl).
+    /// The hand: `builtin`, a hand .json file (skinned-hand/1 or an UmeTrack model), or a MANO model (.pkl).
     #[arg(long, default_value = "builtin")]
     hand: String,
     /// Which hand, when the keypoints file does not say: right, or left (a right model is mirrored).
@@ -154,7 +154,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
                 lines,
             )
         }
-        p => bail!("--hand: '{p}' is neither builtin, a skinned-hand/1 .json file nor a MANO .pkl"),
+        p => bail!("--hand: '{p}' is neither builtin, a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"),
     };
     if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
         bail!("--betas: only for a MANO (.pkl) hand");

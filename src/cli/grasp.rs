@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct GraspArgs {
-    /// The hand: `builtin` or a skinned-hand/1 .json file.
+    /// The hand: `builtin` or a hand .json file (skinned-hand/1 or an UmeTrack model).
     #[arg(long, default_value = "builtin")]
     hand: String,
     /// Which hand: right, or left (a right-hand model is mirrored).
@@ -80,7 +80,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         p if p.ends_with(".pkl") => bail!(
             "--hand: '{p}' is a MANO model; dina grasp closes the fingers joint by joint, which needs joint angles (the built-in hand or a skinned-hand/1 file), while a MANO hand's pose space is its PCA"
         ),
-        p => bail!("--hand: '{p}' is neither builtin nor a skinned-hand/1 .json file"),
+        p => bail!("--hand: '{p}' is neither builtin nor a hand .json file (skinned-hand/1 or UmeTrack)"),
     };
     let side = match args.side.as_str() {
         "right" => dina::hand::Side::Right,

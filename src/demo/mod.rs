@@ -9,7 +9,7 @@
 //! transform = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]   # row-major, optional
 //!
 //! # or, for a hand (the deformable anchor of DINA):
-//! # hand = "builtin"           # or a skinned-hand/1 .json path relative to this file
+//! # hand = "builtin"           # or a hand .json (skinned-hand/1, UmeTrack) relative to this file
 //! # side = "left"              # optional: mirror the model into a left (or right) hand
 //! # transform = ...            # the hand model's world placement (rigid)
 //! # [anchor.pose]              # joint angles in degrees by dof name (missing: 0, the rest pose)

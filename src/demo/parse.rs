@@ -118,7 +118,7 @@ impl Demo {
                     }
                 } else {
                     return Err(invalid(format!(
-                        "anchor.hand: '{hand}' is neither \"builtin\" nor a skinned-hand/1 .json file"
+                        "anchor.hand: '{hand}' is neither \"builtin\", a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"
                     )));
                 };
                 if !matches!(source, HandSource::Mano { .. })

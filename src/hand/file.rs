@@ -1,5 +1,6 @@
-//! `skinned-hand/1` files: a JSON skeleton and skin beside an OBJ mesh in the rest pose (format in
-//! `../shared/data/README.md`). Every problem is reported with the file and what to fix.
+//! Hand files: `skinned-hand/1`, a JSON skeleton and skin beside an OBJ mesh in the rest pose
+//! (format in `../shared/data/README.md`), and UmeTrack models, read by [`super::umetrack`].
+//! Every problem is reported with the file and what to fix.
 //!
 //! A skeleton must sit inside its skin. One exported in another frame than its mesh (the CC0
 //! MakeHuman hand's joints are 5.5 cm off its mesh) is found by centring the bones in the
@@ -36,15 +37,22 @@ struct RawHand {
     skin: Vec<(i64, i64, f64)>,
 }
 
-/// Loads a `skinned-hand/1` JSON file and the mesh it names.
+/// Loads a hand file: a `skinned-hand/1` JSON file and the mesh it names, or an UmeTrack hand
+/// model ([`super::umetrack`]), told apart by their keys.
 pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
     let fail = |message: String| HandError { path: path.into(), message };
     let text = crate::text::read_text(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => fail("no such file; check the path".into()),
         _ => fail(format!("cannot read the file ({e}); check that it is a readable file")),
     })?;
-    let raw: RawHand = serde_json::from_str(&text)
-        .map_err(|e| fail(format!("not a skinned-hand/1 file: {e} (see the format in the README)")))?;
+    let json: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| fail(format!("not JSON: {e}; a hand file is a skinned-hand/1 file or an UmeTrack hand model")))?;
+    if super::umetrack::is_umetrack(&json) {
+        return super::umetrack::load(path, json);
+    }
+    let raw: RawHand = serde_json::from_value(json).map_err(|e| {
+        fail(format!("neither a skinned-hand/1 file ({e}) nor an UmeTrack hand model (see docs/hands.md)"))
+    })?;
     if raw.format != "skinned-hand/1" {
         return Err(fail(format!("format is '{}'; dina reads 'skinned-hand/1'", raw.format)));
     }

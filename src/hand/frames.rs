@@ -13,6 +13,9 @@ pub struct Frames {
     pub pivot: [Point3<f64>; 16],
     /// Posed axis of each dof.
     pub axis: Vec<Vector3<f64>>,
+    /// Posed point each dof turns about: its joint's pivot, or the dof's own
+    /// ([`crate::hand::Dof::pivot`]) carried by the rotations before it.
+    pub dof_pivot: Vec<Point3<f64>>,
     /// A MANO hand's per-joint rotations and its posed template (blend shapes applied).
     pub mano: Option<ManoFrames>,
 }

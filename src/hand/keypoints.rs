@@ -9,8 +9,9 @@
 //! - `openpose`: the wrist, then the thumb, index, middle, ring and pinky, each from its root joint
 //!   to its tip (FreiHAND, OpenPose, MediaPipe, DexYCB, OakInk).
 //!
-//! A joint's keypoint is its posed pivot; a tip is a skin vertex: MANO's own for a MANO hand,
-//! for our hands the vertex furthest out along the digit's last bone at rest.
+//! A joint's keypoint is its posed pivot; a tip is the model's own fingertip landmark where it
+//! has one (UmeTrack), else a skin vertex: MANO's own for a MANO hand, for our hands the vertex
+//! furthest out along the digit's last bone at rest.
 
 use super::{kinematics, HandModel};
 use crate::geometry::{Point3, Vector3};
@@ -63,7 +64,7 @@ fn mano_names() -> [String; 21] {
 pub const MANO_TIP_VERTICES: [usize; 5] = [745, 317, 444, 556, 673];
 
 /// The last joint of each digit, in tip order (thumb, index, middle, ring, pinky).
-const TIP_JOINTS: [usize; 5] = [15, 3, 6, 12, 9];
+pub const TIP_JOINTS: [usize; 5] = [15, 3, 6, 12, 9];
 
 /// The skin vertices a hand's tips are read at (thumb, index, middle, ring, pinky).
 pub fn tip_vertices(model: &HandModel) -> [usize; 5] {
@@ -94,6 +95,8 @@ pub fn keypoints(model: &HandModel, articulation: &[f64], tips: &[usize; 5]) -> 
             } else {
                 p
             }
+        } else if let Some(landmarks) = &model.tip_landmarks {
+            frames.apply(TIP_JOINTS[i - 16], &landmarks[i - 16])
         } else {
             kinematics::skin_vertex(model, &frames, tips[i - 16])
         }

@@ -2,12 +2,14 @@
 //!
 //! Joint j's local rotation is the product of its dofs' rotations, R_j = Rot(a_1, t_1) Rot(a_2,
 //! t_2) ..., about its rest pivot o_j; its frame is G_j(x) = G_parent(o_j) + rot_j (x - o_j) with
-//! rot_j = rot_parent R_j. A vertex is v = sum_i w_i G_i(x) (LBS).
+//! rot_j = rot_parent R_j. A dof with its own rest pivot q turns about q instead: the frame so far
+//! becomes G(q + Rot(a, t) (x - q)), and the dofs after it turn about their pivots as that frame
+//! carries them. A vertex is v = sum_i w_i G_i(x) (LBS).
 //!
 //! Gradient: turning dof k (joint j) moves every point carried by j or its descendants by
-//! omega_k x (y - c_j), with omega_k the dof's axis in the posed frame and c_j = G_parent(o_j) the
-//! posed pivot. So for a loss with vertex gradients g_v,
-//! dL/dt_k = omega_k . sum_v sum_{i below j} w_i (G_i(x_v) - c_j) x g_v, which one pass over the
+//! omega_k x (y - c_k), with omega_k the dof's axis in the posed frame and c_k its posed pivot
+//! (G_parent(o_j) unless it has its own). So for a loss with vertex gradients g_v,
+//! dL/dt_k = omega_k . sum_v sum_{i below j} w_i (G_i(x_v) - c_k) x g_v, which one pass over the
 //! vertices accumulates for all joints at once.
 
 pub use super::frames::Frames;
@@ -25,18 +27,36 @@ pub fn frames(model: &HandModel, articulation: &[f64]) -> Frames {
         translation: [Vector3::zeros(); 16],
         pivot: model.joints,
         axis: vec![Vector3::zeros(); model.dofs.len()],
+        dof_pivot: vec![Point3::origin(); model.dofs.len()],
         mano: None,
     };
     for (j, parent) in PARENTS.iter().enumerate() {
-        let (parent_rot, pivot) = match *parent {
-            Some(p) => (f.rotation[p], f.apply(p, &model.joints[j])),
-            None => (Matrix3::identity(), model.joints[j]),
+        let (parent_rot, parent_t, mut pivot) = match *parent {
+            Some(p) => (f.rotation[p], f.translation[p], f.apply(p, &model.joints[j])),
+            None => (Matrix3::identity(), Vector3::zeros(), model.joints[j]),
         };
         let mut rot = parent_rot;
+        // The frame so far, x -> rot x + t, kept only once a dof turns about its own pivot
+        // (the common case, every dof about o_j, stays the plain product above).
+        let mut own: Option<Vector3<f64>> = None;
         for (k, dof) in model.dofs.iter().enumerate().filter(|(_, d)| d.joint == j) {
             f.axis[k] = rot * dof.axis;
             let angle = articulation.get(k).copied().unwrap_or(0.0);
-            rot *= Rotation3::from_axis_angle(&Unit::new_unchecked(dof.axis), angle).matrix();
+            let turn = Rotation3::from_axis_angle(&Unit::new_unchecked(dof.axis), angle).into_inner();
+            let q = dof.pivot.unwrap_or(model.joints[j]);
+            let c = match (own, dof.pivot) {
+                (None, None) => pivot,
+                (None, Some(_)) => Point3::from(parent_rot * q.coords + parent_t),
+                (Some(t), _) => Point3::from(rot * q.coords + t),
+            };
+            f.dof_pivot[k] = c;
+            rot *= turn;
+            if own.is_some() || dof.pivot.is_some() {
+                own = Some(c.coords - rot * q.coords);
+            }
+        }
+        if let Some(t) = own {
+            pivot = Point3::from(rot * model.joints[j].coords + t);
         }
         f.rotation[j] = rot;
         f.translation[j] = pivot.coords - rot * model.joints[j].coords;
@@ -94,7 +114,7 @@ pub fn articulation_gradient(model: &HandModel, frames: &Frames, gradient: &[Vec
         .dofs
         .iter()
         .enumerate()
-        .map(|(k, d)| frames.axis[k].dot(&(a[d.joint] - frames.pivot[d.joint].coords.cross(&b[d.joint]))))
+        .map(|(k, d)| frames.axis[k].dot(&(a[d.joint] - frames.dof_pivot[k].coords.cross(&b[d.joint]))))
         .collect()
 }
 

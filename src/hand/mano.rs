@@ -242,41 +242,7 @@ pub fn load_mano(path: &Path) -> Result<ManoModel, String> {
 /// Closes every boundary loop with a centre vertex (the loop's mean template, blend shapes and
 /// weights) and a fan of triangles that continues the surface's orientation.
 fn close_wrist(m: &mut ManoModel) {
-    use std::collections::HashMap;
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in &m.faces {
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
-        }
-    }
-    // Boundary edges: used once, never in reverse. The loop runs opposite to them.
-    let mut next: HashMap<u32, u32> = HashMap::new();
-    for &(a, b) in directed.keys() {
-        if !directed.contains_key(&(b, a)) {
-            next.insert(b, a);
-        }
-    }
-    let mut seen = std::collections::HashSet::new();
-    let mut starts: Vec<u32> = next.keys().copied().collect();
-    starts.sort();
-    for start in starts {
-        if seen.contains(&start) {
-            continue;
-        }
-        let mut lp = vec![start];
-        seen.insert(start);
-        let mut v = start;
-        while let Some(&w) = next.get(&v) {
-            if w == start || seen.contains(&w) {
-                break;
-            }
-            lp.push(w);
-            seen.insert(w);
-            v = w;
-        }
-        if lp.len() < 3 {
-            continue;
-        }
+    for lp in crate::mesh::boundary::boundary_loops(&m.faces) {
         let n = lp.len() as f64;
         let c = m.v_template.len() as u32;
         let mean3 = |f: &dyn Fn(usize) -> [f64; 3]| {
@@ -414,6 +380,7 @@ pub fn hand_model(m: &ManoModel, betas: &[f64], components: usize, name: String)
             lower: -PCA_LIMIT,
             upper: PCA_LIMIT,
             angular: false,
+            pivot: None,
         })
         .collect();
     let mut model = super::HandModel {
@@ -425,6 +392,7 @@ pub fn hand_model(m: &ManoModel, betas: &[f64], components: usize, name: String)
         skin: super::Skin::from_lists(&lists),
         dofs,
         pose_space: super::PoseSpace::Mano(std::sync::Arc::new(rig)),
+        tip_landmarks: None,
     };
     // The rest pose is the mean pose: its mesh, and its joints for the palm's frame.
     let zero = model.rest_articulation();

@@ -92,6 +92,7 @@ impl ManoRig {
             translation: std::array::from_fn(|j| origin[j] - rotation[j] * joint(j)),
             pivot: origin.map(Point3::from),
             axis: Vec::new(),
+            dof_pivot: Vec::new(),
             mano: Some(ManoFrames { aa, local, base }),
         }
     }

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 #[serde(tag = "pose_space", rename_all = "snake_case")]
 pub enum HandParameters {
-    /// Our hands (built-in, skinned-hand/1): the joint angles, degrees, by name; the model's world
+    /// Our hands (built-in, skinned-hand/1, UmeTrack): the joint angles, degrees, by name; the model's world
     /// placement (row-major 4x4) maps its rest-pose coordinates to the world.
     JointAngles { side: Side, joint_angles_degrees: BTreeMap<String, f64>, hand_transform: [[f64; 4]; 4] },
     /// A MANO hand. `hand_pose` (45 axis-angle numbers, the 15 finger joints in MANO's order) is
@@ -39,7 +39,7 @@ pub enum HandParameters {
 /// map); `betas` the MANO shape the model was built with.
 pub fn hand_parameters(model: &HandModel, betas: &[f64], world: &Matrix4<f64>, articulation: &[f64]) -> HandParameters {
     match &model.pose_space {
-        PoseSpace::JointAngles => HandParameters::JointAngles {
+        PoseSpace::JointAngles | PoseSpace::ModelAxes => HandParameters::JointAngles {
             side: model.side,
             joint_angles_degrees: model
                 .dofs

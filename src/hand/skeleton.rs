@@ -46,6 +46,7 @@ fn dof(joint: usize, kind: &str, axis: Vector3<f64>, lower_deg: f64, upper_deg: 
         lower: lower_deg.to_radians(),
         upper: upper_deg.to_radians(),
         angular: true,
+        pivot: None,
     }
 }
 

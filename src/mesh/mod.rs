@@ -1,5 +1,6 @@
 //! Triangle meshes: the plain data every later stage reads, and their loading and checking.
 
+pub mod boundary;
 pub mod load;
 pub mod surface_nets;
 pub mod validate;
