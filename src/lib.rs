@@ -1,7 +1,8 @@
 //! `dina`: Deformable INteraction Analogy (DINA) with a Rerun visual debugger.
 //!
 //! Data flows one way, and the modules follow it:
-//! [`mesh`] (load, check, write meshes) and [`hand`] (hand models) → [`demo`] (demo files) →
+//! [`mesh`] (load, check, write meshes) and [`hand`] (hand models) → [`demo`] (demo files, and
+//! [`capture`]: captured sequences written as demo files) →
 //! [`sampling`] (surface samples) → [`interface`] (the IBS and the ITF of the paper, section
 //! 3.1, using [`distance`] for d(p, O)) → [`analogy`] (a demo and a target, prepared) →
 //! [`objective`] (L_ITF and L_PEN, Eqs. 2-4) → [`optimise`] (RINA and DINA, section 3.2) →
@@ -15,6 +16,7 @@
 
 pub mod analogy;
 pub mod builtin;
+pub mod capture;
 pub mod colormap;
 pub mod demo;
 pub mod distance;

@@ -306,3 +306,45 @@ fn broken_models_are_refused_with_the_reason() {
     assert!(e.contains("mesh_triangles[3]"), "{e}");
     let _ = Point3::<f64>::origin();
 }
+
+#[test]
+fn every_captured_frame_imports_as_hot3d_poses_it() {
+    // Each hand of each frame of both sample sequences, through the demo file `dina import
+    // hot3d` writes and back, against the reference posing from the trajectory itself.
+    use dina::capture::demo::{demo_toml, CapturedHand};
+    use dina::capture::hot3d::load_sequence;
+    let Some(data) = common::shared_data() else { return };
+    let mut worst: f64 = 0.0;
+    for seq in ["Quest3/P0002_273c2819", "Aria/P0003_c701bd11"] {
+        let dir = data.join("captured/hot3d").join(seq);
+        let sequence = load_sequence(&dir).unwrap();
+        let r = read_reference(&sequence.profile);
+        let names: Vec<String> = load(&sequence.profile).dofs.iter().map(|d| d.name.clone()).collect();
+        let profile = sequence.profile.display().to_string();
+        for frame in &sequence.frames {
+            for (k, side) in [dina::hand::Side::Left, dina::hand::Side::Right].into_iter().enumerate() {
+                let Some(pose) = &frame.hands[k] else { continue };
+                let hand = CapturedHand::Umetrack { profile: &profile, pose, dof_names: &names };
+                let text = demo_toml("", &hand, side, "builtin:can", &Matrix4::identity(), true);
+                let demo = dina::demo::Demo::parse(&text, &dir.join("demo.toml")).unwrap();
+                let dina::demo::Anchor::Hand(h) = &demo.anchor else { panic!() };
+                let (model, _) = h.model().unwrap();
+                let theta = h.articulation(&model).unwrap();
+                let ours = kinematics::posed_mesh(&model, &h.placement(), &theta);
+                let mut wrist = pose.wrist;
+                if side == dina::hand::Side::Right {
+                    for row in 0..4 {
+                        wrist[(row, 0)] = -wrist[(row, 0)];
+                    }
+                }
+                let angles: [f64; 20] = std::array::from_fn(|i| pose.joint_angles[i]);
+                let reference = reference_vertices(&r, &angles, &wrist);
+                let ours: Vec<Vector3<f64>> = ours.vertices[..reference.len()].iter().map(|p| p.coords).collect();
+                worst = worst.max(max_gap(&ours, &reference));
+            }
+        }
+    }
+    // The file's rounding (joint angles to 1e-6 degrees, transforms to 1e-9) and float axes.
+    assert!(worst < 1e-6, "worst vertex {worst} m from HOT3D's posing");
+    eprintln!("worst vertex {:.2e} m from HOT3D's posing", worst);
+}

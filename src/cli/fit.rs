@@ -159,7 +159,13 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
         bail!("--betas: only for a MANO (.pkl) hand");
     }
-    let anchor = HandAnchor { hand, side: Some(side), transform: Matrix4::identity(), pose_degrees: Vec::new() };
+    let anchor = HandAnchor {
+        hand,
+        side: Some(side),
+        transform: Matrix4::identity(),
+        pose_degrees: Vec::new(),
+        limits_include_pose: false,
+    };
     let (model, warnings) = anchor.model()?;
     for w in warnings {
         eprintln!("warning: {}: {w}", args.hand);
@@ -287,6 +293,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         side,
         &placement,
         &pose,
+        "",
         &inputs::name_in_file(&object_mesh.name(), out_dir),
         &object_transform,
     );

@@ -92,6 +92,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         side: Some(side),
         transform: Matrix4::identity(),
         pose_degrees: Vec::new(),
+        limits_include_pose: false,
     };
     let (model, warnings) = anchor.model()?;
     for w in warnings {
@@ -233,6 +234,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         side,
         &placement_m,
         &pose,
+        "",
         &name(&args.object),
         &object.transform,
     );

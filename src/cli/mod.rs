@@ -12,6 +12,7 @@ macro_rules! say {
 mod eval;
 mod fit;
 mod grasp;
+mod import;
 mod inputs;
 mod itf;
 mod library;
@@ -49,6 +50,8 @@ enum Command {
     Grasp(grasp::GraspArgs),
     /// Fit a hand to 21 captured keypoints (a keypoints/1 file) and write it as a demo.
     Fit(fit::FitArgs),
+    /// Bring a captured interaction in as a demo: `dina import hot3d SEQUENCE --objects DIR`.
+    Import(import::ImportArgs),
     /// The paper's evaluation over a manifest of demo x target pairs and variants: a table of
     /// contact precision/recall/F1, penetration volume and IBS difference per variant.
     Eval(eval::EvalArgs),
@@ -82,6 +85,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run::run(args),
         Command::Grasp(args) => grasp::run(args),
         Command::Fit(args) => fit::run(args),
+        Command::Import(args) => import::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Entities => {

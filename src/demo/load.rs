@@ -56,10 +56,20 @@ impl HandAnchor {
                 (crate::hand::mano::hand_model_in(&m, betas, *space, *components, name), Vec::new())
             }
         };
-        match self.side {
-            Some(side) if side != model.side => Ok((model.mirrored(), warnings)),
-            _ => Ok((model, warnings)),
+        let mut model = match self.side {
+            Some(side) if side != model.side => model.mirrored(),
+            _ => model,
+        };
+        if self.limits_include_pose {
+            for (name, degrees) in &self.pose_degrees {
+                if let Some(d) = model.dofs.iter_mut().find(|d| &d.name == name) {
+                    let r = if d.angular { degrees.to_radians() } else { *degrees };
+                    d.lower = d.lower.min(r);
+                    d.upper = d.upper.max(r);
+                }
+            }
         }
+        Ok((model, warnings))
     }
 
     /// The demo's articulation on `model`'s pose space (radians), checked against its limits.

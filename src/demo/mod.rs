@@ -12,6 +12,7 @@
 //! # hand = "builtin"           # or a hand .json (skinned-hand/1, UmeTrack) relative to this file
 //! # side = "left"              # optional: mirror the model into a left (or right) hand
 //! # transform = ...            # the hand model's world placement (rigid)
+//! # joint_limits = "model"     # or "include_pose": limits widened to take in the pose (captured hands)
 //! # [anchor.pose]              # joint angles in degrees by dof name (missing: 0, the rest pose)
 //! # index1_flex = 40.0
 //!
@@ -133,6 +134,11 @@ pub struct HandAnchor {
     pub transform: Matrix4<f64>,
     /// (dof name, degrees), as written.
     pub pose_degrees: Vec<(String, f64)>,
+    /// `[anchor] joint_limits = "include_pose"`: each joint's limits widened to take in the
+    /// demo's own angle (a captured hand can pass its model's limits; its pose is kept as
+    /// captured, and DINA may stay as far out as the capture went).
+    #[serde(default)]
+    pub limits_include_pose: bool,
 }
 
 /// The demo's anchor: a rigid object, or a hand.

@@ -34,6 +34,7 @@ struct RawAnchor {
     pose: Option<std::collections::BTreeMap<String, f64>>,
     pose_space: Option<crate::hand::mano::ManoPoseSpace>,
     mano: Option<super::mano_pose::RawManoPose>,
+    joint_limits: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -86,9 +87,10 @@ impl Demo {
                     || raw.anchor.pca_components.is_some()
                     || raw.anchor.pose_space.is_some()
                     || raw.anchor.mano.is_some()
+                    || raw.anchor.joint_limits.is_some()
                 {
                     return Err(invalid(
-                        "anchor.pose, side, betas, pca_components, pose_space, mano: only a hand anchor has them; remove them or use hand = ..."
+                        "anchor.pose, side, betas, pca_components, pose_space, mano, joint_limits: only a hand anchor has them; remove them or use hand = ..."
                             .into(),
                     ));
                 }
@@ -180,7 +182,16 @@ impl Demo {
                     Some("left") => Some(crate::hand::Side::Left),
                     Some(other) => return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\""))),
                 };
-                Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees })
+                let limits_include_pose = match raw.anchor.joint_limits.as_deref() {
+                    None | Some("model") => false,
+                    Some("include_pose") => true,
+                    Some(other) => {
+                        return Err(invalid(format!(
+                            "anchor.joint_limits: '{other}'; use \"model\" (the hand model's limits) or \"include_pose\" (widened to take in the demo's pose)"
+                        )))
+                    }
+                };
+                Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees, limits_include_pose })
             }
             (Some(_), Some(_)) => return Err(invalid("anchor: give either mesh or hand, not both".into())),
             (None, None) => {

@@ -5,7 +5,8 @@ use crate::geometry::Matrix4;
 /// A demo file for a hand anchor (what `dina grasp` writes): `hand` and `source` as they go in
 /// the file (paths relative to it, or built-in names), the hand's placement, its joint angles
 /// in degrees, and a comment (each line prefixed with `# `); `anchor_lines` go in `[anchor]` as
-/// they are (a MANO hand's `betas`, `pca_components`).
+/// they are (a MANO hand's `betas`, `pca_components`), `anchor_tables` after its pose (a captured
+/// MANO pose's `[anchor.mano]`). An empty pose writes no `[anchor.pose]`.
 #[allow(clippy::too_many_arguments)]
 pub fn hand_demo_toml(
     comment: &str,
@@ -14,6 +15,7 @@ pub fn hand_demo_toml(
     side: crate::hand::Side,
     placement: &Matrix4<f64>,
     pose_degrees: &[(String, f64)],
+    anchor_tables: &str,
     source: &str,
     source_transform: &Matrix4<f64>,
 ) -> String {
@@ -30,12 +32,18 @@ pub fn hand_demo_toml(
     }
     let side = if side == crate::hand::Side::Left { "left" } else { "right" };
     out += &format!(
-        "\n[anchor]\nhand = {}\nside = \"{side}\"\n{anchor_lines}transform = {}\n\n[anchor.pose]\n",
+        "\n[anchor]\nhand = {}\nside = \"{side}\"\n{anchor_lines}transform = {}\n",
         quote(hand),
         matrix(placement)
     );
+    if !pose_degrees.is_empty() {
+        out += "\n[anchor.pose]\n";
+    }
     for (name, degrees) in pose_degrees {
         out += &format!("{name} = {degrees:.6}\n");
+    }
+    if !anchor_tables.is_empty() {
+        out += &format!("\n{anchor_tables}");
     }
     out += &format!("\n[source]\nmesh = {}\ntransform = {}\n", quote(source), matrix(source_transform));
     out

@@ -1,0 +1,377 @@
+//! `dina import hot3d`: a HOT3D sequence's frames as demos (see [`dina::capture`]). With
+//! `--list`, what each hand touches in each frame; otherwise one frame's hand on one object,
+//! written as a demo file.
+
+use super::inputs::name_in_file;
+use super::outputs::Files;
+use anyhow::{anyhow, bail, Context};
+use clap::{Args, Subcommand, ValueEnum};
+use dina::capture::contact::{touches, Touch};
+use dina::capture::demo::{choose, demo_toml, CapturedHand};
+use dina::capture::hot3d::{load_sequence, mano_pose, side_index, ObjectLibrary, Sequence};
+use dina::distance::SurfaceDistance;
+use dina::hand::{HandModel, Side};
+use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct ImportArgs {
+    #[command(subcommand)]
+    what: ImportCommand,
+}
+
+#[derive(Subcommand, Debug)]
+enum ImportCommand {
+    /// A HOT3D sequence (Banerjee et al., CVPR 2025): the UmeTrack hand (or MANO) as captured.
+    Hot3d(Hot3dArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum HandModelKind {
+    /// The sequence's own calibrated UmeTrack hand (`umetrack_hand_user_profile.json`).
+    Umetrack,
+    /// MANO, from the sequence's MANO parameters (needs the licensed MANO model files).
+    Mano,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Limits {
+    /// Each joint's limits widened to take in the captured angle, which is kept as captured.
+    IncludePose,
+    /// The model's limits; captured angles beyond them are clamped (and said).
+    Model,
+}
+
+#[derive(Args, Debug)]
+struct Hot3dArgs {
+    /// The sequence folder (it holds umetrack_hand_pose_trajectory.jsonl).
+    sequence: PathBuf,
+    /// The object library folder (UID.glb meshes, instance.json).
+    #[arg(long)]
+    objects: PathBuf,
+    /// Print, per frame and hand, the nearest object, its distance and the hand vertices within
+    /// 2 mm of it, and write nothing.
+    #[arg(long)]
+    list: bool,
+    /// The frame, by index (0 is the first; see --list). Default: where the hand touches an
+    /// object most.
+    #[arg(long, conflicts_with = "timestamp")]
+    frame: Option<usize>,
+    /// The frame, by its timestamp in nanoseconds.
+    #[arg(long)]
+    timestamp: Option<i64>,
+    /// The hand: left or right. Default: the one in contact.
+    #[arg(long)]
+    hand: Option<String>,
+    /// The object, by uid or name (instance.json). Default: the one the hand touches.
+    #[arg(long)]
+    object: Option<String>,
+    /// The hand model of the demo.
+    #[arg(long, value_enum, default_value = "umetrack")]
+    hand_model: HandModelKind,
+    /// With --hand-model mano: the folder holding MANO_RIGHT.pkl (and MANO_LEFT.pkl).
+    #[arg(long)]
+    mano_dir: Option<PathBuf>,
+    /// The demo hand's joint limits.
+    #[arg(long, value_enum, default_value = "include-pose")]
+    joint_limits: Limits,
+    /// The demo file to write.
+    #[arg(short, long, required_unless_present = "list")]
+    output: Option<PathBuf>,
+}
+
+pub fn run(args: ImportArgs) -> anyhow::Result<()> {
+    match args.what {
+        ImportCommand::Hot3d(a) => hot3d(a),
+    }
+}
+
+fn parse_side(s: &str) -> anyhow::Result<Side> {
+    match s {
+        "left" => Ok(Side::Left),
+        "right" => Ok(Side::Right),
+        other => bail!("--hand: '{other}'; use left or right"),
+    }
+}
+
+fn side_name(s: Side) -> &'static str {
+    match s {
+        Side::Left => "left",
+        Side::Right => "right",
+    }
+}
+
+/// The sequence's UmeTrack hand, left as defined and right mirrored.
+fn hands(sequence: &Sequence) -> anyhow::Result<(HandModel, HandModel)> {
+    let left = dina::hand::file::load_skinned_hand(&sequence.profile)?.model;
+    let right = left.mirrored();
+    Ok((left, right))
+}
+
+fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let sequence = load_sequence(&args.sequence)?;
+    let library = ObjectLibrary::load(&args.objects)?;
+    let side = args.hand.as_deref().map(parse_side).transpose()?;
+    let uid = match &args.object {
+        None => None,
+        Some(key) => Some(library.resolve(key).ok_or_else(|| {
+            let known: Vec<String> = library.names.iter().map(|(u, n)| format!("{n} ({u})")).collect();
+            anyhow!(
+                "--object {key}: {} names no such object; it knows {}",
+                args.objects.join("instance.json").display(),
+                known.join(", ")
+            )
+        })?),
+    };
+    if let Some(u) = &uid {
+        if library.mesh(u).is_none() {
+            bail!(
+                "--object {}: {} has no mesh for {} ({u}.glb); choose an object with a mesh (dina import hot3d --list shows them)",
+                args.object.as_deref().unwrap_or(u),
+                args.objects.display(),
+                library.name(u)
+            );
+        }
+    }
+    let frame = match (args.frame, args.timestamp) {
+        (Some(k), _) if k >= sequence.frames.len() => bail!(
+            "--frame {k}: {} has {} frames (0 to {})",
+            args.sequence.display(),
+            sequence.frames.len(),
+            sequence.frames.len() - 1
+        ),
+        (Some(k), _) => Some(k),
+        (None, Some(ns)) => Some(sequence.frames.iter().position(|f| f.timestamp == ns).ok_or_else(|| {
+            let nearest = sequence.frames.iter().enumerate().min_by_key(|(_, f)| (f.timestamp - ns).unsigned_abs());
+            let (k, f) = nearest.expect("a sequence has frames");
+            anyhow!(
+                "--timestamp {ns}: no frame of {} has it; the nearest is frame {k} at {} ns (dina import hot3d --list shows them all)",
+                args.sequence.display(),
+                f.timestamp
+            )
+        })?),
+        (None, None) => None,
+    };
+    if let Some(k) = frame {
+        check_available(&sequence, k, side, uid.as_deref())?;
+    }
+
+    let (left, right) = hands(&sequence)?;
+    // Every object with a mesh that the sequence places, or only the one asked for.
+    let mut surfaces = BTreeMap::new();
+    let placed: std::collections::BTreeSet<&String> = sequence.frames.iter().flat_map(|f| f.objects.keys()).collect();
+    for u in placed {
+        if uid.as_ref().is_some_and(|w| w != u) {
+            continue;
+        }
+        let Some(path) = library.mesh(u) else { continue };
+        let loaded = load_mesh(&path, DEFAULT_WELD_TOLERANCE)?;
+        surfaces.insert(u.clone(), SurfaceDistance::new(&loaded.mesh));
+    }
+    let all = touches(&sequence, &surfaces, &left, &right);
+
+    if args.list {
+        list(&sequence, &library, &all);
+        return Ok(());
+    }
+    let output = args.output.as_deref().expect("clap requires --output without --list");
+    let choice = choose(&all, frame, side, uid.as_deref()).ok_or_else(|| {
+        anyhow!(
+            "no frame{} where {} touches {}: choose with --frame, --hand and --object (dina import hot3d --list shows what touches what)",
+            frame.map(|k| format!(" {k}")).unwrap_or_default(),
+            side.map(|s| format!("the {} hand", side_name(s))).unwrap_or("a hand".into()),
+            uid.as_deref().map(|u| library.name(u)).unwrap_or("an object with a mesh".into())
+        )
+    })?;
+    check_available(&sequence, choice.frame, Some(choice.side), Some(&choice.uid))?;
+    let f = &sequence.frames[choice.frame];
+    let touch = all.iter().find(|t| t.frame == choice.frame && t.side == choice.side && t.uid == choice.uid);
+    let mesh = library.mesh(&choice.uid).expect("chosen among objects with meshes");
+    let pose = f.hands[side_index(choice.side)].as_ref().expect("available");
+    let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+
+    let mut files = Files::default();
+    files
+        .input("the sequence's UmeTrack trajectory", &args.sequence.join("umetrack_hand_pose_trajectory.jsonl"))
+        .input("the sequence's object poses", &args.sequence.join("dynamic_objects.csv"))
+        .input("the sequence's hand profile", &sequence.profile)
+        .input("the object's mesh", &mesh);
+    let object_name = name_in_file(&mesh.display().to_string(), out_dir);
+    let model = if choice.side == Side::Left { &left } else { &right };
+    let mut angles = pose.joint_angles.clone();
+    let beyond = limits_passed(model, &angles);
+    let comment_limits = match (args.joint_limits, beyond) {
+        (_, None) => String::new(),
+        (Limits::IncludePose, Some((n, worst))) => format!(
+            "\n{n} captured joint angles pass the model's limits (by up to {:.1} degrees): the limits are widened to take them in.",
+            worst.to_degrees()
+        ),
+        (Limits::Model, Some((n, worst))) => {
+            for (a, d) in angles.iter_mut().zip(&model.dofs) {
+                *a = a.clamp(d.lower, d.upper);
+            }
+            eprintln!(
+                "warning: {n} captured joint angles pass the model's limits (by up to {:.1} degrees); clamped into them (--joint-limits include-pose keeps them)",
+                worst.to_degrees()
+            );
+            format!("\n{n} captured joint angles were clamped into the model's limits (by up to {:.1} degrees).", worst.to_degrees())
+        }
+    };
+    if pose.joint_angles[20..].iter().any(|a| *a != 0.0) {
+        eprintln!("warning: frame {}: the wrist joints' angles are not zero; UmeTrack's skinning does not use them, nor does dina", choice.frame);
+    }
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let mut comment = format!(
+        "HOT3D frame {} ({} ns) of {}: the {} hand on {} ({}), imported by dina {}.\nMade with: dina {}",
+        choice.frame,
+        f.timestamp,
+        args.sequence.display(),
+        side_name(choice.side),
+        library.name(&choice.uid),
+        choice.uid,
+        env!("CARGO_PKG_VERSION"),
+        command.join(" ")
+    );
+    if let Some(t) = touch {
+        comment += &format!(
+            "\nCaptured contact: {} hand vertices within 2 mm of the object, deepest {:.1} mm inside.",
+            t.within,
+            t.deepest * 1e3
+        );
+    }
+    let widen = args.joint_limits == Limits::IncludePose && beyond.is_some();
+    let text = match args.hand_model {
+        HandModelKind::Umetrack => {
+            files.output("--output", Some(output)).check()?;
+            let names: Vec<String> = model.dofs.iter().map(|d| d.name.clone()).collect();
+            let captured = dina::capture::hot3d::UmetrackPose { wrist: pose.wrist, joint_angles: angles };
+            let profile = name_in_file(&sequence.profile.display().to_string(), out_dir);
+            let hand = CapturedHand::Umetrack { profile: &profile, pose: &captured, dof_names: &names };
+            demo_toml(&(comment + &comment_limits), &hand, choice.side, &object_name, &f.objects[&choice.uid], widen)
+        }
+        HandModelKind::Mano => {
+            let dir = args
+                .mano_dir
+                .as_deref()
+                .ok_or_else(|| anyhow!("--hand-model mano needs --mano-dir DIR (the folder holding MANO_RIGHT.pkl)"))?;
+            if choice.side == Side::Left {
+                bail!("--hand-model mano: the left hand needs smplx's fix of MANO_LEFT.pkl's shape directions, which dina does not apply; import the left hand with --hand-model umetrack");
+            }
+            let model_path = dir.join("MANO_RIGHT.pkl");
+            if !model_path.is_file() {
+                bail!("{}: no such file; --mano-dir is the folder holding MANO_RIGHT.pkl", model_path.display());
+            }
+            let mano = mano_pose(&args.sequence, f.timestamp, choice.side)?;
+            files
+                .input("the sequence's MANO trajectory", &args.sequence.join("mano_hand_pose_trajectory.jsonl"))
+                .input("the MANO model", &model_path)
+                .output("--output", Some(output))
+                .check()?;
+            let model = name_in_file(&model_path.display().to_string(), out_dir);
+            let hand = CapturedHand::Mano { model: &model, pose: &mano };
+            demo_toml(
+                &comment,
+                &hand,
+                choice.side,
+                &object_name,
+                &f.objects[&choice.uid],
+                args.joint_limits == Limits::IncludePose,
+            )
+        }
+    };
+    write_new(output, &text)?;
+    say!(
+        "frame {} ({} ns): the {} hand on {} ({}){}",
+        choice.frame,
+        f.timestamp,
+        side_name(choice.side),
+        library.name(&choice.uid),
+        choice.uid,
+        touch.map(|t| format!(", {} hand vertices within 2 mm", t.within)).unwrap_or_default()
+    );
+    say!("demo: {} ({:.0} ms)", output.display(), started.elapsed().as_secs_f64() * 1e3);
+    Ok(())
+}
+
+/// Whether frame `k` has the hand's and the object's poses, per the masks and the files.
+fn check_available(sequence: &Sequence, k: usize, side: Option<Side>, uid: Option<&str>) -> anyhow::Result<()> {
+    let f = &sequence.frames[k];
+    let dir = sequence.dir.display();
+    if !f.hand_pose_available {
+        bail!("frame {k} ({} ns): {dir}/masks/mask_hand_pose_available.csv says the hand poses are not available there; choose another frame (dina import hot3d --list)", f.timestamp);
+    }
+    if !f.object_pose_available {
+        bail!("frame {k} ({} ns): {dir}/masks/mask_object_pose_available.csv says the object poses are not available there; choose another frame (dina import hot3d --list)", f.timestamp);
+    }
+    if let Some(s) = side {
+        if f.hands[side_index(s)].is_none() {
+            bail!("frame {k} ({} ns): the {} hand has no pose in {dir}/umetrack_hand_pose_trajectory.jsonl; choose another frame or hand", f.timestamp, side_name(s));
+        }
+    }
+    if let Some(u) = uid {
+        if !f.objects.contains_key(u) {
+            bail!("frame {k} ({} ns): object {u} has no pose in {dir}/dynamic_objects.csv; choose another frame or object", f.timestamp);
+        }
+    }
+    Ok(())
+}
+
+/// How many of `angles` pass the model's limits, and by how much at most (radians).
+fn limits_passed(model: &HandModel, angles: &[f64]) -> Option<(usize, f64)> {
+    let over: Vec<f64> =
+        model.dofs.iter().zip(angles).map(|(d, a)| (d.lower - a).max(a - d.upper)).filter(|x| *x > 1e-9).collect();
+    (!over.is_empty()).then(|| (over.len(), over.iter().copied().fold(0.0, f64::max)))
+}
+
+/// Writes a new file through a temporary one, so a failed write leaves nothing half-written.
+fn write_new(path: &Path, text: &str) -> anyhow::Result<()> {
+    let tmp = path.with_extension("toml.partial");
+    std::fs::write(&tmp, text).with_context(|| format!("{}: cannot write the demo file", path.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write the demo file", path.display()))?;
+    Ok(())
+}
+
+/// The `--list` table: per frame and hand, its nearest object.
+fn list(sequence: &Sequence, library: &ObjectLibrary, all: &[Touch]) {
+    say!("frame  timestamp_ns        hand   nearest object            distance_mm  within_2mm  deepest_mm");
+    for (k, f) in sequence.frames.iter().enumerate() {
+        for side in [Side::Left, Side::Right] {
+            let row = if !f.hand_pose_available || !f.object_pose_available {
+                "(pose not available: masks)".to_string()
+            } else if f.hands[side_index(side)].is_none() {
+                "(no pose of this hand)".to_string()
+            } else {
+                match all
+                    .iter()
+                    .filter(|t| t.frame == k && t.side == side)
+                    .min_by(|a, b| b.within.cmp(&a.within).then(a.nearest.total_cmp(&b.nearest)))
+                {
+                    Some(t) => format!(
+                        "{:<25} {:>11.1} {:>11} {:>11.1}",
+                        format!("{} ({})", library.name(&t.uid), t.uid),
+                        t.nearest * 1e3,
+                        t.within,
+                        t.deepest * 1e3
+                    ),
+                    None => "(no object with a mesh)".to_string(),
+                }
+            };
+            say!("{k:>5}  {:<18}  {:<5}  {row}", f.timestamp, side_name(side));
+        }
+    }
+    let missing: Vec<String> = sequence
+        .frames
+        .iter()
+        .flat_map(|f| f.objects.keys())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .filter(|u| library.mesh(u).is_none())
+        .map(|u| format!("{} ({u})", library.name(u)))
+        .collect();
+    if !missing.is_empty() {
+        say!("objects placed in the sequence but without a mesh in {}: {}", library.dir.display(), missing.join(", "));
+    }
+}
