@@ -291,3 +291,45 @@ fn a_mano_hand_fits_its_own_keypoints() {
     assert!(fit.mean_error() < 1e-4, "MANO fit: mean {} m, max {} m", fit.mean_error(), fit.max_error());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[cfg(feature = "viewer")]
+#[test]
+fn hot3d_mano_parameters_import_as_hot3d_places_them() {
+    // `dina import hot3d --hand-model mano`: the frame's 15 PCA coefficients, betas and wrist,
+    // placed as HOT3D's loader places them (smplx with the wrist's rotation as global_orient
+    // and no translation, then the wrist's translation added): the shaped wrist joint J_0 lands
+    // at J_0 + t, and the articulation is the frame's own PCA code.
+    let Some(data) = common::shared_data() else { return };
+    let Some((dir, _)) = fake_mano("hot3d") else { return };
+    let hot3d = data.join("captured/hot3d");
+    let seq = hot3d.join("Quest3/P0002_273c2819");
+    let demo = dir.join("demo.toml");
+    let out = Command::new(common::binary::bin())
+        .args(["import", "hot3d"])
+        .arg(&seq)
+        .arg("--objects")
+        .arg(hot3d.join("object_library"))
+        .args(["--hand-model", "mano", "--mano-dir"])
+        .arg(&dir)
+        .args(["--frame", "2", "--hand", "right", "-o"])
+        .arg(&demo)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let parsed = dina::demo::Demo::parse(&std::fs::read_to_string(&demo).unwrap(), &demo).unwrap();
+    let dina::demo::Anchor::Hand(hand) = &parsed.anchor else { panic!("a hand demo") };
+    let (model, _) = hand.model().unwrap();
+    let theta = hand.articulation(&model).unwrap();
+    let pose = dina::capture::hot3d::mano_pose(&seq, 43124466666666, dina::hand::Side::Right).unwrap();
+    for (a, b) in theta.iter().zip(&pose.pca) {
+        assert!((a - b).abs() < 1e-9, "articulation {a} vs the frame's PCA {b}");
+    }
+    let m = mano::load_mano(&dir.join("MANO_RIGHT.pkl")).unwrap();
+    let j0 = Vector3::from(m.joints(&m.shaped(&pose.betas))[0]);
+    let t = Vector3::new(pose.wrist[(0, 3)], pose.wrist[(1, 3)], pose.wrist[(2, 3)]);
+    let placed = hand.placement().apply(&Point3::from(j0));
+    assert!((placed.coords - (j0 + t)).norm() < 1e-9, "{placed:?} vs {:?}", j0 + t);
+    // Its rotation is the wrist's.
+    let r = pose.wrist.fixed_view::<3, 3>(0, 0).into_owned();
+    assert!((hand.placement().rotation - r).norm() < 1e-9);
+}

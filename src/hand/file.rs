@@ -51,7 +51,7 @@ pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
         return super::umetrack::load(path, json);
     }
     let raw: RawHand = serde_json::from_value(json).map_err(|e| {
-        fail(format!("not a skinned-hand/1 file ({e}), nor an UmeTrack hand model (see docs/hands.md)"))
+        fail(format!("not a skinned-hand/1 file ({e}), nor an UmeTrack hand model (see docs/captured.md)"))
     })?;
     if raw.format != "skinned-hand/1" {
         return Err(fail(format!("format is '{}'; dina reads 'skinned-hand/1'", raw.format)));
