@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct ItfArgs {
-    /// Anchor mesh (.obj, .ply, .stl), e.g. a hand or a rack. Omit both meshes for the built-in demo.
+    /// Anchor mesh (.obj, .ply, .stl, .gltf, .glb), e.g. a hand or a rack. Omit both meshes for the built-in demo.
     #[arg(long)]
     anchor: Option<PathBuf>,
     /// Source mesh, the object the anchor interacts with in the demo.

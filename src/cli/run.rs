@@ -34,7 +34,7 @@ pub struct RunArgs {
     /// With --demos: write every demo's result (its JSON and its final mesh) into this folder.
     #[arg(long, requires = "demos")]
     pub(super) output_all: Option<PathBuf>,
-    /// Target mesh (.obj, .ply, .stl) or `builtin:NAME`. Default with the built-in demo:
+    /// Target mesh (.obj, .ply, .stl, .gltf, .glb) or `builtin:NAME`. Default with the built-in demo:
     /// builtin:slim_can, turned and moved away.
     #[arg(long)]
     pub(super) target: Option<String>,

@@ -1,4 +1,7 @@
-//! Reading OBJ (tobj), PLY (ply-rs-bw) and STL (stl_io) files into a checked [`Mesh`].
+//! Reading OBJ (tobj), PLY (ply-rs-bw), STL (stl_io) and glTF 2.0 (gltf: `.gltf`, `.glb`) files
+//! into a checked [`Mesh`].
+
+mod gltf_mesh;
 
 use super::validate::{self, MeshProblem, MeshWarning};
 use super::Mesh;
@@ -10,18 +13,22 @@ use std::path::{Path, PathBuf};
 pub enum MeshError {
     #[error("{}: no such file: looked for it in {} (a relative path in a demo, keypoints or manifest file starts from that file's folder, one on the command line from the current directory); check the path", .path.display(), looked_in(.path))]
     NotFound { path: PathBuf },
-    #[error("{}: the file is {format}-compressed; decompress it first and give dina the .obj, .ply or .stl inside", .path.display())]
+    #[error("{}: the file is {format}-compressed; decompress it first and give dina the .obj, .ply, .stl, .gltf or .glb inside", .path.display())]
     Compressed { path: PathBuf, format: &'static str },
     #[error("{}: the file is empty (0 bytes); give a mesh file with its vertices and faces", .path.display())]
     Empty { path: PathBuf },
     #[error("{}: cannot read the file ({source}); check that it is a readable file", .path.display())]
     Unreadable { path: PathBuf, source: std::io::Error },
-    #[error("{}: unknown mesh format '{ext}'; dina reads .obj, .ply and .stl files", .path.display())]
+    #[error("{}: unknown mesh format '{ext}'; dina reads .obj, .ply, .stl, .gltf and .glb files", .path.display())]
     UnknownFormat { path: PathBuf, ext: String },
     #[error("{}: not a valid {format} file: {detail}", .path.display())]
     Parse { path: PathBuf, format: &'static str, detail: String },
     #[error("{}: {problem}", .path.display())]
     Invalid { path: PathBuf, problem: MeshProblem },
+    /// A well-formed file that holds what dina does not read (a glTF line primitive, a
+    /// compression extension, a buffer at a URL); `detail` says what and what to do.
+    #[error("{}: {detail}", .path.display())]
+    Unusable { path: PathBuf, detail: String },
 }
 
 /// The folder a missing file was looked for in, absolute, so that a path resolved against a
@@ -70,6 +77,15 @@ pub fn load_raw(path: &Path) -> Result<Mesh, MeshError> {
     read_checked(path, read_obj_in_order).map(|(mesh, _)| mesh)
 }
 
+/// The other files a mesh file is read from (a `.gltf`'s buffer files, named by relative URIs),
+/// for what hashes or stores a mesh file by its bytes; none for the other formats.
+pub fn companion_files(path: &Path) -> Vec<PathBuf> {
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("gltf" | "glb") => gltf_mesh::buffer_files(path),
+        _ => Vec::new(),
+    }
+}
+
 /// Reads a mesh file (OBJ through `read_obj`) and checks its indices and coordinates; with what
 /// the reader dropped.
 fn read_checked(
@@ -108,6 +124,7 @@ fn read_checked(
         "obj" => read_obj(path)?,
         "ply" => read_ply(path)?,
         "stl" => read_stl(path)?,
+        "gltf" | "glb" => gltf_mesh::read_gltf(path)?,
         _ => return Err(MeshError::UnknownFormat { path: path.into(), ext }),
     };
     let invalid = |problem| MeshError::Invalid { path: path.into(), problem };

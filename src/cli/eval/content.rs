@@ -38,6 +38,15 @@ pub fn demo_digest(demo: &Demo) -> Result<Digest, String> {
             field(&mut h, data.as_bytes());
         }
     }
+    let anchor = match &demo.anchor {
+        dina::demo::Anchor::Rigid(o) => Some(&o.mesh),
+        dina::demo::Anchor::Hand(_) => None,
+    };
+    for mesh in anchor.into_iter().chain([&demo.source.mesh]) {
+        if let MeshSource::File(path) = mesh {
+            companions(&mut h, path)?;
+        }
+    }
     Ok(h.finalize().into())
 }
 
@@ -50,10 +59,21 @@ pub fn target_digest(target: &MeshSource) -> Result<Digest, String> {
             let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read ({e})", path.display()))?;
             field(&mut h, b"file");
             field(&mut h, &bytes);
+            companions(&mut h, path)?;
         }
         MeshSource::Memory { name, .. } => return Err(format!("{name}: a mesh in memory has no file to evaluate")),
     }
     Ok(h.finalize().into())
+}
+
+/// The bytes of the files a mesh file is read from besides itself (a `.gltf`'s buffers).
+fn companions(h: &mut Sha256, path: &std::path::Path) -> Result<(), String> {
+    for file in dina::mesh::load::companion_files(path) {
+        let bytes = std::fs::read(&file)
+            .map_err(|e| format!("{}: cannot read its buffer file {} ({e})", path.display(), file.display()))?;
+        field(h, &bytes);
+    }
+    Ok(())
 }
 
 fn hex(d: &Digest) -> String {
@@ -132,6 +152,24 @@ mod tests {
         let err = demo_digest(&other).unwrap_err();
         assert!(err.contains("peg.obj"), "{err}");
         let _ = std::fs::remove_dir_all(&root);
+    }
+
+    /// A `.gltf` target's digest covers its buffer file, where its geometry is.
+    #[test]
+    fn a_gltf_target_digest_covers_its_buffer_file() {
+        let dir = std::env::temp_dir().join(format!("dina-eval-gltf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let gltf = dir.join("t.gltf");
+        std::fs::write(&gltf, r#"{"asset": {"version": "2.0"}, "buffers": [{"uri": "t.bin", "byteLength": 4}]}"#)
+            .unwrap();
+        std::fs::write(dir.join("t.bin"), [0u8; 4]).unwrap();
+        let target = MeshSource::File(gltf);
+        let a = target_digest(&target).unwrap();
+        std::fs::write(dir.join("t.bin"), [1u8; 4]).unwrap();
+        assert_ne!(a, target_digest(&target).unwrap());
+        std::fs::remove_file(dir.join("t.bin")).unwrap();
+        assert!(target_digest(&target).unwrap_err().contains("t.bin"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
