@@ -177,11 +177,12 @@ pub fn load_sequence(dir: &Path) -> Result<Sequence, CaptureError> {
         ));
     }
     let trajectory = dir.join("umetrack_hand_pose_trajectory.jsonl");
+    let lines = json_lines(&trajectory)?;
     let objects = object_poses(&dir.join("dynamic_objects.csv"))?;
     let hand_mask = mask(&dir.join("masks/mask_hand_pose_available.csv"))?;
     let object_mask = mask(&dir.join("masks/mask_object_pose_available.csv"))?;
     let mut frames = Vec::new();
-    for (line, v) in json_lines(&trajectory)? {
+    for (line, v) in lines {
         let bad = |what: &str| fail(&trajectory, format!("line {line}: {what}"));
         let timestamp = v.get("timestamp_ns").and_then(|t| t.as_i64()).ok_or_else(|| bad("no timestamp_ns"))?;
         let poses = v.get("hand_poses").ok_or_else(|| bad("no hand_poses"))?;

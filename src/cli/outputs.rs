@@ -255,9 +255,7 @@ fn writable(flag: &str, path: &Path) -> anyhow::Result<()> {
 /// The mesh a skinned-hand/1 file names, resolved as `dina::hand::file` loads it (relative to
 /// the file); `None` when the file cannot be read (its loading reports that).
 fn skinned_mesh(json: &Path) -> Option<PathBuf> {
-    let text = std::fs::read_to_string(json).ok()?;
-    let value: serde_json::Value = serde_json::from_str(&text).ok()?;
-    Some(folder_of(json).join(value.get("mesh")?.as_str()?))
+    dina::hand::file::named_mesh(json).ok().flatten()
 }
 
 /// `[anchor.mano] file` of a demo file, relative to the demo file as the demo reads it.

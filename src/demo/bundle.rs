@@ -85,14 +85,11 @@ impl Bundle {
                         space: *space,
                     },
                     HandSource::Skinned(path) => {
-                        // The JSON names its mesh relative to itself: store both.
-                        let text = crate::text::read_text(path)
-                            .map_err(|e| err(format!("{}: cannot read ({e})", path.display())))?;
-                        let json: serde_json::Value = serde_json::from_str(&text)
-                            .map_err(|e| err(format!("{}: not JSON ({e})", path.display())))?;
-                        let mesh = json["mesh"].as_str().ok_or_else(|| err(format!("{}: no mesh", path.display())))?;
-                        let mesh_path = path.parent().unwrap_or(Path::new(".")).join(mesh);
-                        store(&mut files, format!("hand_mesh.{}", extension(&mesh_path)), &mesh_path)?;
+                        // A skinned-hand/1 JSON names its mesh relative to itself: store both
+                        // (an UmeTrack model holds its mesh).
+                        if let Some(mesh_path) = crate::hand::file::named_mesh(path).map_err(err)? {
+                            store(&mut files, format!("hand_mesh.{}", extension(&mesh_path)), &mesh_path)?;
+                        }
                         HandSource::Skinned(store(&mut files, "hand.json".into(), path)?)
                     }
                 };
@@ -192,15 +189,17 @@ impl Bundle {
                     },
                     HandSource::Skinned(key) => {
                         let path = find(key)?;
-                        let mesh =
-                            self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
-                                err(format!("{}: the recording lacks the hand's mesh", origin.display()))
-                            })?;
                         let text = crate::text::read_text(&path).map_err(io)?;
                         let mut json: serde_json::Value =
                             serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", path.display())))?;
-                        json["mesh"] = mesh.clone().into();
-                        std::fs::write(&path, json.to_string()).map_err(io)?;
+                        if !crate::hand::umetrack::is_umetrack(&json) {
+                            let mesh =
+                                self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
+                                    err(format!("{}: the recording lacks the hand's mesh", origin.display()))
+                                })?;
+                            json["mesh"] = mesh.clone().into();
+                            std::fs::write(&path, json.to_string()).map_err(io)?;
+                        }
                         HandSource::Skinned(path)
                     }
                 };

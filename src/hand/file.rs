@@ -136,6 +136,19 @@ pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
     Ok(LoadedHand { model, warnings })
 }
 
+/// The mesh file a hand file names: a `skinned-hand/1` file's `mesh`, resolved against the file;
+/// `None` for an UmeTrack model, which holds its own mesh.
+pub fn named_mesh(path: &Path) -> Result<Option<PathBuf>, String> {
+    let show = path.display();
+    let text = crate::text::read_text(path).map_err(|e| format!("{show}: cannot read ({e})"))?;
+    let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{show}: not JSON ({e})"))?;
+    if super::umetrack::is_umetrack(&json) {
+        return Ok(None);
+    }
+    let mesh = json.get("mesh").and_then(|m| m.as_str()).ok_or_else(|| format!("{show}: no mesh"))?;
+    Ok(Some(path.parent().unwrap_or(Path::new(".")).join(mesh)))
+}
+
 /// A skeleton further than this from the centre of its skin is moved there (metres).
 pub const OFFSET_TOLERANCE: f64 = 0.002;
 
