@@ -56,7 +56,7 @@ fn tetra(line: bool, uri: Option<&str>) -> (Vec<u8>, Value) {
 /// A binary glTF of `doc` and `bin`, chunks padded to 4 bytes.
 fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let pad = |mut b: Vec<u8>, with: u8| {
-        while b.len() % 4 != 0 {
+        while !b.len().is_multiple_of(4) {
             b.push(with);
         }
         b

@@ -393,7 +393,7 @@ fn triangles(indices: &[u64], mode: Mode) -> Result<Vec<[u64; 3]>, String> {
             })
             .collect(),
         Mode::TriangleFan => (1..n.saturating_sub(1)).map(|i| [indices[i], indices[i + 1], indices[0]]).collect(),
-        _ if n % 3 != 0 => {
+        _ if !n.is_multiple_of(3) => {
             return Err(format!(
                 "its {n} vertex indices are not a whole number of triangles (a multiple of 3); the file is damaged"
             ))
@@ -720,19 +720,12 @@ mod tests {
     /// The test file's buffer: tetra positions (bytes 0..48), u16 indices (48..72), the soup's
     /// positions (72..216), a line's two positions (216..240).
     fn bin() -> Vec<u8> {
-        let mut b = Vec::new();
-        let mut put = |p: &[f32; 3]| p.iter().for_each(|c| b.extend(c.to_le_bytes()));
-        TETRA.iter().for_each(&mut put);
-        let mut b2 = Vec::new();
-        FACES.iter().for_each(|i| b2.extend(i.to_le_bytes()));
+        let floats = |points: &[[f32; 3]]| points.iter().flatten().flat_map(|c| c.to_le_bytes()).collect::<Vec<u8>>();
         let soup: Vec<[f32; 3]> = FACES.iter().map(|&i| TETRA[i as usize]).collect();
-        let mut b3 = Vec::new();
-        for p in soup.iter().chain(&[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]) {
-            p.iter().for_each(|c| b3.extend(c.to_le_bytes()));
-        }
-        drop(put);
-        b.extend(b2);
-        b.extend(b3);
+        let mut b = floats(&TETRA);
+        b.extend(FACES.iter().flat_map(|i| i.to_le_bytes()));
+        b.extend(floats(&soup));
+        b.extend(floats(&[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]));
         assert_eq!(b.len(), 240);
         b
     }
@@ -786,11 +779,11 @@ mod tests {
     /// A binary glTF of `doc` and `bin`, chunks padded to 4 bytes.
     fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
         let mut json = serde_json::to_vec(doc).unwrap();
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let mut bin = bin.to_vec();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + json.len() + 8 + bin.len();
@@ -930,7 +923,8 @@ mod tests {
 
     #[test]
     fn damaged_files_are_errors_that_say_what() {
-        let cases: Vec<(&str, fn(&mut Value), &str)> = vec![
+        type Case = (&'static str, fn(&mut Value), &'static str);
+        let cases: Vec<Case> = vec![
             ("index", |d| d["accessors"][1]["count"] = json!(13), "run past the end of bufferView 1"),
             ("huge count", |d| d["accessors"][0]["count"] = json!(u64::MAX / 2), "run past the end"),
             ("stride", |d| d["bufferViews"][0]["byteStride"] = json!(4), "smaller than one element"),
