@@ -160,6 +160,38 @@ fn a_gltf_anchor_with_its_buffer_beside_it_is_read() {
     assert!(err.contains("tetra.gltf") && err.contains("'tetra.bin' is missing"), "{err}");
 }
 
+/// A recording's replay plan takes a `.gltf`'s buffer file with it: the run replays bit for bit.
+#[test]
+fn a_run_on_a_gltf_with_its_buffer_beside_it_replays() {
+    let d = scratch("gltf-replay");
+    let (bin, doc) = tetra(false, Some("tetra.bin"));
+    std::fs::write(d.join("tetra.bin"), bin).unwrap();
+    let target = d.join("tetra.gltf");
+    std::fs::write(&target, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let rec = d.join("run.rrd");
+    let (target, rec) = (target.to_str().unwrap(), rec.to_str().unwrap());
+    let out = dina(&[
+        "run",
+        "--target",
+        target,
+        "--restarts",
+        "1",
+        "--iterations",
+        "5",
+        "--score",
+        "none",
+        "--ibs-every",
+        "0",
+        "--record",
+        rec,
+    ]);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let out = dina(&["replay", rec]);
+    let (stdout, err) = text(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(stdout.contains("identical"), "{stdout}");
+}
+
 #[test]
 fn a_line_primitive_target_is_refused_saying_what_to_do() {
     let d = scratch("gltf-lines");

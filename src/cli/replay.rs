@@ -87,6 +87,11 @@ fn check_inputs(plan: &Bundle, provenance: &str, r: &str) -> anyhow::Result<()> 
     use base64::Engine as _;
     let hashes = dina::recorder::provenance::recorded_hashes(provenance);
     for (key, data) in &plan.files {
+        // A .gltf's buffer files have no hash of their own (the provenance lists the .gltf);
+        // the replay's bit-for-bit check still covers what they hold.
+        if key.contains(dina::demo::bundle::BUFFERS) {
+            continue;
+        }
         // A hand's file is the anchor's input (its mesh has no hash of its own).
         let role = match key.split_once('.').map_or(key.as_str(), |(stem, _)| stem) {
             "hand" => "anchor",

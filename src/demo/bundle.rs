@@ -39,6 +39,9 @@ fn err(message: String) -> BundleError {
     BundleError(message)
 }
 
+/// What follows a role in the key of a mesh file's buffer file (`target.buffers/mesh.bin`).
+pub const BUFFERS: &str = ".buffers/";
+
 /// Stores `path`'s bytes under `key`; returns the key as the new path.
 fn store(files: &mut BTreeMap<String, String>, key: String, path: &Path) -> Result<PathBuf, BundleError> {
     let bytes = std::fs::read(path)
@@ -54,10 +57,18 @@ fn extension(path: &Path) -> String {
 fn pack_object(files: &mut BTreeMap<String, String>, role: &str, o: &Object) -> Result<Object, BundleError> {
     Ok(match &o.mesh {
         MeshSource::Builtin(_) => o.clone(),
-        MeshSource::File(path) => Object {
-            mesh: MeshSource::File(store(files, format!("{role}.{}", extension(path)), path)?),
-            transform: o.transform,
-        },
+        MeshSource::File(path) => {
+            // A .gltf's buffer files are unpacked beside it under their own names, where its
+            // URIs find them (one in a subfolder is not: the replay says it is missing).
+            for file in crate::mesh::load::companion_files(path) {
+                let name = file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                store(files, format!("{role}{BUFFERS}{name}"), &file)?;
+            }
+            Object {
+                mesh: MeshSource::File(store(files, format!("{role}.{}", extension(path)), path)?),
+                transform: o.transform,
+            }
+        }
         MeshSource::Memory { name, mesh } => {
             // PLY keeps the vertex order and writes coordinates that read back exactly.
             let text = crate::mesh::write::ply_text(mesh, &format!("{name}, given in memory"));
@@ -160,6 +171,13 @@ impl Bundle {
                 .map_err(|e| err(format!("{}: input file {name} is damaged ({e})", origin.display())))?;
             let file = Path::new(name).file_name().ok_or_else(|| err(format!("bad input name {name}")))?;
             let path = dir.join(file);
+            if paths.values().any(|p| p == &path) {
+                return Err(err(format!(
+                    "{}: two of its input files are named {} (a buffer file of a .gltf and another input): rename the buffer file, or use a .glb",
+                    origin.display(),
+                    file.to_string_lossy()
+                )));
+            }
             std::fs::write(&path, bytes).map_err(io)?;
             paths.insert(PathBuf::from(name), path);
         }

@@ -38,15 +38,6 @@ pub fn demo_digest(demo: &Demo) -> Result<Digest, String> {
             field(&mut h, data.as_bytes());
         }
     }
-    let anchor = match &demo.anchor {
-        dina::demo::Anchor::Rigid(o) => Some(&o.mesh),
-        dina::demo::Anchor::Hand(_) => None,
-    };
-    for mesh in anchor.into_iter().chain([&demo.source.mesh]) {
-        if let MeshSource::File(path) = mesh {
-            companions(&mut h, path)?;
-        }
-    }
     Ok(h.finalize().into())
 }
 
