@@ -74,11 +74,6 @@ pub(super) fn read_gltf_bytes(path: &Path, bytes: &[u8]) -> Result<RawMesh, Mesh
     let root = document(path, text)?;
     required_extensions(path, &root)?;
     let placed = scene_meshes(path, &root)?;
-    let mut buffers = Buffers { path, root: &root, bin, loaded: vec![None; root.buffers.len()] };
-    let mut raw = RawMesh { vertices: Vec::new(), faces: Vec::new(), warnings: Vec::new() };
-    for (mesh, world) in &placed {
-        append_mesh(path, &root, &mut buffers, *mesh, world, &mut raw)?;
-    }
     if placed.is_empty() {
         let meshes = root.meshes.len();
         return Err(unusable(
@@ -88,6 +83,11 @@ pub(super) fn read_gltf_bytes(path: &Path, bytes: &[u8]) -> Result<RawMesh, Mesh
                 root.nodes.len()
             ),
         ));
+    }
+    let mut buffers = Buffers { path, root: &root, bin, loaded: vec![None; root.buffers.len()] };
+    let mut raw = RawMesh { vertices: Vec::new(), faces: Vec::new(), warnings: Vec::new() };
+    for (mesh, world) in &placed {
+        append_mesh(path, &root, &mut buffers, *mesh, world, &mut raw)?;
     }
     Ok(raw)
 }
@@ -953,6 +953,7 @@ mod tests {
             ("child", |d| d["nodes"][1]["children"] = json!([40]), "refers to node 40"),
             ("mesh", |d| d["nodes"][1]["mesh"] = json!(7), "refers to mesh 7"),
             ("scene", |d| d["scene"] = json!(5), "default scene is scene 5"),
+            ("empty scene", |d| d["scenes"][1]["nodes"] = json!([]), "its scene places no mesh"),
             ("mode", |d| d["meshes"][0]["primitives"][0]["mode"] = json!(9), "unknown mode"),
             ("draco", |d| d["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]), "Draco"),
             ("unknown extension", |d| d["extensionsRequired"] = json!(["XYZ_warp"]), "XYZ_warp"),
