@@ -139,9 +139,10 @@ def _nested(settings: Optional[Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
 
 
 class Hand:
-    """A hand model for a hand anchor: ``Hand.builtin()``, or ``Hand.load(path)`` for a
-    skinned-hand/1 ``.json`` file or a MANO ``.pkl`` model (with ``betas``, ``pca_components``
-    and ``pose_space`` as in demo files)."""
+    """A hand model for a hand anchor: ``Hand.builtin()``, or ``Hand.load(path)`` for a hand
+    ``.json`` file (skinned-hand/1, or an UmeTrack model such as HOT3D's
+    ``umetrack_hand_user_profile.json``) or a MANO ``.pkl`` model (with ``betas``,
+    ``pca_components`` and ``pose_space`` as in demo files)."""
 
     def __init__(self, keys: Dict[str, Any]):
         self._keys = keys
@@ -164,7 +165,7 @@ class Hand:
     ) -> "Hand":
         path = os.path.abspath(os.fspath(path))
         if not os.path.isfile(path):
-            raise DinaError(f"{path}: no such hand file; give a skinned-hand/1 .json or a MANO .pkl file")
+            raise DinaError(f"{path}: no such hand file; give a hand .json (skinned-hand/1 or UmeTrack) or a MANO .pkl file")
         keys: Dict[str, Any] = {"hand": path}
         for k, v in [("side", side), ("betas", betas), ("pca_components", pca_components), ("pose_space", pose_space)]:
             if v is not None:

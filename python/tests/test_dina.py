@@ -177,6 +177,44 @@ def test_skinned_hand_from_shared_data():
     assert r.hand is not None and len(r.vertices) > 1000
 
 
+def test_umetrack_hand_from_a_hot3d_profile():
+    # HOT3D's calibrated UmeTrack hand (a left-hand model) as a right hand on the captured mouse.
+    seq = DATA / "captured" / "hot3d" / "Quest3" / "P0002_273c2819"
+    profile = seq / "umetrack_hand_user_profile.json"
+    mouse = DATA / "captured" / "hot3d" / "object_library" / "265826671143948.glb"
+    if not profile.is_file():
+        if os.environ.get("DINA_REQUIRE_DATA") == "1":
+            pytest.fail(f"{profile} is absent and DINA_REQUIRE_DATA=1")
+        pytest.skip(f"{profile} is absent (../shared/data)")
+    first = json.loads((seq / "umetrack_hand_pose_trajectory.jsonl").read_text().splitlines()[0])
+    x = first["hand_poses"]["1"]["wrist_xform"]
+    w, qx, qy, qz = x["q_wxyz"]
+    t = np.eye(4)
+    t[:3, :3] = [
+        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
+        [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
+        [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
+    ]
+    t[:3, 3] = x["t_xyz"]
+    import csv
+
+    rows = [r for r in csv.DictReader(open(seq / "dynamic_objects.csv")) if r["object_uid"] == "265826671143948"]
+    r0 = rows[0]
+    ow, ox, oy, oz = (float(r0[k]) for k in ["q_wo_w", "q_wo_x", "q_wo_y", "q_wo_z"])
+    o = np.eye(4)
+    o[:3, :3] = [
+        [1 - 2 * (oy * oy + oz * oz), 2 * (ox * oy - oz * ow), 2 * (ox * oz + oy * ow)],
+        [2 * (ox * oy + oz * ow), 1 - 2 * (ox * ox + oz * oz), 2 * (oy * oz - ox * ow)],
+        [2 * (ox * oz - oy * ow), 2 * (oy * oz + ox * ow), 1 - 2 * (ox * ox + oy * oy)],
+    ]
+    o[:3, 3] = [float(r0[k]) for k in ["t_wo_x[m]", "t_wo_y[m]", "t_wo_z[m]"]]
+    hand = dina.Hand.load(profile, side="right")
+    demo = dina.Demo(hand, str(mouse), anchor_transform=t, source_transform=o, settings=FAST)
+    assert demo.is_hand
+    r = dina.run(demo, str(mouse), score="fast")
+    assert r.hand is not None and len(r.vertices) == 789
+
+
 def test_errors_are_dina_errors_with_the_cli_messages(tmp_path):
     demo = dina.Demo.load(DEMO)
     v, f = dina.builtin_mesh("can")

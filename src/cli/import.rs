@@ -80,6 +80,10 @@ struct Hot3dArgs {
     /// The demo file to write.
     #[arg(short, long, required_unless_present = "list")]
     output: Option<PathBuf>,
+    /// Also write the captured hand's 21 keypoints (its landmarks, OpenPose order, world
+    /// coordinates) and the object as a keypoints/1 file, the input of `dina fit`.
+    #[arg(long)]
+    keypoints: Option<PathBuf>,
 }
 
 pub fn run(args: ImportArgs) -> anyhow::Result<()> {
@@ -245,7 +249,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
     let widen = args.joint_limits == Limits::IncludePose && beyond.is_some();
     let text = match args.hand_model {
         HandModelKind::Umetrack => {
-            files.output("--output", Some(output)).check()?;
+            files.output("--output", Some(output)).output("--keypoints", args.keypoints.as_deref()).check()?;
             let names: Vec<String> = model.dofs.iter().map(|d| d.name.clone()).collect();
             let captured = dina::capture::hot3d::UmetrackPose { wrist: pose.wrist, joint_angles: angles };
             let profile = name_in_file(&sequence.profile.display().to_string(), out_dir);
@@ -269,6 +273,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
                 .input("the sequence's MANO trajectory", &args.sequence.join("mano_hand_pose_trajectory.jsonl"))
                 .input("the MANO model", &model_path)
                 .output("--output", Some(output))
+                .output("--keypoints", args.keypoints.as_deref())
                 .check()?;
             let model = name_in_file(&model_path.display().to_string(), out_dir);
             let hand = CapturedHand::Mano { model: &model, pose: &mano };
@@ -282,7 +287,21 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
             )
         }
     };
-    write_new(output, &text)?;
+    write_new(output, &text, "the demo file")?;
+    if let Some(path) = &args.keypoints {
+        // The landmarks of the hand as captured (the UmeTrack hand, whichever model the demo uses).
+        use dina::hand::keypoints::{keypoints, tip_vertices, KeypointOrder};
+        let local = keypoints(model, &pose.joint_angles[..model.dofs.len()], &tip_vertices(model));
+        let world = local.map(|p| nalgebra::Point3::from((pose.wrist * p.to_homogeneous()).xyz()));
+        let mut doc = dina::demo::keypoints::keypoints_json(&world, KeypointOrder::Openpose, choice.side);
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let t = &f.objects[&choice.uid];
+        let rows: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| t[(r, c)]).collect()).collect();
+        doc["object"] =
+            serde_json::json!({ "mesh": name_in_file(&mesh.display().to_string(), dir), "transform": rows });
+        write_new(path, &serde_json::to_string_pretty(&doc)?, "the keypoints")?;
+        say!("keypoints: {}", path.display());
+    }
     say!(
         "frame {} ({} ns): the {} hand on {} ({}){}",
         choice.frame,
@@ -327,10 +346,12 @@ fn limits_passed(model: &HandModel, angles: &[f64]) -> Option<(usize, f64)> {
 }
 
 /// Writes a new file through a temporary one, so a failed write leaves nothing half-written.
-fn write_new(path: &Path, text: &str) -> anyhow::Result<()> {
-    let tmp = path.with_extension("toml.partial");
-    std::fs::write(&tmp, text).with_context(|| format!("{}: cannot write the demo file", path.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write the demo file", path.display()))?;
+fn write_new(path: &Path, text: &str, what: &str) -> anyhow::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).with_context(|| format!("{}: cannot write {what}", path.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write {what}", path.display()))?;
     Ok(())
 }
 

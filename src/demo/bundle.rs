@@ -211,10 +211,9 @@ impl Bundle {
                         let mut json: serde_json::Value =
                             serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", path.display())))?;
                         if !crate::hand::umetrack::is_umetrack(&json) {
-                            let mesh =
-                                self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
-                                    err(format!("{}: the recording lacks the hand's mesh", origin.display()))
-                                })?;
+                            let mesh = self.files.keys().find(|k| k.starts_with("hand_mesh.")).ok_or_else(|| {
+                                err(format!("{}: the recording lacks the hand's mesh", origin.display()))
+                            })?;
                             json["mesh"] = mesh.clone().into();
                             std::fs::write(&path, json.to_string()).map_err(io)?;
                         }
