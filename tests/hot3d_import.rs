@@ -27,10 +27,18 @@ fn s(p: &Path) -> String {
     p.display().to_string()
 }
 
+/// `dina import hot3d` of the Quest 3 sequence with the sample's object library, and `args`.
+fn import(d: &Sample, args: &[&str]) -> std::process::Output {
+    let (seq, objects) = (s(&d.quest), s(&d.objects));
+    let mut all = vec!["import", "hot3d", seq.as_str(), "--objects", objects.as_str()];
+    all.extend_from_slice(args);
+    dina(&all)
+}
+
 #[test]
 fn list_shows_the_mouse_grasp_in_every_frame() {
     let Some(d) = sample() else { return };
-    let out = dina(&["import", "hot3d", &s(&d.quest), "--objects", &s(&d.objects), "--list"]);
+    let out = import(&d, &["--list"]);
     let (stdout, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");
     // 15 frames, two hands each, and a header.
@@ -47,7 +55,7 @@ fn the_default_is_the_right_hand_on_the_mouse_and_the_demo_runs() {
     let Some(d) = sample() else { return };
     let dir = common::scratch("hot3d-default");
     let demo = dir.join("demo.toml");
-    let out = dina(&["import", "hot3d", &s(&d.quest), "--objects", &s(&d.objects), "-o", &s(&demo)]);
+    let out = import(&d, &["-o", &s(&demo)]);
     let (stdout, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");
     assert!(stdout.contains("the right hand on mouse (265826671143948)"), "{stdout}");
@@ -67,39 +75,13 @@ fn a_chosen_frame_hand_and_object() {
     let Some(d) = sample() else { return };
     let dir = common::scratch("hot3d-chosen");
     let demo = dir.join("demo.toml");
-    let out = dina(&[
-        "import",
-        "hot3d",
-        &s(&d.quest),
-        "--objects",
-        &s(&d.objects),
-        "--frame",
-        "3",
-        "--hand",
-        "right",
-        "--object",
-        "mouse",
-        "-o",
-        &s(&demo),
-    ]);
+    let out = import(&d, &["--frame", "3", "--hand", "right", "--object", "mouse", "-o", &s(&demo)]);
     let (stdout, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");
     assert!(stdout.contains("frame 3 (43124500000000 ns)"), "{stdout}");
     // The same frame by its timestamp.
     let demo2 = dir.join("demo2.toml");
-    let out = dina(&[
-        "import",
-        "hot3d",
-        &s(&d.quest),
-        "--objects",
-        &s(&d.objects),
-        "--timestamp",
-        "43124500000000",
-        "--hand",
-        "right",
-        "-o",
-        &s(&demo2),
-    ]);
+    let out = import(&d, &["--timestamp", "43124500000000", "--hand", "right", "-o", &s(&demo2)]);
     assert!(out.status.success(), "{}", text(&out).1);
     let strip = |p: &Path| -> String {
         std::fs::read_to_string(p).unwrap().lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n")
@@ -215,7 +197,7 @@ fn the_umetrack_hand_in_grasp_and_fit() {
     // Fit: the captured frame's keypoints (its landmarks), fitted back onto the same UmeTrack
     // hand, come back within a millimetre.
     let demo = dir.join("demo.toml");
-    let out = dina(&["import", "hot3d", &s(&d.quest), "--objects", &s(&d.objects), "-o", &s(&demo)]);
+    let out = import(&d, &["-o", &s(&demo)]);
     assert!(out.status.success(), "{}", text(&out).1);
     let parsed = dina::demo::Demo::parse(&std::fs::read_to_string(&demo).unwrap(), &demo).unwrap();
     let dina::demo::Anchor::Hand(hand) = &parsed.anchor else { panic!("a hand demo") };

@@ -239,11 +239,23 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
         env!("CARGO_PKG_VERSION"),
         command.join(" ")
     );
+    // The capture's own penetration, measured as the paper's V is (5 mm voxels).
+    let volume = {
+        let hand = dina::capture::contact::posed_hand(&left, &right, choice.side, pose);
+        let world = dina::mesh::Mesh::new(hand, model.rest.triangles.clone());
+        let object = load_mesh(&mesh, DEFAULT_WELD_TOLERANCE)?.mesh.transformed(&f.objects[&choice.uid]);
+        dina::metrics::penetration_volume(
+            &SurfaceDistance::new(&object),
+            &SurfaceDistance::new(&world),
+            dina::metrics::PENETRATION_VOXEL,
+        )
+    };
     if let Some(t) = touch {
         comment += &format!(
-            "\nCaptured contact: {} hand vertices within 2 mm of the object, deepest {:.1} mm inside.",
+            "\nCaptured contact: {} hand vertices within 2 mm of the object, deepest {:.1} mm inside; penetration {:.2} cm^3 (5 mm voxels).",
             t.within,
-            t.deepest * 1e3
+            t.deepest * 1e3,
+            volume * 1e6
         );
     }
     let widen = args.joint_limits == Limits::IncludePose && beyond.is_some();
@@ -311,6 +323,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
         choice.uid,
         touch.map(|t| format!(", {} hand vertices within 2 mm", t.within)).unwrap_or_default()
     );
+    say!("captured penetration: {:.2} cm^3 (5 mm voxels)", volume * 1e6);
     say!("demo: {} ({:.0} ms)", output.display(), started.elapsed().as_secs_f64() * 1e3);
     Ok(())
 }
