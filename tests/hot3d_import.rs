@@ -64,10 +64,19 @@ fn the_default_is_the_right_hand_on_the_mouse_and_the_demo_runs() {
     // The README's run of it: on the YCB mug, recorded.
     let mug = d.objects.join("../../../objects/ycb/025_mug.obj");
     let rec = dir.join("r.rrd");
-    let out = dina(&["run", &s(&demo), "--target", &s(&mug), "--record", &s(&rec), "--restarts", "3"]);
+    let json = dir.join("r.json");
+    let out =
+        dina(&["run", &s(&demo), "--target", &s(&mug), "--record", &s(&rec), "--restarts", "3", "--output", &s(&json)]);
     let (_, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");
     assert!(std::fs::metadata(&rec).unwrap().len() > 10_000);
+    // The keypoints are the UmeTrack hand's landmarks: the demo's wrist keypoint is the
+    // captured wrist (HOT3D's frame 0, right hand: t_xyz), and DINA's result has all 21.
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let wrist: Vec<f64> = serde_json::from_value(report["keypoints"]["demo"]["mano"][0].clone()).unwrap();
+    let captured = [0.18956837463378906, 0.7504779052734375, -0.17308558654785156];
+    assert!(wrist.iter().zip(captured).all(|(a, b)| (a - b).abs() < 1e-6), "{wrist:?}");
+    assert_eq!(report["keypoints"]["dina"]["mano"].as_array().map(Vec::len), Some(21));
 }
 
 #[test]

@@ -100,4 +100,57 @@ mod tests {
         let e = Demo::parse(&clash, "x.toml".as_ref()).unwrap_err().to_string();
         assert!(e.contains("rina.screen") && e.contains("paper"), "{e}");
     }
+
+    /// The settings tables of a demo as `table.key` -> value.
+    fn settings(d: &Demo) -> std::collections::BTreeMap<String, serde_json::Value> {
+        let mut out = std::collections::BTreeMap::new();
+        for (table, value) in [
+            ("objective", serde_json::to_value(&d.objective).unwrap()),
+            ("rina", serde_json::to_value(&d.rina).unwrap()),
+            ("dina", serde_json::to_value(&d.dina).unwrap()),
+        ] {
+            for (k, v) in value.as_object().unwrap() {
+                out.insert(format!("{table}.{k}"), v.clone());
+            }
+        }
+        out
+    }
+
+    /// `x` with every number of its table moved off its value.
+    fn odd_numbers<T: serde::Serialize + serde::de::DeserializeOwned>(x: &T) -> T {
+        let mut v = serde_json::to_value(x).unwrap();
+        for (_, x) in v.as_object_mut().unwrap() {
+            if x.is_u64() {
+                *x = serde_json::json!(x.as_u64().unwrap() + 3);
+            } else if x.is_f64() {
+                *x = serde_json::json!(x.as_f64().unwrap() * 1.5 + 0.125);
+            }
+        }
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn the_clash_check_lists_every_setting_the_paper_preset_decides() {
+        // What `apply` changes, from the defaults and from a demo whose every number is odd
+        // (so that a paper value equal to a default still shows): the keys it changes are
+        // PAPER_KEYS, neither more nor fewer.
+        let base = Demo::parse(super::super::BUILTIN_RIGID_DEMO, "builtin.toml".as_ref()).unwrap();
+        let mut odd = base.clone();
+        odd.objective = odd_numbers(&odd.objective);
+        odd.rina = odd_numbers(&odd.rina);
+        odd.dina = odd_numbers(&odd.dina);
+        let mut changed = std::collections::BTreeSet::new();
+        for start in [base, odd] {
+            let before = settings(&start);
+            let mut after = start.clone();
+            apply(Preset::Paper, &mut after);
+            for (k, v) in settings(&after) {
+                if before[&k] != v {
+                    changed.insert(k);
+                }
+            }
+        }
+        let listed: std::collections::BTreeSet<String> = PAPER_KEYS.iter().map(|k| k.to_string()).collect();
+        assert_eq!(changed, listed, "the paper preset sets these; PAPER_KEYS must list exactly them");
+    }
 }
