@@ -235,7 +235,7 @@ class Demo:
 
     @staticmethod
     def load(path: Union[str, os.PathLike]) -> "Demo":
-        """Reads a demo file (TOML, see the README), as ``dina run DEMO`` does."""
+        """Reads a demo file (TOML, see docs/commands.md), as ``dina run DEMO`` does."""
         return Demo(None, None, _native=_dina.load_demo(os.fspath(path)))
 
     def with_settings(self, settings: Mapping[str, Any]) -> "Demo":

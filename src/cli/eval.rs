@@ -32,7 +32,7 @@ use std::sync::Mutex;
 #[command(args_conflicts_with_subcommands = true)]
 pub struct EvalArgs {
     /// The manifest (TOML): `seeds`, `variants` and `[[pair]]` entries with `demo`, `target`
-    /// and an optional `scale` (see the README).
+    /// and an optional `scale` (see docs/commands.md).
     manifest: Option<PathBuf>,
     /// Output folder: results.jsonl, table.md, table.csv.
     #[arg(long, default_value = "eval-out")]

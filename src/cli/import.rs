@@ -243,7 +243,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
     let volume = {
         let hand = dina::capture::contact::posed_hand(&left, &right, choice.side, pose);
         let world = dina::mesh::Mesh::new(hand, model.rest.triangles.clone());
-        let object = load_mesh(&mesh, DEFAULT_WELD_TOLERANCE)?.mesh.transformed(&f.objects[&choice.uid]);
+        let object = surfaces[&choice.uid].mesh().transformed(&f.objects[&choice.uid]);
         dina::metrics::penetration_volume(
             &SurfaceDistance::new(&object),
             &SurfaceDistance::new(&world),

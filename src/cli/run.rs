@@ -23,12 +23,12 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Demo file (TOML, see the README). Omit it for the built-in demo (the built-in hand
+    /// Demo file (TOML, see docs/commands.md). Omit it for the built-in demo (the built-in hand
     /// grasping a can).
     pub(super) demo: Option<PathBuf>,
     /// A library of demos instead of one: a folder (its .toml files) or a comma-separated list
     /// of demo files. The analogy runs from every demo on --target, and the results are ranked
-    /// (see the README); --output, --output-mesh and --record then hold the winner and the ranking.
+    /// (see docs/hands.md); --output, --output-mesh and --record then hold the winner and the ranking.
     #[arg(long, conflicts_with = "demo")]
     pub(super) demos: Option<String>,
     /// With --demos: write every demo's result (its JSON and its final mesh) into this folder.
@@ -79,7 +79,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub(super) preset: Option<dina::demo::preset::Preset>,
     /// The variant of the method, as `dina eval` names them (`dina`, `rina`, `contact`,
-    /// `one_step@0.1`, `dina@dina.starts=3`, ...; see the README).
+    /// `one_step@0.1`, `dina@dina.starts=3`, ...; see docs/commands.md).
     #[arg(long, default_value = "dina")]
     pub(super) variant: String,
     /// Vertices closer than this (mesh units) are merged when the demo's and the target's mesh

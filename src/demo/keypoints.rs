@@ -76,7 +76,7 @@ impl Keypoints {
             if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
                 fail("the keypoints hold NaN or Infinity; each keypoint is 3 finite numbers (a joint the capture lost must be filled in)".into())
             } else {
-                fail(format!("not a keypoints/1 file: {e} (the format is in the README)"))
+                fail(format!("not a keypoints/1 file: {e} (the format is in docs/hands.md)"))
             }
         })?;
         if raw.format != "keypoints/1" {

@@ -8,7 +8,7 @@
 //!   L_PEN weighs as RINA's (Eq. 4).
 //!
 //! Where the paper is silent (the optimiser, its rates and iterations, DINA's schedule), both
-//! presets use dina's defaults (the README's table of method choices).
+//! presets use dina's defaults (the table of method choices in docs/method.md).
 
 use super::Demo;
 use crate::optimise::rina::RotationInit;

@@ -33,7 +33,7 @@ pub struct RinaSettings {
     /// The learning rates decay (cosine) to this fraction at the last iteration.
     pub lr_final_fraction: f64,
     /// Standard deviation (metres) of each initial translation component. The paper writes
-    /// N(0, 0.01); we read 0.01 as the standard deviation (1 cm), see the README.
+    /// N(0, 0.01); we read 0.01 as the standard deviation (1 cm), see docs/method.md.
     pub translation_std: f64,
     /// Stop a restart when its best objective has not improved by `min_improvement`
     /// (relative) for `patience` iterations.
