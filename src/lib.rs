@@ -16,6 +16,7 @@
 
 pub mod analogy;
 pub mod builtin;
+pub mod cancel;
 pub mod capture;
 pub mod colormap;
 pub mod demo;

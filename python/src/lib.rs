@@ -17,7 +17,6 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
@@ -31,10 +30,6 @@ pyo3::create_exception!(
 fn error(message: impl std::fmt::Display) -> PyErr {
     DinaError::new_err(message.to_string())
 }
-
-/// Python runs are never interrupted from inside (a Python thread cannot be killed); the flag
-/// the recorder and the optimisers watch stays down.
-static NEVER: AtomicBool = AtomicBool::new(false);
 
 /// One interface cache for the process: a demo used against many targets pays for its IBS once
 /// (and once across processes, through the same folder `dina run` uses).
@@ -280,7 +275,7 @@ fn run<'py>(
             record: RecordOptions::default(),
             pool,
         };
-        let finished = session::run(&analogy, &session, &NEVER, t0).map_err(|e| e.to_string())?;
+        let finished = session::run(&analogy, &session, &dina::cancel::Cancel::new(), t0).map_err(|e| e.to_string())?;
         let final_mesh = analogy.final_mesh(&finished.outcome);
         let rina_mesh = analogy.rina_mesh(finished.outcome.rigid_pose());
         let mut warnings = analogy.warnings.clone();

@@ -10,7 +10,7 @@
 mod content;
 mod lock;
 
-use super::INTERRUPTED;
+use super::interrupted;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand};
 use content::Digest;
@@ -25,7 +25,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
 use std::sync::Mutex;
 
 #[derive(Args, Debug)]
@@ -676,7 +675,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         progress.inc(1);
     };
     pair_jobs.par_iter().for_each(|job| {
-        if INTERRUPTED.load(Ordering::Relaxed) {
+        if interrupted().is_cancelled() {
             return;
         }
         let t0 = std::time::Instant::now();
@@ -724,7 +723,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         append(&record);
     });
     library_jobs.par_iter().for_each(|job| {
-        if INTERRUPTED.load(Ordering::Relaxed) {
+        if interrupted().is_cancelled() {
             return;
         }
         let t0 = std::time::Instant::now();
@@ -767,7 +766,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     for &k in &record_pairs {
         let (p, inputs) = (&manifest.pair[k], &pairs[k]);
         for &seed in &manifest.seeds {
-            if INTERRUPTED.load(Ordering::Relaxed) {
+            if interrupted().is_cancelled() {
                 break;
             }
             let path = out.join(format!("pair-{k}-seed-{seed}.rrd"));
@@ -797,7 +796,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         );
     }
     write_tables(&out, &records, Some(&names), &manifest_path.display().to_string())?;
-    if INTERRUPTED.load(Ordering::Relaxed) {
+    if interrupted().is_cancelled() {
         return Err(super::run::Interrupted {
             step: None,
             what: format!("{} holds the jobs that finished; run the same command to go on", results.display()),

@@ -139,7 +139,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         .map(|p| Recorder::start(&[Sink::File(p.clone())], "dina", Layout::Interface, 16 << 20))
         .transpose()?;
 
-    let stop = || super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed);
+    let stop = || super::interrupted().is_cancelled();
     let interaction = match Interaction::compute_until(&anchor, &source, &settings, &stop) {
         Err(dina::interface::IbsError::Stopped) => {
             return Err(super::Interrupted {
@@ -183,7 +183,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         recorder.finish()?;
         say!("recording: {}", path.display());
     }
-    if super::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+    if super::interrupted().is_cancelled() {
         return Err(
             super::Interrupted { step: None, what: "the outputs asked for are written and closed".into() }.into()
         );

@@ -2,8 +2,8 @@
 //! target, ranked ([`dina::pipeline::library`]); the winner's result is written as `dina run`
 //! writes one, with the ranking beside it.
 
+use super::interrupted;
 use super::run::{add_outputs, print_report, RunArgs};
-use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object};
 use dina::interface::cache::{default_folder, InterfaceCache};
@@ -13,7 +13,6 @@ use dina::pipeline::report::Report;
 use dina::recorder::bridge::{demo_name, library_messages, library_ranking_markdown};
 use dina::recorder::{Layout, Recorder, Sink};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
 
 /// The demo files of `--demos`: a folder's `.toml` files (sorted by name), or a comma-separated
 /// list of files.
@@ -47,7 +46,7 @@ pub fn demo_files(spec: &str) -> anyhow::Result<Vec<PathBuf>> {
 struct StopOnInterrupt;
 impl dina::optimise::Observer for StopOnInterrupt {
     fn should_stop(&self) -> bool {
-        INTERRUPTED.load(Ordering::Relaxed)
+        interrupted().is_cancelled()
     }
     fn wants_iterations(&self) -> bool {
         false
@@ -99,7 +98,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         (false, Some(folder)) => InterfaceCache::new(demos.len()).with_folder(folder),
         _ => InterfaceCache::new(demos.len()),
     }
-    .with_stop(&INTERRUPTED);
+    .with_stop(interrupted().clone());
     // Opened before the work, so that an unwritable path is refused before it.
     let recorder = match &args.record {
         Some(path) => Some(Recorder::start(&[Sink::File(path.clone())], "dina", Layout::Library, 64 << 20)?),
@@ -112,7 +111,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     );
     let library = run_library_listed(&demos, &target, &options, &cache, &StopOnInterrupt, &|_| progress.inc(1));
     progress.finish_and_clear();
-    let interrupted = INTERRUPTED.load(Ordering::Relaxed);
+    let interrupted = interrupted().is_cancelled();
     say!("{}", library_ranking_markdown(&library));
     // Entries are in the demos' order; an unreadable file's error was printed before the work.
     for (e, _) in library.entries.iter().zip(&demos).filter(|(_, d)| d.is_ok()) {

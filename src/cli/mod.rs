@@ -65,10 +65,13 @@ enum Command {
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
 /// at its next iteration, and every command closes its recording properly before it exits.
-pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+pub fn interrupted() -> &'static dina::cancel::Cancel {
+    static INTERRUPTED: std::sync::OnceLock<dina::cancel::Cancel> = std::sync::OnceLock::new();
+    INTERRUPTED.get_or_init(dina::cancel::Cancel::new)
+}
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
+    ctrlc::set_handler(|| interrupted().cancel())?;
     if let Some(n) = cli.threads {
         let cores = dina::parallel::cores();
         let threads = dina::parallel::useful_threads(n, cores).map_err(|e| anyhow::anyhow!("--threads {n}: {e}"))?;

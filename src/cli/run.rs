@@ -3,8 +3,8 @@
 //! pipeline and reports.
 
 use super::inputs;
+use super::interrupted;
 use super::outputs::Files;
-use super::INTERRUPTED;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
@@ -342,7 +342,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         Some(folder) => InterfaceCache::new(1).with_folder(folder.clone()),
         None => InterfaceCache::new(1),
     }
-    .with_stop(&INTERRUPTED);
+    .with_stop(interrupted().clone());
     let analogy = prepare(settings, target, &cache)?;
     // The settings as run: the variant's applied.
     eprintln!(
@@ -361,7 +361,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         record: settings.record,
         pool: None,
     };
-    let finished = dina::recorder::session::run(&analogy, &session, &INTERRUPTED, t0)?;
+    let finished = dina::recorder::session::run(&analogy, &session, interrupted(), t0)?;
     for w in &finished.outcome.warnings {
         eprintln!("warning: {w}");
     }

@@ -31,7 +31,7 @@ pub struct InterfaceCache {
     /// Stored files that did not verify (each computed again and replaced).
     refused: Mutex<Vec<String>>,
     /// Set (by a user's Ctrl-C) to stop an interface being computed.
-    stop: Option<&'static std::sync::atomic::AtomicBool>,
+    stop: Option<crate::cancel::Cancel>,
 }
 
 impl Default for InterfaceCache {
@@ -121,10 +121,10 @@ impl InterfaceCache {
         }
     }
 
-    /// Stops computing an interface soon after `flag` is set (its result is then
+    /// Stops computing an interface soon after `cancel` is set (its result is then
     /// [`IbsError::Stopped`], and nothing is kept).
-    pub fn with_stop(mut self, flag: &'static std::sync::atomic::AtomicBool) -> Self {
-        self.stop = Some(flag);
+    pub fn with_stop(mut self, cancel: crate::cancel::Cancel) -> Self {
+        self.stop = Some(cancel);
         self
     }
 
@@ -173,10 +173,9 @@ impl InterfaceCache {
                 }
             }
         }
-        let stop = self.stop;
-        let it = Interaction::compute_until(anchor, source, settings, &move || {
-            stop.is_some_and(|f| f.load(Ordering::Relaxed))
-        })?;
+        let stop = &self.stop;
+        let it =
+            Interaction::compute_until(anchor, source, settings, &|| stop.as_ref().is_some_and(|c| c.is_cancelled()))?;
         self.computed.fetch_add(1, Ordering::Relaxed);
         if let Some(folder) = &self.folder {
             if let Err(e) = store(folder, key, &it) {

@@ -7,6 +7,7 @@ use super::paths;
 use super::scene::RinaView;
 use super::{Level, Message, Recorder};
 use crate::analogy::{AnalogySetup, HandSetup};
+use crate::cancel::Cancel;
 use crate::distance::SurfaceDistance;
 use crate::geometry::order::{evenly_strided, evenly_strided_indices};
 use crate::geometry::pose::RigidPose;
@@ -16,7 +17,7 @@ use crate::objective::articulated::{on_surface, SurfacePoint};
 use crate::optimise::{DinaSnapshot, Observer, RestartResult, Snapshot};
 use crate::pipeline::{Analogy, Outcome};
 use crossbeam::channel::{bounded, Receiver, Sender};
-use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// What the recording shows besides the optimiser's steps.
@@ -54,13 +55,13 @@ enum Event {
 /// recording has failed (a full disk), rather than work on for nothing.
 struct Forward<'a> {
     tx: Sender<Event>,
-    interrupted: &'a AtomicBool,
+    interrupted: &'a Cancel,
     recorder_failure: Option<Arc<Mutex<Option<String>>>>,
 }
 
 impl Observer for Forward<'_> {
     fn should_stop(&self) -> bool {
-        self.interrupted.load(Ordering::Relaxed)
+        self.interrupted.is_cancelled()
             || self.recorder_failure.as_ref().is_some_and(|f| f.lock().map(|f| f.is_some()).unwrap_or(true))
     }
     fn restart_begins(&self, restart: usize, pose: &RigidPose) {
@@ -130,7 +131,7 @@ impl RunRecording<'_> {
 
     /// Runs the analogy in a worker thread while this thread records its steps; stops when
     /// `interrupted` is set.
-    pub fn run(&self, analogy: &Analogy, interrupted: &'static AtomicBool) -> Recorded {
+    pub fn run(&self, analogy: &Analogy, interrupted: &Cancel) -> Recorded {
         let (tx, rx) = bounded::<Event>(256);
         let last_step = AtomicI64::new(0);
         let demo = &analogy.demo;
@@ -173,7 +174,7 @@ impl RunRecording<'_> {
         analogy: &Analogy,
         total: usize,
         last_step: &AtomicI64,
-        interrupted: &'static AtomicBool,
+        interrupted: &Cancel,
     ) -> Vec<LossSample> {
         let (view, setup, hand, o) = (&self.view, &analogy.setup, analogy.hand.as_ref(), self.options);
         let mut losses = Vec::new();
@@ -203,10 +204,10 @@ impl RunRecording<'_> {
         let mut dina_begun = false;
         let ibs_job = |message: Box<dyn FnOnce() -> Option<Message> + Send>| {
             let Some(r) = self.recorder else { return };
-            let (tx, done) = (r.sender(), pending.clone());
+            let (tx, done, interrupted) = (r.sender(), pending.clone(), interrupted.clone());
             rayon::spawn(move || {
                 // After an interruption, pending IBS work is dropped, not waited for.
-                if !interrupted.load(Ordering::Relaxed) {
+                if !interrupted.is_cancelled() {
                     if let Some(m) = message() {
                         let _ = tx.send(m);
                     }

@@ -6,12 +6,12 @@
 
 use super::bridge::{document, view_of, LossSample, RecordOptions, RunRecording};
 use super::{paths, Layout, Level, Recorder, Sink};
+use crate::cancel::Cancel;
 use crate::demo::bundle::Bundle;
 use crate::demo::Object;
 use crate::geometry::transform::rows;
 use crate::pipeline::report::Report;
 use crate::pipeline::{Analogy, Outcome};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Where a run goes and what its recording shows.
@@ -47,12 +47,7 @@ pub struct SessionError(pub String);
 
 /// Runs `analogy` (prepared from `session.target`) and records it to `session.sinks`; stops at
 /// the next step once `stop` is set. `started` is when the caller began (the report's total).
-pub fn run(
-    analogy: &Analogy,
-    session: &Session,
-    stop: &'static AtomicBool,
-    started: Instant,
-) -> Result<Finished, SessionError> {
+pub fn run(analogy: &Analogy, session: &Session, stop: &Cancel, started: Instant) -> Result<Finished, SessionError> {
     let err = |e: &dyn std::fmt::Display| SessionError(e.to_string());
     let demo = &analogy.demo;
     let recorder = if session.sinks.is_empty() {
@@ -92,7 +87,7 @@ pub fn run(
     for w in &outcome.warnings {
         rec.event(demo.rina.restarts, 0, Level::Warn, w.clone());
     }
-    let interrupted_at = stop.load(Ordering::Relaxed).then_some(recorded.last_step);
+    let interrupted_at = stop.is_cancelled().then_some(recorded.last_step);
     if let Some(step) = interrupted_at {
         rec.event(demo.rina.restarts, 0, Level::Warn, format!("interrupted at step {step}"));
     }
