@@ -77,12 +77,6 @@ pub enum PointSelection {
 /// [`SurfaceDistance::with_clearance_grid`]).
 const ANCHOR_GRID_CELLS: usize = 32;
 
-/// Random stream of the BPS points.
-const BPS_STREAM: u64 = 11;
-
-/// Random stream of the target samples used by L_PEN.
-const TARGET_STREAM: u64 = 3;
-
 /// Area-weighted centroid of a surface (independent of how densely it is meshed).
 pub fn surface_centroid(mesh: &Mesh) -> Point3<f64> {
     let mut sum = nalgebra::Vector3::zeros();
@@ -114,7 +108,8 @@ impl AnalogySetup {
         objective: &ObjectiveConfig,
     ) -> Self {
         let target_samples = spatially_ordered(
-            &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, TARGET_STREAM)).points,
+            &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, sampling::stream::TARGET))
+                .points,
         );
         let frame = CentroidFrame { source: surface_centroid(&source), target: surface_centroid(&target) };
         let rina_points = PointSet::strided_itf(&demo, objective.max_itf_points);
@@ -205,7 +200,7 @@ impl AnalogySetup {
                 let (lo, hi) = self.anchor.bounds().unwrap_or_default();
                 let centre = nalgebra::center(&lo, &hi);
                 let radius = 0.5 * (hi - lo).norm() * 1.2;
-                let mut rng = sampling::rng(seed, BPS_STREAM);
+                let mut rng = sampling::rng(seed, sampling::stream::BPS);
                 (0..n.min(samples.len()))
                     .map(|_| {
                         // Uniform in the ball: a direction and the cube root of a uniform radius.

@@ -67,10 +67,6 @@ pub struct DemoReference {
     zhao: Option<crate::metrics::zhao::Descriptor>,
 }
 
-/// Random stream of the IBS points of Zhao et al.'s descriptor: the demo's and every result's
-/// drawn alike, so that the same interaction gets the same descriptor.
-const ZHAO_STREAM: u64 = 8;
-
 /// Whether Zhao et al.'s IBS difference is 1 when the Betti numbers b1 or b2 differ (the
 /// reference code's `useTopo`). Off: the Betti numbers of an IBS of sampled surfaces count its
 /// fragments and pinholes, and differ on near-identical interactions (the built-in demo's IBS has
@@ -90,7 +86,13 @@ fn zhao_descriptor(
     up: &Vector3<f64>,
     seed: u64,
 ) -> crate::metrics::zhao::Descriptor {
-    crate::metrics::zhao::descriptor(ibs, anchor, other, up, &mut crate::sampling::rng(seed, ZHAO_STREAM))
+    crate::metrics::zhao::descriptor(
+        ibs,
+        anchor,
+        other,
+        up,
+        &mut crate::sampling::rng(seed, crate::sampling::stream::ZHAO),
+    )
 }
 
 impl DemoReference {
@@ -181,9 +183,6 @@ pub fn score(
     }
 }
 
-/// Random stream of the target samples the scores' IBS uses.
-const SCORE_STREAM: u64 = 7;
-
 /// Scores the results of one analogy: the demo's reference and the target (sampled as densely
 /// as the demo, for the IBS), prepared once.
 pub struct Scorer<'a> {
@@ -211,7 +210,12 @@ impl<'a> Scorer<'a> {
                 with_ibs.then_some(seed),
             ),
             target_samples: if with_ibs {
-                crate::sampling::sample_surface(&setup.target, n, &mut crate::sampling::rng(seed, SCORE_STREAM)).points
+                crate::sampling::sample_surface(
+                    &setup.target,
+                    n,
+                    &mut crate::sampling::rng(seed, crate::sampling::stream::SCORE),
+                )
+                .points
             } else {
                 Vec::new()
             },

@@ -25,7 +25,35 @@ pub struct SurfaceSamples {
     pub barycentric: Vec<[f64; 3]>,
 }
 
-/// Independent random streams derived from one user seed (one per object and purpose).
+/// Every random stream drawn from a run's seed, in one table so that no two purposes share one
+/// (a shared stream would tie, say, the target's samples to the restarts' rotations). The
+/// values are part of every recorded result: changing one changes results.
+pub mod stream {
+    /// The demo's anchor samples (its IBS and ITF, section 3.1).
+    pub const ANCHOR: u64 = 1;
+    /// The demo's source samples.
+    pub const SOURCE: u64 = 2;
+    /// The target's samples for L_PEN.
+    pub const TARGET: u64 = 3;
+    /// The target's samples of the scorer's IBS.
+    pub const SCORE: u64 = 7;
+    /// Zhao et al.'s IBS descriptor's sample points: the demo's and every result's drawn alike,
+    /// so that the same interaction gets the same descriptor.
+    pub const ZHAO: u64 = 8;
+    /// The basis point set of the `bps` variant.
+    pub const BPS: u64 = 11;
+    /// ContactOpt's optimiser (its random restarts of the contact map's noise).
+    pub const CONTACTOPT: u64 = 21;
+    /// ContactOpt's object points on the source and on the target.
+    pub const CONTACTOPT_SOURCE: u64 = 22;
+    pub const CONTACTOPT_TARGET: u64 = 23;
+    /// RINA's restarts: the spread's base rotation at `RESTARTS - 1`, restart k's random
+    /// rotation at `RESTARTS + k`, and its translation noise at `RESTARTS + 500 + k`.
+    pub const RESTARTS: u64 = 1000;
+}
+
+/// Independent random streams derived from one user seed (one per object and purpose, see
+/// [`stream`]).
 pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);

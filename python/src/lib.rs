@@ -1,6 +1,7 @@
 //! `dina._dina`: the native half of the `dina` Python package. It wraps the library pipeline
-//! ([`dina::pipeline::Analogy`] and [`dina::recorder::session`]), not the CLI, so a Python run
-//! is the same computation as `dina run`. Arrays cross as little-endian `bytes` (f64 vertices,
+//! ([`dina::pipeline::Analogy`] and [`dina::pipeline::run`]; with the `record` feature,
+//! [`dina::recorder::session`] for `record=`), not the CLI, so a Python run is the same
+//! computation as `dina run`. Arrays cross as little-endian `bytes` (f64 vertices,
 //! u32 faces); `dina/__init__.py` turns them into numpy arrays. Every call that computes
 //! releases the GIL.
 
@@ -9,10 +10,8 @@ use dina::demo::{Anchor, Demo, MeshSource, Object};
 use dina::geometry::{Matrix4, Point3};
 use dina::interface::cache::{default_folder, InterfaceCache};
 use dina::mesh::Mesh;
+use dina::pipeline::run::{Finished, Follower, Progress, RunContext};
 use dina::pipeline::{Analogy, Options};
-use dina::recorder::bridge::RecordOptions;
-use dina::recorder::session::{self, Session};
-use dina::recorder::Sink;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
@@ -247,6 +246,11 @@ fn run<'py>(
     } else {
         return Err(error("target: (vertices, faces) arrays, or a mesh file's path, or builtin:NAME"));
     };
+    if record.is_some() && !cfg!(feature = "record") {
+        return Err(error(
+            "record: this build of the dina package has no recorder (it was built without the `record` feature, which `pip install ./python` turns on)",
+        ));
+    }
     if let Some(p) = &record {
         let folder = p.parent().filter(|f| !f.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !folder.is_dir() {
@@ -259,7 +263,6 @@ fn run<'py>(
     }
     let target = Object { mesh, transform };
     let options = Options { variant, score, ..Options::default() };
-    let sinks: Vec<Sink> = record.into_iter().map(Sink::File).collect();
     // With `threads`, the preparation and the optimisers run on a pool of their own; the calling
     // thread (outside it) follows the optimisers, as the CLI's main thread does.
     let work = |pool: Option<&rayon::ThreadPool>| -> Result<_, String> {
@@ -268,14 +271,16 @@ fn run<'py>(
             Some(p) => p.install(prepare)?,
             None => prepare()?,
         };
-        let session = Session {
-            target: &target,
-            target_name: &target_name,
-            sinks: &sinks,
-            record: RecordOptions::default(),
-            pool,
+        let finished = match &record {
+            None => {
+                let context = RunContext { target_name: &target_name, pool, started: t0 };
+                let mut progress = Progress::new(&analogy);
+                let mut followers: [&mut dyn Follower; 1] = [&mut progress];
+                dina::pipeline::run::run(&analogy, &mut followers, &dina::cancel::Cancel::new(), context)
+                    .map_err(|e| e.to_string())?
+            }
+            Some(file) => recorded(&analogy, &target, &target_name, file, pool, t0)?,
         };
-        let finished = session::run(&analogy, &session, &dina::cancel::Cancel::new(), t0).map_err(|e| e.to_string())?;
         let final_mesh = analogy.final_mesh(&finished.outcome);
         let rina_mesh = analogy.rina_mesh(finished.outcome.rigid_pose());
         let mut warnings = analogy.warnings.clone();
@@ -309,6 +314,37 @@ fn run<'py>(
     out.set_item("target_faces", index_bytes(py, &target_mesh.triangles))?;
     out.set_item("warnings", warnings)?;
     Ok(out)
+}
+
+/// The run of `analogy`, recorded to `file` as `dina run --record` records it.
+#[cfg(feature = "record")]
+fn recorded(
+    analogy: &Analogy,
+    target: &Object,
+    target_name: &str,
+    file: &Path,
+    pool: Option<&rayon::ThreadPool>,
+    started: Instant,
+) -> Result<Finished, String> {
+    use dina::recorder::session::{self, Session};
+    let sinks = [dina::recorder::Sink::File(file.to_path_buf())];
+    let session = Session { target, target_name, sinks: &sinks, record: Default::default(), pool };
+    let (finished, _) =
+        session::run(analogy, &session, &dina::cancel::Cancel::new(), started).map_err(|e| e.to_string())?;
+    Ok(finished)
+}
+
+/// Never called: `run` refuses `record` first in a build without the recorder.
+#[cfg(not(feature = "record"))]
+fn recorded(
+    _: &Analogy,
+    _: &Object,
+    _: &str,
+    _: &Path,
+    _: Option<&rayon::ThreadPool>,
+    _: Instant,
+) -> Result<Finished, String> {
+    Err("record: this build of the dina package has no recorder".into())
 }
 
 #[pymodule]

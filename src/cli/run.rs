@@ -361,7 +361,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
         record: settings.record,
         pool: None,
     };
-    let finished = dina::recorder::session::run(&analogy, &session, interrupted(), t0)?;
+    let (finished, losses) = dina::recorder::session::run(&analogy, &session, interrupted(), t0)?;
     for w in &finished.outcome.warnings {
         eprintln!("warning: {w}");
     }
@@ -380,7 +380,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
             };
             Err(Interrupted { step: Some(step), what }.into())
         }
-        None => Ok(finished.losses),
+        None => Ok(losses),
     }
 }
 

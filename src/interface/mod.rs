@@ -57,10 +57,6 @@ pub fn memory_estimate(samples: usize) -> u64 {
     (samples as u64).saturating_mul(1200).saturating_add(64 << 20)
 }
 
-/// Random streams of the two objects' samples (so adding a stream never shifts another).
-const ANCHOR_STREAM: u64 = 1;
-const SOURCE_STREAM: u64 = 2;
-
 impl Interaction {
     /// Samples both surfaces, builds the IBS and extracts the ITF with distances to `source`.
     pub fn compute(anchor: &Mesh, source: &Mesh, settings: &InterfaceSettings) -> Result<Self, IbsError> {
@@ -75,10 +71,16 @@ impl Interaction {
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Result<Self, IbsError> {
         let t0 = Instant::now();
-        let anchor_samples =
-            sample_surface(anchor, settings.anchor_samples, &mut sampling::rng(settings.seed, ANCHOR_STREAM));
-        let source_samples =
-            sample_surface(source, settings.source_samples, &mut sampling::rng(settings.seed, SOURCE_STREAM));
+        let anchor_samples = sample_surface(
+            anchor,
+            settings.anchor_samples,
+            &mut sampling::rng(settings.seed, sampling::stream::ANCHOR),
+        );
+        let source_samples = sample_surface(
+            source,
+            settings.source_samples,
+            &mut sampling::rng(settings.seed, sampling::stream::SOURCE),
+        );
         let t1 = Instant::now();
         // The source's BVH is built on the other core while the Delaunay runs (it is sequential).
         let (ibs, source_distance) = rayon::join(

@@ -92,7 +92,7 @@ pub fn run_contactopt(
     observer: &dyn Observer,
 ) -> (HandPose, ContactTerms, ContactTerms, usize, Vec<f64>) {
     use rayon::prelude::*;
-    let mut rng = crate::sampling::rng(seed, 21);
+    let mut rng = crate::sampling::rng(seed, crate::sampling::stream::CONTACTOPT);
     let starts: Vec<HandPose> = (0..s.restarts.max(1))
         .map(|_| HandPose { rigid: perturbed(&start.rigid, s, &mut rng), articulation: start.articulation.clone() })
         .collect();

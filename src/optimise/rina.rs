@@ -113,16 +113,15 @@ impl RinaResult {
     }
 }
 
-/// Random stream of restart `k`'s initialisation (streams 1-3 are the samplers').
-const RESTART_STREAM: u64 = 1000;
-
 /// The initial rotations of all restarts, before screening.
 fn candidate_rotations(n: usize, settings: &RinaSettings, seed: u64) -> Vec<UnitQuaternion<f64>> {
     match settings.init {
         RotationInit::Independent => {
-            (0..n).map(|k| uniform_rotation(&mut sampling::rng(seed, RESTART_STREAM + k as u64))).collect()
+            (0..n).map(|k| uniform_rotation(&mut sampling::rng(seed, sampling::stream::RESTARTS + k as u64))).collect()
         }
-        RotationInit::Spread => spread_rotations(n, &uniform_rotation(&mut sampling::rng(seed, RESTART_STREAM - 1))),
+        RotationInit::Spread => {
+            spread_rotations(n, &uniform_rotation(&mut sampling::rng(seed, sampling::stream::RESTARTS - 1)))
+        }
     }
 }
 
@@ -187,7 +186,7 @@ pub fn initial_poses(
         .into_iter()
         .enumerate()
         .map(|(k, rotation)| {
-            let mut rng = sampling::rng(seed, RESTART_STREAM + 500 + k as u64);
+            let mut rng = sampling::rng(seed, sampling::stream::RESTARTS + 500 + k as u64);
             let noise = Vector3::from_fn(|_, _| settings.translation_std * standard_normal(&mut rng));
             RigidPose { translation: frame.target.coords + noise, ..at(rotation) }
         })

@@ -15,6 +15,7 @@
 
 pub mod library;
 pub mod report;
+pub mod run;
 pub mod variant;
 
 pub use variant::{variant, Step, Variant, VARIANTS};
@@ -324,8 +325,16 @@ impl Analogy {
         let objective = self.setup.articulated_objective(hand, 0.0);
         let seed = self.demo.interface.seed;
         let (source, target) = (
-            object_points(&self.setup.source, 2048, &mut crate::sampling::rng(seed, 22)),
-            object_points(&self.setup.target, 2048, &mut crate::sampling::rng(seed, 23)),
+            object_points(
+                &self.setup.source,
+                2048,
+                &mut crate::sampling::rng(seed, crate::sampling::stream::CONTACTOPT_SOURCE),
+            ),
+            object_points(
+                &self.setup.target,
+                2048,
+                &mut crate::sampling::rng(seed, crate::sampling::stream::CONTACTOPT_TARGET),
+            ),
         );
         let at = |rigid: RigidPose| HandPose { rigid, articulation: hand.demo_articulation.clone() };
         let rina_pose = at(rina.best().pose);

@@ -1,11 +1,12 @@
-//! Follows a running analogy into a recording: the optimiser (in a worker thread) reports through
-//! an [`Observer`] that forwards its events over a bounded channel; this thread turns them into
-//! recorder messages, computes the per-iteration IBS on the rayon pool (off the optimiser's own
-//! work), and shows progress. The optimiser waits when the recorder is behind: nothing is dropped.
+//! A running analogy's recording: [`RunRecording`] follows the run ([`crate::pipeline::run`]),
+//! turning the optimisers' events into recorder messages, and computes the per-iteration IBS on
+//! the rayon pool (off the optimiser's own work); [`LossLog`] keeps every loss value as the
+//! recording holds it, for `dina replay`. The optimiser waits when the recorder is behind:
+//! nothing is dropped.
 
 use super::paths;
 use super::scene::RinaView;
-use super::{Level, Message, Recorder};
+use super::{Layout, Level, Message, Recorder, RecorderError, Sink};
 use crate::analogy::{AnalogySetup, HandSetup};
 use crate::cancel::Cancel;
 use crate::distance::SurfaceDistance;
@@ -14,11 +15,10 @@ use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 use crate::interface::compute_ibs;
 use crate::objective::articulated::{on_surface, SurfacePoint};
-use crate::optimise::{DinaSnapshot, Observer, RestartResult, Snapshot};
+use crate::optimise::{DinaSnapshot, Snapshot};
+use crate::pipeline::run::{Follower, RunError, RunEvent, Timeline};
 use crate::pipeline::{Analogy, Outcome};
-use crossbeam::channel::{bounded, Receiver, Sender};
-use std::sync::atomic::{AtomicI64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// What the recording shows besides the optimiser's steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,44 +37,38 @@ impl Default for RecordOptions {
     }
 }
 
-/// How often a run shows its progress as a line when stderr is not a terminal.
-const PLAIN_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
-
 /// One loss value as recorded: entity (absolute path), step, value.
 pub type LossSample = (String, i64, f64);
 
-/// The optimiser's events, as they cross to the bridge.
-enum Event {
-    Begin(usize, RigidPose),
-    Iteration(Snapshot),
-    End(RestartResult),
-    Dina(DinaSnapshot),
+/// Every loss value of a run with the entity path and step the recording uses (whether or not
+/// the run is recorded): what `dina replay` compares.
+pub struct LossLog {
+    timeline: Timeline,
+    pub losses: Vec<LossSample>,
 }
 
-/// The observer the optimiser sees: forwards everything, stops on an interrupt or when the
-/// recording has failed (a full disk), rather than work on for nothing.
-struct Forward<'a> {
-    tx: Sender<Event>,
-    interrupted: &'a Cancel,
-    recorder_failure: Option<Arc<Mutex<Option<String>>>>,
+impl LossLog {
+    pub fn new(analogy: &Analogy) -> Self {
+        Self { timeline: Timeline::of(analogy), losses: Vec::new() }
+    }
+
+    fn keep(&mut self, entity: &dyn Fn(&str) -> String, step: i64, t: &crate::objective::LossTerms) {
+        for (name, v) in paths::LOSS_TERMS.iter().zip([t.itf, t.pen, t.total]) {
+            self.losses.push((paths::absolute(&entity(name)), step, v));
+        }
+    }
 }
 
-impl Observer for Forward<'_> {
-    fn should_stop(&self) -> bool {
-        self.interrupted.is_cancelled()
-            || self.recorder_failure.as_ref().is_some_and(|f| f.lock().map(|f| f.is_some()).unwrap_or(true))
-    }
-    fn restart_begins(&self, restart: usize, pose: &RigidPose) {
-        let _ = self.tx.send(Event::Begin(restart, *pose));
-    }
-    fn rina_iteration(&self, snapshot: Snapshot) {
-        let _ = self.tx.send(Event::Iteration(snapshot));
-    }
-    fn restart_ends(&self, result: &RestartResult) {
-        let _ = self.tx.send(Event::End(result.clone()));
-    }
-    fn dina_iteration(&self, snapshot: DinaSnapshot) {
-        let _ = self.tx.send(Event::Dina(snapshot));
+impl Follower for LossLog {
+    fn event(&mut self, _analogy: &Analogy, event: &RunEvent) {
+        match event {
+            RunEvent::RinaIteration(s) => {
+                let step = self.timeline.step(s.restart, s.iteration);
+                self.keep(&|t| paths::restart_loss(s.restart, t), step, &s.terms);
+            }
+            RunEvent::DinaIteration(s) => self.keep(&paths::dina_loss, self.timeline.dina_step(s.iteration), &s.terms),
+            RunEvent::RestartBegins(..) | RunEvent::RestartEnds(_) => {}
+        }
     }
 }
 
@@ -86,237 +80,234 @@ pub fn view_of(analogy: &Analogy) -> RinaView {
         itf_points: points.to_vec(),
         itf_demo: demo.to_vec(),
         dina_itf_demo: setup.dina_itf_points().1.to_vec(),
-        steps_per_restart: analogy.demo.rina.iterations,
-        restarts: analogy.demo.rina.restarts,
+        timeline: Timeline::of(analogy),
         hand_triangles: analogy.hand.as_ref().map(|h| Arc::new(h.model.rest.triangles.clone())),
         radius: (setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1) * 0.004) as f32,
     }
 }
 
-/// A run's recording: where it goes and what it shows.
-pub struct RunRecording<'a> {
-    pub recorder: Option<&'a Recorder>,
-    pub view: Arc<RinaView>,
-    pub options: RecordOptions,
-    /// The thread pool the optimisers run on (`None`: rayon's global pool).
-    pub pool: Option<&'a rayon::ThreadPool>,
+/// A run's recording: where it goes and what it shows. It opens before the run and closes at
+/// its end, on success or failure.
+pub struct RunRecording {
+    /// `None` once closed.
+    recorder: Option<Recorder>,
+    view: Arc<RinaView>,
+    options: RecordOptions,
+    /// The run's token: IBS jobs still queued when it is set are dropped, not waited for.
+    cancel: Cancel,
+    /// Holds the recording open until the IBS jobs are done.
+    pending: Option<crossbeam::sync::WaitGroup>,
+    dina_begun: bool,
 }
 
-/// What [`run`] brings back.
-pub struct Recorded {
-    /// `None` when the optimiser thread failed (the error is in the recording's log).
-    pub outcome: Result<Outcome, String>,
-    /// Every loss value with the entity path and step the recording uses.
-    pub losses: Vec<LossSample>,
-    /// The last step reached.
-    pub last_step: i64,
-}
-
-impl RunRecording<'_> {
-    /// The timeless context: the demo, the target, the anchor's mesh at step 0.
-    pub fn setup(&self, analogy: &Analogy) {
-        if let Some(r) = self.recorder {
-            let s = &analogy.setup;
-            for m in self.view.setup_messages(&s.anchor, &s.source, &s.target, &s.demo) {
-                r.send(m);
-            }
-        }
-    }
-
-    pub fn event(&self, step_restart: usize, iteration: usize, level: Level, text: String) {
-        if let Some(r) = self.recorder {
-            r.send(self.view.event(step_restart, iteration, level, text));
-        }
-    }
-
-    /// Runs the analogy in a worker thread while this thread records its steps; stops when
-    /// `interrupted` is set.
-    pub fn run(&self, analogy: &Analogy, interrupted: &Cancel) -> Recorded {
-        let (tx, rx) = bounded::<Event>(256);
-        let last_step = AtomicI64::new(0);
-        let demo = &analogy.demo;
-        let total =
-            demo.rina.restarts.saturating_mul(demo.rina.iterations).saturating_add(analogy.deformable_iterations());
-        let (outcome, losses) = std::thread::scope(|s| {
-            let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
-                let (recorder_failure, pool) = (self.recorder.map(|r| r.failure_handle()), self.pool);
-                move || {
-                    let forward = Forward { tx, interrupted, recorder_failure };
-                    match pool {
-                        Some(p) => p.install(|| analogy.run(&forward)),
-                        None => analogy.run(&forward),
-                    }
-                }
-            });
-            let worker = match worker {
-                Ok(w) => w,
-                Err(e) => return (Err(format!("cannot start the optimiser thread: {e}")), Vec::new()),
-            };
-            let losses = self.follow(rx, analogy, total, &last_step, interrupted);
-            let outcome = worker.join().map_err(|panic| {
-                let what = panic
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| panic.downcast_ref::<String>().cloned())
-                    .unwrap_or_default();
-                self.event(demo.rina.restarts, 0, Level::Error, format!("the optimiser failed: {what}"));
-                format!("the optimiser failed: {what}")
-            });
-            (outcome, losses)
-        });
-        Recorded { outcome, losses, last_step: last_step.load(Ordering::Relaxed) }
-    }
-
-    /// The main thread's loop while the optimiser runs.
-    fn follow(
-        &self,
-        rx: Receiver<Event>,
+impl RunRecording {
+    /// Opens the recording of `analogy` to `sinks` (sized by `estimate` bytes) with its timeless
+    /// scene.
+    pub fn open(
         analogy: &Analogy,
-        total: usize,
-        last_step: &AtomicI64,
-        interrupted: &Cancel,
-    ) -> Vec<LossSample> {
-        let (view, setup, hand, o) = (&self.view, &analogy.setup, analogy.hand.as_ref(), self.options);
-        let mut losses = Vec::new();
-        let mut keep = |entity: &dyn Fn(&str) -> String, step: i64, t: &crate::objective::LossTerms| {
-            for (name, v) in paths::LOSS_TERMS.iter().zip([t.itf, t.pen, t.total]) {
-                losses.push((paths::absolute(&entity(name)), step, v));
-            }
+        sinks: &[Sink],
+        options: RecordOptions,
+        estimate: u64,
+        cancel: &Cancel,
+    ) -> Result<Self, RecorderError> {
+        let layout = Layout::Analogy { restarts: analogy.demo.rina.restarts, hand: analogy.hand.is_some() };
+        let recording = Self {
+            recorder: Some(Recorder::start(sinks, "dina", layout, estimate)?),
+            view: Arc::new(view_of(analogy)),
+            options,
+            cancel: cancel.clone(),
+            pending: Some(crossbeam::sync::WaitGroup::new()),
+            dina_begun: false,
         };
-        let progress = indicatif::ProgressBar::new(total as u64).with_style(
-            indicatif::ProgressStyle::with_template("{prefix} {bar:40} {pos}/{len} iterations {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        progress.set_prefix("RINA");
-        // The bar is drawn on terminals only; elsewhere (a log file, a CI job) a line now and then.
-        let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
-        let mut said = std::time::Instant::now();
-        let mut tick = |phase: &str| {
-            progress.inc(1);
-            if plain && said.elapsed() >= PLAIN_PROGRESS_EVERY {
-                said = std::time::Instant::now();
-                let (at, of) = (progress.position(), total.max(1) as u64);
-                eprintln!("{phase}: {at}/{of} iterations ({:.0} %)", 100.0 * at as f64 / of as f64);
-            }
-        };
-        // IBS jobs go to the rayon pool; the wait group holds the recording open until they are done.
-        let pending = crossbeam::sync::WaitGroup::new();
-        let mut dina_begun = false;
-        let ibs_job = |message: Box<dyn FnOnce() -> Option<Message> + Send>| {
-            let Some(r) = self.recorder else { return };
-            let (tx, done, interrupted) = (r.sender(), pending.clone(), interrupted.clone());
-            rayon::spawn(move || {
-                // After an interruption, pending IBS work is dropped, not waited for.
-                if !interrupted.is_cancelled() {
-                    if let Some(m) = message() {
-                        let _ = tx.send(m);
-                    }
-                }
-                drop(done);
-            });
-        };
-        for event in rx {
-            match event {
-                Event::Begin(k, pose) => {
-                    let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
-                    self.event(
-                        k,
-                        0,
-                        Level::Info,
-                        format!(
-                            "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
-                            pose.rotation.angle().to_degrees(),
-                            axis.x,
-                            axis.y,
-                            axis.z
-                        ),
-                    );
-                }
-                Event::Iteration(s) => {
-                    tick("RINA");
-                    let step = view.step(s.restart, s.iteration);
-                    last_step.fetch_max(step, Ordering::Relaxed);
-                    keep(&|t| paths::restart_loss(s.restart, t), step, &s.terms);
-                    let Some(r) = self.recorder.filter(|_| s.iteration % o.record_every == 0) else { continue };
-                    r.send(view.iteration(&s));
-                    if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
-                        let (view, clip) = (view.clone(), ibs_clip(setup));
-                        let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
-                        ibs_job(Box::new(move || {
-                            compute_ibs(&a, &b).ok().map(|ibs| view.ibs(s.restart, s.iteration, &ibs, &a, clip))
-                        }));
-                    }
-                }
-                Event::Dina(s) => {
-                    tick("DINA");
-                    progress.set_prefix("DINA");
-                    let step = view.dina_step(s.iteration);
-                    last_step.fetch_max(step, Ordering::Relaxed);
-                    keep(&paths::dina_loss, step, &s.terms);
-                    let (Some(r), Some(h)) = (self.recorder.filter(|_| s.iteration % o.record_every == 0), hand) else {
-                        continue;
-                    };
-                    if !dina_begun {
-                        dina_begun = true;
-                        r.send(view.dina_event(
-                            s.iteration,
-                            Level::Info,
-                            format!(
-                                "DINA begins from RINA's best pose: the hand's pose and joint angles are optimised together ({} joint angles)",
-                                h.model.dofs.len()
-                            ),
-                        ));
-                    }
-                    let itf_world: Vec<_> = h.itf.iter().map(|p| on_surface(&h.model.rest, &s.vertices, p)).collect();
-                    r.send(view.dina_iteration(&s, &itf_world));
-                    if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
-                        let (view, clip, iteration) = (view.clone(), ibs_clip(setup), s.iteration);
-                        let (a, b) = dina_ibs_inputs(setup, h, &s.vertices, o.ibs_samples);
-                        ibs_job(Box::new(move || {
-                            compute_ibs(&a, &b).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
-                        }));
-                    }
-                }
-                Event::End(result) => {
-                    progress.set_message(format!("restart {} done: {:.4}", result.restart, result.terms.total));
-                    self.event(
-                        result.restart,
-                        result.iterations.saturating_sub(1),
-                        Level::Info,
-                        format!(
-                            "restart {} ends ({:?}): total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
-                            result.restart,
-                            result.stopped,
-                            result.terms.total,
-                            result.terms.itf,
-                            result.terms.pen,
-                            result.best_iteration
-                        ),
-                    );
-                }
-            }
-        }
-        pending.wait();
-        progress.finish_and_clear();
-        losses
+        recording.setup(analogy);
+        Ok(recording)
     }
 
+    pub fn send(&self, message: Message) {
+        if let Some(r) = &self.recorder {
+            r.send(message);
+        }
+    }
+
+    /// The timeless context: the demo, the target, the anchor's mesh at step 0.
+    fn setup(&self, analogy: &Analogy) {
+        let s = &analogy.setup;
+        for m in self.view.setup_messages(&s.anchor, &s.source, &s.target, &s.demo) {
+            self.send(m);
+        }
+    }
+
+    pub fn log(&self, step_restart: usize, iteration: usize, level: Level, text: String) {
+        self.send(self.view.event(step_restart, iteration, level, text));
+    }
+
+    /// An IBS job on the rayon pool; its message is sent when it is done.
+    fn ibs_job(&self, message: Box<dyn FnOnce() -> Option<Message> + Send>) {
+        let (Some(r), Some(pending)) = (&self.recorder, &self.pending) else { return };
+        let (tx, done, cancel) = (r.sender(), pending.clone(), self.cancel.clone());
+        rayon::spawn(move || {
+            // After an interruption, pending IBS work is dropped, not waited for.
+            if !cancel.is_cancelled() {
+                if let Some(m) = message() {
+                    let _ = tx.send(m);
+                }
+            }
+            drop(done);
+        });
+    }
+
+    fn restart_begins(&self, k: usize, pose: &RigidPose) {
+        let axis = pose.rotation.axis().map(|a| a.into_inner()).unwrap_or_else(Vector3::x);
+        self.log(
+            k,
+            0,
+            Level::Info,
+            format!(
+                "restart {k} begins: rotation {:.1} deg about [{:.2}, {:.2}, {:.2}]",
+                pose.rotation.angle().to_degrees(),
+                axis.x,
+                axis.y,
+                axis.z
+            ),
+        );
+    }
+
+    fn rina_iteration(&self, setup: &AnalogySetup, s: &Snapshot) {
+        let (view, o) = (&self.view, self.options);
+        if s.iteration % o.record_every != 0 {
+            return;
+        }
+        self.send(view.iteration(s));
+        if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+            let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
+            let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
+            self.ibs_job(Box::new(move || {
+                compute_ibs(&a, &b).ok().map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
+            }));
+        }
+    }
+
+    fn dina_iteration(&mut self, setup: &AnalogySetup, hand: &HandSetup, s: &DinaSnapshot) {
+        let o = self.options;
+        if s.iteration % o.record_every != 0 {
+            return;
+        }
+        if !self.dina_begun {
+            self.dina_begun = true;
+            self.send(self.view.dina_event(
+                s.iteration,
+                Level::Info,
+                format!(
+                    "DINA begins from RINA's best pose: the hand's pose and joint angles are optimised together ({} joint angles)",
+                    hand.model.dofs.len()
+                ),
+            ));
+        }
+        let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &s.vertices, p)).collect();
+        self.send(self.view.dina_iteration(s, &itf_world));
+        if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+            let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
+            let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
+            self.ibs_job(Box::new(move || {
+                compute_ibs(&a, &b).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
+            }));
+        }
+    }
+
+    fn restart_ends(&self, result: &crate::optimise::RestartResult) {
+        self.log(
+            result.restart,
+            result.iterations.saturating_sub(1),
+            Level::Info,
+            format!(
+                "restart {} ends ({:?}): total {:.5} (L_ITF {:.5}, L_PEN {:.5}), best at iteration {}",
+                result.restart,
+                result.stopped,
+                result.terms.total,
+                result.terms.itf,
+                result.terms.pen,
+                result.best_iteration
+            ),
+        );
+    }
+
+    /// Waits for the IBS jobs still running.
+    fn settle(&mut self) {
+        if let Some(p) = self.pending.take() {
+            p.wait();
+        }
+    }
+}
+
+impl Follower for RunRecording {
+    fn event(&mut self, analogy: &Analogy, event: &RunEvent) {
+        match event {
+            RunEvent::RestartBegins(k, pose) => self.restart_begins(*k, pose),
+            RunEvent::RinaIteration(s) => self.rina_iteration(&analogy.setup, s),
+            RunEvent::DinaIteration(s) => {
+                if let Some(h) = &analogy.hand {
+                    self.dina_iteration(&analogy.setup, h, s);
+                }
+            }
+            RunEvent::RestartEnds(r) => self.restart_ends(r),
+        }
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.recorder.as_ref().and_then(|r| r.failure())
+    }
+
+    fn optimiser_done(&mut self) {
+        self.settle();
+    }
+
+    fn results(&mut self, analogy: &Analogy, outcome: &Outcome, interrupted_at: Option<i64>) {
+        let restarts = analogy.demo.rina.restarts;
+        for w in &outcome.warnings {
+            self.log(restarts, 0, Level::Warn, w.clone());
+        }
+        if let Some(step) = interrupted_at {
+            self.log(restarts, 0, Level::Warn, format!("interrupted at step {step}"));
+        }
+        self.record_results(analogy, outcome);
+    }
+
+    fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), String> {
+        self.settle();
+        match end {
+            Ok(report_json) => self.send(document(paths::RESULT, format!("# result\n```json\n{report_json}\n```\n"))),
+            Err(RunError::Optimiser(e)) => self.log(self.view.timeline.restarts, 0, Level::Error, e.clone()),
+            Err(_) => {}
+        }
+        match self.recorder.take() {
+            Some(r) => r.finish().map(|_| ()).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
+    }
+}
+
+impl RunRecording {
     /// The results in the recording: RINA's chosen pose one step after the last restart, with
     /// its IBS; DINA's hand one step after its last iteration, with its IBS.
-    pub fn results(&self, analogy: &Analogy, outcome: &Outcome) {
-        let Some(r) = self.recorder else { return };
+    fn record_results(&self, analogy: &Analogy, outcome: &Outcome) {
         let (view, setup, o) = (&self.view, &analogy.setup, self.options);
         let end = analogy.demo.rina.restarts;
         let best = outcome.rina.best();
         let objective = setup.objective();
         let itf_distance = objective.evaluate(&best.pose, &mut crate::objective::Hints::new(&objective)).itf_distance;
-        r.send(view.result(&Snapshot { restart: end, iteration: 0, pose: best.pose, terms: best.terms, itf_distance }));
+        self.send(view.result(&Snapshot {
+            restart: end,
+            iteration: 0,
+            pose: best.pose,
+            terms: best.terms,
+            itf_distance,
+        }));
         // Contact at the result against the demo's (the contact metric's sets), and the scores.
         use crate::metrics::{contact_vertices, CONTACT_THRESHOLD};
         let radius = view.radius() * 0.8;
         let demo_contact =
             contact_vertices(&setup.anchor.vertices, &SurfaceDistance::new(&setup.source), CONTACT_THRESHOLD);
-        r.send(Message::Batch(vec![
+        self.send(Message::Batch(vec![
             Message::Clock(crate::recorder::Clock::Static),
             super::scene::contact_points(
                 paths::DEMO_CONTACT,
@@ -328,18 +319,18 @@ impl RunRecording<'_> {
         ]));
         let rina_vertices = analogy.rina_mesh(&best.pose).vertices;
         let rina_contact = contact_vertices(&rina_vertices, &setup.target_surface, CONTACT_THRESHOLD);
-        r.send(Message::Batch(vec![
+        self.send(Message::Batch(vec![
             view.clock_at(end, 0),
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
-        r.send(document(paths::SCORES, scores_markdown(outcome)));
+        self.send(document(paths::SCORES, scores_markdown(outcome)));
         // The cameras: the demo's on its hand and source, the analogy's on the result.
         let demo_eye = super::scene::camera(&setup.anchor.vertices, &setup.source.vertices);
         let final_vertices = analogy.final_mesh(outcome).vertices;
         let world_eye = super::scene::camera(&final_vertices, &setup.target.vertices);
-        r.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
+        self.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
         // The winner, marked where it reached its best in the per-restart plot.
-        r.send(Message::Batch(vec![
+        self.send(Message::Batch(vec![
             Message::Clock(crate::recorder::Clock::Static),
             Message::MarkerSeries { entity: paths::CHOSEN.into(), name: format!("chosen: restart {}", best.restart) },
             view.clock_at(best.restart, best.best_iteration),
@@ -348,11 +339,11 @@ impl RunRecording<'_> {
         // Every restart's final total, one bar each (a restart that never ran: 0).
         let finals: Vec<f64> =
             outcome.rina.restarts.iter().map(|x| if x.terms.total.is_finite() { x.terms.total } else { 0.0 }).collect();
-        r.send(Message::Batch(vec![
+        self.send(Message::Batch(vec![
             view.clock_at(end, 0),
             Message::Bars { entity: paths::RINA_FINAL.into(), values: finals },
         ]));
-        r.send(view.event(
+        self.send(view.event(
             end,
             0,
             Level::Info,
@@ -364,7 +355,7 @@ impl RunRecording<'_> {
         if o.ibs_every > 0 {
             let (a, b) = ibs_inputs(setup, &best.pose, o.ibs_samples);
             if let Ok(ibs) = compute_ibs(&a, &b) {
-                r.send(view.result_ibs(None, &ibs, &a, ibs_clip(setup)));
+                self.send(view.result_ibs(None, &ibs, &a, ibs_clip(setup)));
             }
         }
         let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
@@ -378,13 +369,13 @@ impl RunRecording<'_> {
             itf_distance: eval.itf_distance,
             vertices: eval.vertices,
         };
-        r.send(view.dina_result(&snapshot, &itf_world));
+        self.send(view.dina_result(&snapshot, &itf_world));
         let dina_contact = contact_vertices(&snapshot.vertices, &setup.target_surface, CONTACT_THRESHOLD);
-        r.send(Message::Batch(vec![
+        self.send(Message::Batch(vec![
             view.dina_clock_at(d.iterations),
             super::scene::contact_points(paths::CONTACT, &snapshot.vertices, &dina_contact, &demo_contact, radius),
         ]));
-        r.send(view.dina_event(
+        self.send(view.dina_event(
             d.iterations,
             Level::Info,
             format!(
@@ -401,7 +392,7 @@ impl RunRecording<'_> {
         if o.ibs_every > 0 {
             let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples);
             if let Ok(ibs) = compute_ibs(&a, &b) {
-                r.send(view.result_ibs(Some(d.iterations), &ibs, &a, ibs_clip(setup)));
+                self.send(view.result_ibs(Some(d.iterations), &ibs, &a, ibs_clip(setup)));
             }
         }
     }

@@ -205,8 +205,7 @@ pub struct RinaView {
     pub itf_demo: Vec<f64>,
     /// DINA's ITF points' demo distances (a denser set than RINA's, see `dina_max_itf_points`).
     pub dina_itf_demo: Vec<f64>,
-    pub steps_per_restart: usize,
-    pub restarts: usize,
+    pub timeline: crate::pipeline::run::Timeline,
     pub radius: f32,
     /// The hand's triangles (a hand anchor), for the normals of the deformed mesh.
     pub hand_triangles: Option<std::sync::Arc<Vec<[u32; 3]>>>,
@@ -214,7 +213,7 @@ pub struct RinaView {
 
 impl RinaView {
     pub fn step(&self, restart: usize, iteration: usize) -> i64 {
-        (restart * self.steps_per_restart + iteration) as i64
+        self.timeline.step(restart, iteration)
     }
 
     fn clock(&self, restart: usize, iteration: usize) -> Message {
@@ -238,7 +237,7 @@ impl RinaView {
 
     /// DINA's iteration i comes right after RINA's result.
     pub fn dina_step(&self, iteration: usize) -> i64 {
-        self.step(self.restarts, 1 + iteration)
+        self.timeline.dina_step(iteration)
     }
 
     fn dina_clock(&self, iteration: usize) -> Message {
@@ -410,7 +409,7 @@ impl RinaView {
         clip: f64,
     ) -> Message {
         let clock = match dina_iteration {
-            None => self.clock(self.restarts, 0),
+            None => self.clock(self.timeline.restarts, 0),
             Some(i) => self.dina_clock(i),
         };
         let mesh = match ibs_mesh(ibs, anchor_samples, clip) {

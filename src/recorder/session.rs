@@ -1,17 +1,17 @@
 //! One analogy run into its recording, written once for `dina run`, `dina replay`, `dina eval
 //! --record-pairs` and the Python package: the recording opened before the work (sized by an
 //! estimate), the timeless scene, the provenance and the replay plan, the optimisers followed
-//! step by step, the results, the report document, and the recording closed. With no sinks it
-//! is the same run without a recording, so the results never depend on whether one is made.
+//! step by step ([`crate::pipeline::run`], with the recording one of its followers), the
+//! results, the report document, and the recording closed.
 
-use super::bridge::{document, view_of, LossSample, RecordOptions, RunRecording};
-use super::{paths, Layout, Level, Recorder, Sink};
+use super::bridge::{document, LossLog, LossSample, RecordOptions, RunRecording};
+use super::{paths, Sink};
 use crate::cancel::Cancel;
 use crate::demo::bundle::Bundle;
 use crate::demo::Object;
 use crate::geometry::transform::rows;
-use crate::pipeline::report::Report;
-use crate::pipeline::{Analogy, Outcome};
+use crate::pipeline::run::{Finished, Follower, Progress, RunContext, RunError};
+use crate::pipeline::Analogy;
 use std::time::Instant;
 
 /// Where a run goes and what its recording shows.
@@ -27,84 +27,40 @@ pub struct Session<'a> {
     pub pool: Option<&'a rayon::ThreadPool>,
 }
 
-/// A finished (or interrupted) run.
-pub struct Finished {
-    pub outcome: Outcome,
-    /// The report, as the JSON of `dina run --output` and the recording's `result` document.
-    pub report_json: String,
-    pub report: Report,
-    /// Every loss value with the entity path and step the recording uses.
-    pub losses: Vec<LossSample>,
-    /// `Some(step)` when `stop` was set: the results are the best reached until that step.
-    pub interrupted_at: Option<i64>,
-}
-
-/// Why a run made no result: the recording could not be opened or written, the inputs could not
-/// be stored in it, or the optimiser failed (what the recording holds up to there is kept).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct SessionError(pub String);
-
-/// Runs `analogy` (prepared from `session.target`) and records it to `session.sinks`; stops at
-/// the next step once `stop` is set. `started` is when the caller began (the report's total).
-pub fn run(analogy: &Analogy, session: &Session, stop: &Cancel, started: Instant) -> Result<Finished, SessionError> {
-    let err = |e: &dyn std::fmt::Display| SessionError(e.to_string());
-    let demo = &analogy.demo;
-    let recorder = if session.sinks.is_empty() {
-        None
-    } else {
-        let layout = Layout::Analogy { restarts: demo.rina.restarts, hand: analogy.hand.is_some() };
-        let estimate = recording_estimate(analogy, &session.record);
-        Some(Recorder::start(session.sinks, "dina", layout, estimate).map_err(|e| err(&e))?)
-    };
-    let rec = RunRecording {
-        recorder: recorder.as_ref(),
-        view: std::sync::Arc::new(view_of(analogy)),
-        options: session.record,
-        pool: session.pool,
-    };
-    if let Some(r) = &recorder {
-        rec.setup(analogy);
-        record_provenance(r, session, analogy).map_err(|e| err(&e))?;
-    }
-    let recorded = rec.run(analogy, stop);
-    if let Some(failure) = recorder.as_ref().and_then(|r| r.failure()) {
-        // Closing may fail too; the disk's state is the news.
-        if let Some(r) = recorder {
-            let _ = r.finish();
-        }
-        return Err(SessionError(format!("{failure}; the optimisation stopped at step {}", recorded.last_step)));
-    }
-    let outcome = match recorded.outcome {
-        Ok(o) => o,
-        Err(e) => {
-            if let Some(r) = recorder {
-                let _ = r.finish();
-            }
-            return Err(SessionError(e));
+/// Runs `analogy` (prepared from `session.target`) with the progress bar, the loss log and, with
+/// sinks, the recording following it; stops at the next step once `cancel` is set. `started` is
+/// when the caller began (the report's total). Returns the run and every loss value with the
+/// entity path and step the recording uses.
+pub fn run(
+    analogy: &Analogy,
+    session: &Session,
+    cancel: &Cancel,
+    started: Instant,
+) -> Result<(Finished, Vec<LossSample>), RunError> {
+    let mut progress = Progress::new(analogy);
+    let mut losses = LossLog::new(analogy);
+    let mut recording = match session.sinks {
+        [] => None,
+        sinks => {
+            let estimate = recording_estimate(analogy, &session.record);
+            let r = RunRecording::open(analogy, sinks, session.record, estimate, cancel)
+                .map_err(|e| RunError::Begin(e.to_string()))?;
+            record_provenance(&r, session, analogy).map_err(RunError::Begin)?;
+            Some(r)
         }
     };
-    for w in &outcome.warnings {
-        rec.event(demo.rina.restarts, 0, Level::Warn, w.clone());
+    let mut followers: Vec<&mut dyn Follower> = vec![&mut progress, &mut losses];
+    if let Some(r) = recording.as_mut() {
+        followers.push(r);
     }
-    let interrupted_at = stop.is_cancelled().then_some(recorded.last_step);
-    if let Some(step) = interrupted_at {
-        rec.event(demo.rina.restarts, 0, Level::Warn, format!("interrupted at step {step}"));
-    }
-    rec.results(analogy, &outcome);
-    let total_ms = started.elapsed().as_secs_f64() * 1000.0;
-    let report = Report::new(analogy, &outcome, session.target_name, interrupted_at.is_some(), total_ms);
-    let report_json = report.to_json();
-    if let Some(r) = recorder {
-        r.send(document(paths::RESULT, format!("# result\n```json\n{report_json}\n```\n")));
-        r.finish().map_err(|e| err(&e))?;
-    }
-    Ok(Finished { outcome, report_json, report, losses: recorded.losses, interrupted_at })
+    let context = RunContext { target_name: session.target_name, pool: session.pool, started };
+    let finished = crate::pipeline::run::run(analogy, &mut followers, cancel, context)?;
+    Ok((finished, losses.losses))
 }
 
 /// What ran, on what (`provenance`), and everything `dina replay` needs to run it again: the
 /// settings and the input files (`inputs/replay`).
-fn record_provenance(r: &Recorder, session: &Session, analogy: &Analogy) -> Result<(), SessionError> {
+fn record_provenance(r: &RunRecording, session: &Session, analogy: &Analogy) -> Result<(), String> {
     let demo = &analogy.demo;
     let run_settings = serde_json::json!({
         "seed": demo.interface.seed,
@@ -129,7 +85,7 @@ fn record_provenance(r: &Recorder, session: &Session, analogy: &Analogy) -> Resu
     ];
     r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
     let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance)
-        .map_err(|e| SessionError(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
     Ok(())
 }
