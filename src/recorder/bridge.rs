@@ -174,11 +174,11 @@ impl RunRecording {
 
     fn rina_iteration(&self, setup: &AnalogySetup, s: &Snapshot) {
         let (view, o) = (&self.view, self.options);
-        if s.iteration % o.record_every != 0 {
+        if !s.iteration.is_multiple_of(o.record_every) {
             return;
         }
         self.send(view.iteration(s));
-        if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+        if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
             let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
             self.ibs_job(Box::new(move || {
@@ -189,7 +189,7 @@ impl RunRecording {
 
     fn dina_iteration(&mut self, setup: &AnalogySetup, hand: &HandSetup, s: &DinaSnapshot) {
         let o = self.options;
-        if s.iteration % o.record_every != 0 {
+        if !s.iteration.is_multiple_of(o.record_every) {
             return;
         }
         if !self.dina_begun {
@@ -205,7 +205,7 @@ impl RunRecording {
         }
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &s.vertices, p)).collect();
         self.send(self.view.dina_iteration(s, &itf_world));
-        if o.ibs_every > 0 && s.iteration % o.ibs_every == 0 {
+        if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
             let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
             self.ibs_job(Box::new(move || {
