@@ -108,15 +108,15 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     for w in &keypoints.warnings {
         eprintln!("warning: {}: {w}", args.keypoints.display());
     }
-    let side = match (keypoints.side, args.side.as_deref()) {
+    let given: Option<Side> = args.side.as_deref().map(str::parse).transpose().map_err(|e| anyhow!("--side: {e}"))?;
+    let side = match (keypoints.side, given) {
         (Some(s), None) => s,
-        (None, None | Some("right")) => Side::Right,
-        (None, Some("left")) => Side::Left,
-        (Some(s), Some(given)) if given == if s == Side::Left { "left" } else { "right" } => s,
+        (None, None) => Side::Right,
+        (None, Some(given)) => given,
+        (Some(s), Some(given)) if given == s => s,
         (Some(_), Some(given)) => {
             bail!("--side {given}: the keypoints file {} says the other side", args.keypoints.display())
         }
-        (None, Some(other)) => bail!("--side: '{other}'; use right or left"),
     };
     let (hand, anchor_lines) = match args.hand.as_str() {
         "builtin" => (HandSource::Builtin, String::new()),

@@ -82,11 +82,7 @@ pub fn run(args: GraspArgs) -> anyhow::Result<()> {
         ),
         p => bail!("--hand: '{p}' is neither builtin nor a hand .json file (skinned-hand/1 or UmeTrack)"),
     };
-    let side = match args.side.as_str() {
-        "right" => dina::hand::Side::Right,
-        "left" => dina::hand::Side::Left,
-        other => bail!("--side: '{other}'; use right or left"),
-    };
+    let side: dina::hand::Side = args.side.parse().map_err(|e| anyhow::anyhow!("--side: {e}"))?;
     let anchor = HandAnchor {
         hand: hand_source.clone(),
         side: Some(side),

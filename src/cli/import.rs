@@ -93,18 +93,7 @@ pub fn run(args: ImportArgs) -> anyhow::Result<()> {
 }
 
 fn parse_side(s: &str) -> anyhow::Result<Side> {
-    match s {
-        "left" => Ok(Side::Left),
-        "right" => Ok(Side::Right),
-        other => bail!("--hand: '{other}'; use left or right"),
-    }
-}
-
-fn side_name(s: Side) -> &'static str {
-    match s {
-        Side::Left => "left",
-        Side::Right => "right",
-    }
+    s.parse().map_err(|e| anyhow::anyhow!("--hand: {e}"))
 }
 
 /// The sequence's UmeTrack hand, left as defined and right mirrored.
@@ -186,7 +175,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
         anyhow!(
             "no frame{} where {} touches {}: choose with --frame, --hand and --object (dina import hot3d --list shows what touches what)",
             frame.map(|k| format!(" {k}")).unwrap_or_default(),
-            side.map(|s| format!("the {} hand", side_name(s))).unwrap_or("a hand".into()),
+            side.map(|s| format!("the {} hand", s)).unwrap_or("a hand".into()),
             uid.as_deref().map(|u| library.name(u)).unwrap_or("an object with a mesh".into())
         )
     })?;
@@ -233,7 +222,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
         choice.frame,
         f.timestamp,
         args.sequence.display(),
-        side_name(choice.side),
+        choice.side,
         library.name(&choice.uid),
         choice.uid,
         env!("CARGO_PKG_VERSION"),
@@ -318,7 +307,7 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
         "frame {} ({} ns): the {} hand on {} ({}){}",
         choice.frame,
         f.timestamp,
-        side_name(choice.side),
+        choice.side,
         library.name(&choice.uid),
         choice.uid,
         touch.map(|t| format!(", {} hand vertices within 2 mm", t.within)).unwrap_or_default()
@@ -340,7 +329,7 @@ fn check_available(sequence: &Sequence, k: usize, side: Option<Side>, uid: Optio
     }
     if let Some(s) = side {
         if f.hands[side_index(s)].is_none() {
-            bail!("frame {k} ({} ns): the {} hand has no pose in {dir}/umetrack_hand_pose_trajectory.jsonl; choose another frame or hand", f.timestamp, side_name(s));
+            bail!("frame {k} ({} ns): the {} hand has no pose in {dir}/umetrack_hand_pose_trajectory.jsonl; choose another frame or hand", f.timestamp, s);
         }
     }
     if let Some(u) = uid {
@@ -393,7 +382,7 @@ fn list(sequence: &Sequence, library: &ObjectLibrary, all: &[Touch]) {
                     None => "(no object with a mesh)".to_string(),
                 }
             };
-            say!("{k:>5}  {:<18}  {:<5}  {row}", f.timestamp, side_name(side));
+            say!("{k:>5}  {:<18}  {:<5}  {row}", f.timestamp, side);
         }
     }
     let missing: Vec<String> = sequence

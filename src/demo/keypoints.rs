@@ -134,12 +134,7 @@ impl Keypoints {
                 "the keypoints lie {magnitude:e} m from the origin and span only {span:e} m: at that distance floating point cannot keep the hand's shape; give them near the object"
             )));
         }
-        let side = match raw.side.as_deref() {
-            None => None,
-            Some("right") => Some(Side::Right),
-            Some("left") => Some(Side::Left),
-            Some(other) => return Err(fail(format!("side '{other}': use \"right\" or \"left\""))),
-        };
+        let side = raw.side.as_deref().map(str::parse::<Side>).transpose().map_err(|e| fail(format!("side {e}")))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let object = match raw.object {
             None => None,
@@ -172,7 +167,7 @@ pub fn keypoints_json(mano_order: &[Point3<f64>; 21], order: KeypointOrder, side
         "format": "keypoints/1",
         "order": order.name(),
         "units": "metres",
-        "side": if side == Side::Left { "left" } else { "right" },
+        "side": side.to_string(),
         "keypoints": points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
     })
 }

@@ -155,11 +155,7 @@ impl Demo {
                     }
                     let m =
                         crate::hand::mano::load_mano(model_path).map_err(|e| invalid(format!("anchor.hand: {e}")))?;
-                    let wanted = match raw.anchor.side.as_deref() {
-                        Some("left") => Some(crate::hand::Side::Left),
-                        Some("right") => Some(crate::hand::Side::Right),
-                        _ => None,
-                    };
+                    let wanted = raw.anchor.side.as_deref().and_then(|s| s.parse::<crate::hand::Side>().ok());
                     if wanted.is_some_and(|s| s != m.side) {
                         return Err(invalid("anchor.side: a captured MANO pose is for the model's own side; a mirrored model has no MANO parameters (use the other side's MANO file)".into()));
                     }
@@ -176,12 +172,8 @@ impl Demo {
                 if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
                     return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
                 }
-                let side = match raw.anchor.side.as_deref() {
-                    None => None,
-                    Some("right") => Some(crate::hand::Side::Right),
-                    Some("left") => Some(crate::hand::Side::Left),
-                    Some(other) => return Err(invalid(format!("anchor.side: '{other}'; use \"right\" or \"left\""))),
-                };
+                let side = raw.anchor.side.as_deref().map(str::parse::<crate::hand::Side>).transpose();
+                let side = side.map_err(|e| invalid(format!("anchor.side: {e}")))?;
                 let limits_include_pose = match raw.anchor.joint_limits.as_deref() {
                     None | Some("model") => false,
                     Some("include_pose") => true,

@@ -30,7 +30,7 @@ pub fn hand_demo_toml(
     for line in comment.lines() {
         out += &format!("# {line}\n");
     }
-    let side = if side == crate::hand::Side::Left { "left" } else { "right" };
+    let side = side.to_string();
     out += &format!(
         "\n[anchor]\nhand = {}\nside = \"{side}\"\n{anchor_lines}transform = {}\n",
         quote(hand),

@@ -57,9 +57,8 @@ pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
         return Err(fail(format!("format is '{}'; dina reads 'skinned-hand/1'", raw.format)));
     }
     let side = match raw.side.as_deref() {
-        None | Some("right") => Side::Right,
-        Some("left") => Side::Left,
-        Some(other) => return Err(fail(format!("side is '{other}'; expected 'right' or 'left'"))),
+        None => Side::Right,
+        Some(s) => s.parse().map_err(|e| fail(format!("side {e}")))?,
     };
     if let Some(units) = raw.units.as_deref() {
         if units != "metres" && units != "meters" {

@@ -61,6 +61,32 @@ pub enum Side {
     Left,
 }
 
+/// A side that is neither `left` nor `right`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}': use left or right")]
+pub struct UnknownSide(pub String);
+
+impl std::str::FromStr for Side {
+    type Err = UnknownSide;
+    fn from_str(s: &str) -> Result<Self, UnknownSide> {
+        match s {
+            "right" => Ok(Side::Right),
+            "left" => Ok(Side::Left),
+            other => Err(UnknownSide(other.to_string())),
+        }
+    }
+}
+
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // `pad`, so that widths in format strings apply.
+        f.pad(match self {
+            Side::Right => "right",
+            Side::Left => "left",
+        })
+    }
+}
+
 /// Linear-blend skin weights, compressed by vertex: vertex v's influences are
 /// `joint[offsets[v]..offsets[v + 1]]` with `weight[..]`, summing to 1.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -237,5 +263,21 @@ impl HandModel {
     /// Index of the dof called `name`.
     pub fn dof_index(&self, name: &str) -> Option<usize> {
         self.dofs.iter().position(|d| d.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Side;
+
+    #[test]
+    fn a_side_reads_back_what_it_writes_and_refuses_other_words() {
+        for s in [Side::Right, Side::Left] {
+            assert_eq!(s.to_string().parse::<Side>(), Ok(s));
+        }
+        assert_eq!(format!("[{:<5}]", Side::Left), "[left ]");
+        let e = "middle".parse::<Side>().unwrap_err();
+        assert_eq!(e.to_string(), "'middle': use left or right");
+        assert!("Left".parse::<Side>().is_err(), "sides are lower case, as in demo files");
     }
 }
