@@ -1,16 +1,23 @@
 //! `dina`: Deformable INteraction Analogy (DINA) with a Rerun visual debugger.
 //!
-//! Data flows one way, and the modules follow it:
-//! [`mesh`] (load, check, write meshes) and [`hand`] (hand models) → [`demo`] (demo files, and
-//! [`capture`]: captured sequences written as demo files) →
-//! [`sampling`] (surface samples) → [`interface`] (the IBS and the ITF of the paper, section
-//! 3.1, using [`distance`] for d(p, O)) → [`analogy`] (a demo and a target, prepared) →
-//! [`objective`] (L_ITF and L_PEN, Eqs. 2-4) → [`optimise`] (RINA and DINA, section 3.2) →
-//! [`evaluate`] and [`metrics`] (section 4.1) → [`pipeline`] (all of it, written once) →
-//! `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature) and
-//! [`export`] (JSON). [`geometry`], [`colormap`] and [`text`] (reading text files) are small helpers; [`builtin`] makes
-//! the objects of the embedded demo; [`grasp`] authors hand demos. Names follow the paper: IBS,
-//! ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t (target).
+//! Data flows one way: each layer uses only the layers above it (`tests/layering.rs` checks it).
+//! 1. Helpers: [`geometry`], [`text`] (reading text files), [`parallel`] (thread counts),
+//!    [`cancel`] (the run's cancellation token), [`colormap`].
+//! 2. Surfaces: [`mesh`] (load, check, write), [`builtin`] (the embedded demo's objects),
+//!    [`distance`] (d(p, O)), [`sampling`] (surface samples, the run's random streams).
+//! 3. What the paper builds on surfaces: [`hand`] (hand models), [`interface`] (the IBS and the
+//!    ITF, section 3.1), [`metrics`] (the measures of section 4.1).
+//! 4. Inputs: [`settings`] (the method's settings), [`demo`] (demo files), [`grasp`] (authoring
+//!    hand demos), [`capture`] (captured sequences written as demo files).
+//! 5. The method: [`objective`] (L_ITF and L_PEN, Eqs. 2-4), [`analogy`] (a demo and a target,
+//!    prepared), [`optimise`] (RINA and DINA, section 3.2), [`evaluate`] (a result scored against
+//!    its demo).
+//! 6. Runs: [`pipeline`] (one analogy, written once, and its run loop), then `recorder` (the only
+//!    code that talks to Rerun, in its own thread; the `viewer` feature), [`export`] (JSON) and
+//!    [`plots`] (SVG).
+//!
+//! Names follow the paper: IBS, ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t
+//! (target).
 //!
 //! Without the default `viewer` feature the library builds without the `rerun` crate.
 
@@ -37,4 +44,5 @@ pub mod plots;
 #[cfg(feature = "viewer")]
 pub mod recorder;
 pub mod sampling;
+pub mod settings;
 pub mod text;

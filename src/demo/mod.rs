@@ -46,9 +46,7 @@ pub use load::{AnchorError, DemoHand, LoadedAnchor};
 pub use write::hand_demo_toml;
 
 use crate::geometry::Matrix4;
-use crate::objective::ObjectiveConfig;
-use crate::optimise::dina::DinaSettings;
-use crate::optimise::rina::RinaSettings;
+use crate::settings::{DinaSettings, ObjectiveConfig, RinaSettings};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -5,9 +5,7 @@ use super::{Anchor, Demo, DemoError, HandAnchor, HandSource, MeshSource, Object}
 use crate::geometry::pose::rigid_parts;
 use crate::geometry::transform::validate_affine;
 use crate::geometry::Matrix4;
-use crate::objective::ObjectiveConfig;
-use crate::optimise::dina::DinaSettings;
-use crate::optimise::rina::RinaSettings;
+use crate::settings::{DinaSettings, ObjectiveConfig, RinaSettings};
 use serde::Deserialize;
 use std::path::Path;
 

@@ -11,7 +11,7 @@
 //! presets use dina's defaults (the table of method choices in docs/method.md).
 
 use super::Demo;
-use crate::optimise::rina::RotationInit;
+use crate::settings::RotationInit;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]

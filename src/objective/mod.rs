@@ -20,47 +20,7 @@ use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
 
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObjectiveConfig {
-    #[serde(flatten)]
-    pub weights: Weights,
-    /// At most this many anchor vertices are tested for penetration (an even stride over the
-    /// vertex list when the anchor has more).
-    pub pen_anchor_points: usize,
-    /// Target surface samples tested for being inside the anchor.
-    pub pen_target_samples: usize,
-    /// At most this many ITF points enter L_ITF (an even stride over the ITF when it is
-    /// larger): the cost of the optimisation is linear in it.
-    pub max_itf_points: usize,
-    /// The same for DINA, which runs once where RINA runs many restarts, and so can afford a
-    /// denser ITF. Its L_ITF is scaled by (RINA's points / DINA's) so that its balance
-    /// against L_PEN is RINA's: a denser sample of the same sum, not a heavier term.
-    pub dina_max_itf_points: usize,
-    /// DINA's L_ITF weighs each ITF point by 1 / (d_demo + `dina_itf_falloff`), normalised to a
-    /// mean of 1 ([`itf_weights`]): a millimetre of error at a point that touched the source
-    /// counts more than at a point 5 cm away. 0 (the paper's Eq. 2, and the paper preset):
-    /// every point alike. In metres.
-    pub dina_itf_falloff: f64,
-    /// DINA's L_PEN weight relative to RINA's (`pen`). Weighing the ITF points near contact
-    /// more (`dina_itf_falloff`) pulls the hand onto the object harder; a firmer L_PEN keeps it
-    /// from sinking in. 1 in the paper preset (Eq. 4: w_pen = 1).
-    pub dina_pen_scale: f64,
-}
-
-impl Default for ObjectiveConfig {
-    fn default() -> Self {
-        Self {
-            weights: Weights::default(),
-            pen_anchor_points: 2000,
-            pen_target_samples: 2000,
-            max_itf_points: 200,
-            dina_max_itf_points: 800,
-            dina_itf_falloff: 0.002,
-            dina_pen_scale: 2.0,
-        }
-    }
-}
+pub use crate::settings::objective::{ObjectiveConfig, Weights};
 
 /// Per-point weights of L_ITF, w_k proportional to 1 / (d_k + falloff) and with a mean of 1 so
 /// that the term keeps its balance against L_PEN; all 1 when `falloff` is 0 (Eq. 2). Why
@@ -74,22 +34,6 @@ pub fn itf_weights(demo_distance: &[f64], falloff: f64) -> Vec<f64> {
     let raw: Vec<f64> = demo_distance.iter().map(|d| 1.0 / (d.max(0.0) + falloff)).collect();
     let mean = raw.iter().sum::<f64>() / raw.len() as f64;
     raw.into_iter().map(|w| w / mean).collect()
-}
-
-/// Weights of the terms. The paper: w_itf = w_pen = 1, lambda = 2 ("the normal of points on the
-/// anchor object is more reliable").
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Weights {
-    pub itf: f64,
-    pub pen: f64,
-    pub lambda: f64,
-}
-
-impl Default for Weights {
-    fn default() -> Self {
-        Self { itf: 1.0, pen: 1.0, lambda: 2.0 }
-    }
 }
 
 /// Loss terms at one pose. `pen` is the whole L_PEN (its target part already times lambda).

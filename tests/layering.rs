@@ -1,0 +1,110 @@
+//! The layering `src/lib.rs` states is true: a module of the library uses only modules of its
+//! own layer or of the layers above it (named as `crate::NAME` in its code, tests excluded), and
+//! modules of one layer do not use each other in a circle.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// The layers of `src/lib.rs`, in order; a module may use its own layer's modules and earlier
+/// layers'.
+const LAYERS: &[&[&str]] = &[
+    &["geometry", "text", "parallel", "cancel", "colormap"],
+    &["mesh", "builtin", "distance", "sampling"],
+    &["hand", "interface", "metrics"],
+    &["settings", "demo", "grasp", "capture"],
+    &["objective", "analogy", "optimise", "evaluate"],
+    &["pipeline", "eval", "recorder", "export", "plots"],
+];
+
+/// Every `crate::NAME` a library module's code (before its `#[cfg(test)]` part) names, by module.
+fn uses(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut stack = vec![src.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let rel = path.strip_prefix(src).unwrap();
+            let top =
+                rel.components().next().unwrap().as_os_str().to_string_lossy().trim_end_matches(".rs").to_string();
+            if path.extension().is_none_or(|e| e != "rs") || ["lib", "main", "cli"].contains(&top.as_str()) {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            let code: String =
+                code.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+            let set = out.entry(top.clone()).or_default();
+            for (i, _) in code.match_indices("crate::") {
+                let name: String = code[i + 7..]
+                    .chars()
+                    .take_while(|c| c.is_ascii_lowercase() || *c == '_' || c.is_ascii_digit())
+                    .collect();
+                if name != top && !name.is_empty() {
+                    set.insert(name);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn layer_of(module: &str) -> usize {
+    LAYERS
+        .iter()
+        .position(|l| l.contains(&module))
+        .unwrap_or_else(|| panic!("module {module} is in no layer of LAYERS"))
+}
+
+#[test]
+fn every_module_uses_only_its_layer_and_the_layers_above() {
+    let uses = uses(&common::root().join("src"));
+    let mut wrong = Vec::new();
+    for (module, used) in &uses {
+        for u in used {
+            if layer_of(u) > layer_of(module) {
+                wrong.push(format!("{module} (layer {}) uses {u} (layer {})", layer_of(module) + 1, layer_of(u) + 1));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "against the layering of src/lib.rs:\n{}", wrong.join("\n"));
+    // No circle: a module used by another of its layer does not use that one back, directly or
+    // through others.
+    let reaches = |from: &str, to: &str| {
+        let (mut seen, mut todo) = (BTreeSet::new(), vec![from.to_string()]);
+        while let Some(m) = todo.pop() {
+            for u in uses.get(&m).into_iter().flatten() {
+                if u == to {
+                    return true;
+                }
+                if seen.insert(u.clone()) {
+                    todo.push(u.clone());
+                }
+            }
+        }
+        false
+    };
+    for (module, used) in &uses {
+        for u in used {
+            assert!(!reaches(u, module), "{module} uses {u}, which uses {module} back");
+        }
+    }
+}
+
+#[test]
+fn the_check_sees_a_use_against_the_layering() {
+    // A module of layer 2 naming one of layer 5 is what the first test refuses.
+    assert!(layer_of("objective") > layer_of("mesh"));
+    let dir = std::env::temp_dir().join(format!("dina-layering-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("mesh")).unwrap();
+    std::fs::write(dir.join("mesh/mod.rs"), "use crate::objective::LossTerms;\n#[cfg(test)]\nuse crate::pipeline;")
+        .unwrap();
+    let found = uses(&dir);
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(found["mesh"], BTreeSet::from(["objective".to_string()]));
+}
