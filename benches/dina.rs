@@ -20,11 +20,10 @@ use std::time::Instant;
 
 fn bench(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
-    let anchor = d.anchor.load(1e-6).expect("anchor");
-    let source = d.source.mesh(1e-6).expect("source").0;
+    let l = dina::pipeline::load_demo(&d, dina::mesh::load::DEFAULT_WELD_TOLERANCE).expect("demo");
+    let (options, cache) = (Options::default(), InterfaceCache::default());
     let analogy =
-        Analogy::from_loaded(&d, anchor, source, bench_target(target), &Options::default(), &InterfaceCache::default())
-            .expect("analogy");
+        Analogy::from_loaded(&d, l.anchor, l.source, bench_target(target), &options, &cache).expect("analogy");
     let hand = analogy.hand.as_ref().unwrap_or_else(|| panic!("{}: not a hand demo", demo.display()));
     let (mut rina_ms, mut dina_ms, mut both_ms) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..7 {

@@ -95,7 +95,8 @@ fn main() {
     let mut used = [0usize; 2];
     for (demo_path, target_path) in common::paper_bench_pairs(&root) {
         let demo = dina::demo::Demo::load(&demo_path).expect("demo");
-        let target = dina::mesh::load::load_mesh(&target_path, 1e-6).expect("target").mesh;
+        let target =
+            dina::mesh::load::load_mesh(&target_path, dina::mesh::load::DEFAULT_WELD_TOLERANCE).expect("target").mesh;
         let analogy = Analogy::prepare_on(&demo, target, &options, &cache).expect("analogy");
         let poses = Poses(Mutex::new(Vec::new()));
         analogy.rina(analogy.demo.interface.seed, &poses);

@@ -89,7 +89,12 @@ fn main() {
         return;
     };
     for name in ["007_tuna_fish_can", "035_power_drill"] {
-        let mesh = dina::mesh::load::load_mesh(&data.join(format!("objects/ycb/{name}.obj")), 1e-6).expect("mesh").mesh;
+        let mesh = dina::mesh::load::load_mesh(
+            &data.join(format!("objects/ycb/{name}.obj")),
+            dina::mesh::load::DEFAULT_WELD_TOLERANCE,
+        )
+        .expect("mesh")
+        .mesh;
         let paths = trajectories(&mesh, 400, 80);
         let queries = paths.len() * paths[0].len();
         let t = Instant::now();

@@ -39,9 +39,10 @@ fn main() {
     let mut analogies = Vec::new();
     for (demo, target) in &pairs {
         let d = Demo::load(demo).expect("demo");
-        let anchor = d.anchor.load(1e-6).expect("anchor");
-        let source = d.source.mesh(1e-6).expect("source").0;
-        let target = dina::mesh::load::load_mesh(target, 1e-6).expect("target").mesh;
+        let l = dina::pipeline::load_demo(&d, dina::mesh::load::DEFAULT_WELD_TOLERANCE).expect("demo");
+        let (anchor, source) = (l.anchor, l.source);
+        let target =
+            dina::mesh::load::load_mesh(target, dina::mesh::load::DEFAULT_WELD_TOLERANCE).expect("target").mesh;
         let a = Analogy::from_loaded(&d, anchor.clone(), source.clone(), target.clone(), &ours, &cache).expect("ours");
         let p = Analogy::from_loaded(&d, anchor, source, target, &paper, &cache).expect("paper");
         analogies.push((a, p));

@@ -20,11 +20,10 @@ use std::time::Instant;
 
 fn in_process(name: &str, demo: &Path, target: &str) {
     let d = Demo::load(demo).expect("demo");
-    let anchor = d.anchor.load(1e-6).expect("anchor");
-    let source = d.source.mesh(1e-6).expect("source").0;
+    let l = dina::pipeline::load_demo(&d, dina::mesh::load::DEFAULT_WELD_TOLERANCE).expect("demo");
+    let (options, cache) = (Options::default(), InterfaceCache::default());
     let analogy =
-        Analogy::from_loaded(&d, anchor, source, bench_target(target), &Options::default(), &InterfaceCache::default())
-            .expect("analogy");
+        Analogy::from_loaded(&d, l.anchor, l.source, bench_target(target), &options, &cache).expect("analogy");
     let times: Vec<f64> = (0..7)
         .map(|seed| {
             let t0 = Instant::now();

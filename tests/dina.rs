@@ -31,10 +31,9 @@ fn random_rigid(seed: u64) -> Matrix4<f64> {
 fn case(target_of: impl Fn(&dina::mesh::Mesh) -> dina::mesh::Mesh, seed: u64, cache: &InterfaceCache) -> Analogy {
     let mut demo = demo();
     demo.interface.seed = seed;
-    let loaded = demo.anchor.load(1e-6).unwrap();
-    let source = demo.source.mesh(1e-6).unwrap().0;
-    let target = target_of(&source);
-    Analogy::from_loaded(&demo, loaded, source, target, &Options::default(), cache).unwrap()
+    let loaded = dina::pipeline::load_demo(&demo, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap();
+    let target = target_of(&loaded.source);
+    Analogy::from_loaded(&demo, loaded.anchor, loaded.source, target, &Options::default(), cache).unwrap()
 }
 
 /// RINA from scratch, then DINA (the pipeline's steps): the contact F1 of RINA's and DINA's hands

@@ -113,7 +113,7 @@ fn hot3d_object_models_load_closed_and_in_metres() {
     assert!(models.len() >= 4, "{}: {models:?}", folder.display());
     for path in models {
         let t0 = std::time::Instant::now();
-        let loaded = dina::mesh::load::load_mesh(&path, 1e-6).unwrap();
+        let loaded = dina::mesh::load::load_mesh(&path, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap();
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let mesh = &loaded.mesh;
         let (lo, hi) = mesh.bounds().unwrap();

@@ -19,7 +19,12 @@ fn hands(data: &std::path::Path) -> Vec<(&'static str, HandModel)> {
 }
 
 fn object(data: &std::path::Path, name: &str) -> SurfaceDistance {
-    let mesh = dina::mesh::load::load_mesh(&data.join(format!("objects/ycb/{name}.obj")), 1e-6).expect(name).mesh;
+    let mesh = dina::mesh::load::load_mesh(
+        &data.join(format!("objects/ycb/{name}.obj")),
+        dina::mesh::load::DEFAULT_WELD_TOLERANCE,
+    )
+    .expect(name)
+    .mesh;
     SurfaceDistance::new(&mesh).with_clearance_grid(64)
 }
 
@@ -188,9 +193,8 @@ fn the_realistic_demo_set_holds_real_grasps() {
             .into_iter()
             .find(|t| text.starts_with(&format!("# A {t} grasp")))
             .unwrap_or_else(|| panic!("{}: no grasp type in its comment", path.display()));
-        let loaded = demo.anchor.load(1e-6).unwrap();
-        let hand = loaded.hand.unwrap();
-        let (object, _) = demo.source.mesh(1e-6).unwrap();
+        let loaded = dina::pipeline::load_demo(&demo, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap();
+        let (hand, object) = (loaded.anchor.hand.unwrap(), loaded.source);
         let surface = SurfaceDistance::new(&object);
         let check = dina::hand::collision::SelfCollision::new(&hand.model);
         let g = dina::grasp::measure(&hand.model, &hand.placement, &surface, hand.articulation.clone(), &check);

@@ -253,7 +253,8 @@ fn captured_mano_poses_in_every_form_give_the_numpy_hand() {
         let path = dir.join("capture_demo.toml");
         std::fs::write(&path, &text).unwrap();
         let demo = dina::demo::Demo::load(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
-        let loaded = demo.anchor.load(1e-6).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let loaded =
+            demo.anchor.load(dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap_or_else(|e| panic!("{what}: {e}"));
         let worst = want.iter().zip(&loaded.mesh.vertices).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "{what}: vertices differ from numpy by up to {worst} m");
     }

@@ -75,8 +75,8 @@ fn result_meshes_score_as_dina_run_reports() {
     let target = load("target.obj");
     // The demo's truth, from the demo as written: the built-in hand's pose on the built-in can.
     let demo = dina::demo::Demo::parse(dina::demo::BUILTIN_DEMO, "builtin.toml".as_ref()).unwrap();
-    let demo_anchor = demo.anchor.load(1e-6).unwrap().mesh;
-    let source = demo.source.mesh(1e-6).unwrap().0;
+    let loaded = dina::pipeline::load_demo(&demo, dina::mesh::load::DEFAULT_WELD_TOLERANCE).unwrap();
+    let (demo_anchor, source) = (loaded.anchor.mesh, loaded.source);
     let truth = contact(&demo_anchor, &source);
     let demo_v = penetration_cm3(&source, &demo_anchor);
     let mut penetrating = 0;

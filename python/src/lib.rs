@@ -34,10 +34,7 @@ fn error(message: impl std::fmt::Display) -> PyErr {
 /// (and once across processes, through the same folder `dina run` uses).
 fn cache() -> &'static InterfaceCache {
     static CACHE: OnceLock<InterfaceCache> = OnceLock::new();
-    CACHE.get_or_init(|| match default_folder() {
-        Some(folder) => InterfaceCache::new(16).with_folder(folder),
-        None => InterfaceCache::new(16),
-    })
+    CACHE.get_or_init(|| InterfaceCache::new(16).with_folder_if(default_folder()))
 }
 
 /// A mesh from the byte buffers of an (n, 3) float64 and an (m, 3) uint32 array.

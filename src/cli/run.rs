@@ -338,11 +338,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
             .with_context(|| format!("{}: source", demo.path.display()))?;
         bail!("--target: give the target mesh (a file, or builtin:NAME) for this demo")
     };
-    let cache = match &settings.cache_folder {
-        Some(folder) => InterfaceCache::new(1).with_folder(folder.clone()),
-        None => InterfaceCache::new(1),
-    }
-    .with_stop(interrupted().clone());
+    let cache = InterfaceCache::new(1).with_folder_if(settings.cache_folder.clone()).with_stop(interrupted().clone());
     let analogy = prepare(settings, target, &cache)?;
     // The settings as run: the variant's applied.
     eprintln!(

@@ -134,6 +134,13 @@ impl InterfaceCache {
         self
     }
 
+    /// [`Self::with_folder`] when there is a folder (`None`: the user asked for none, or has
+    /// no home to keep one in).
+    pub fn with_folder_if(mut self, folder: Option<PathBuf>) -> Self {
+        self.folder = folder;
+        self
+    }
+
     /// (computed, read from the folder) so far.
     pub fn counts(&self) -> (usize, usize) {
         (self.computed.load(Ordering::Relaxed), self.read.load(Ordering::Relaxed))

@@ -123,14 +123,22 @@ pub fn object_mesh(role: &str, object: &Object, weld: f64) -> Result<(Mesh, Vec<
     Ok((mesh, warnings.iter().map(|w| format!("{} ({role}): {w}", object.mesh.name())).collect()))
 }
 
-/// Loads a demo's anchor and source (world coordinates), with their warnings.
-fn load_demo(demo: &Demo, weld: f64) -> Result<(LoadedAnchor, Mesh, Vec<String>), PipelineError> {
+/// A demo's anchor and source loaded (world coordinates), with the loaders' warnings.
+pub struct LoadedDemo {
+    pub anchor: LoadedAnchor,
+    pub source: Mesh,
+    pub warnings: Vec<String>,
+}
+
+/// Loads a demo's anchor and source (world coordinates) as an analogy does, vertices within
+/// `weld` merged ([`DEFAULT_WELD_TOLERANCE`] unless the user sets another).
+pub fn load_demo(demo: &Demo, weld: f64) -> Result<LoadedDemo, PipelineError> {
     // Parsed side by side; the anchor's error first, as a sequential load would report it.
     let (anchor, source) = rayon::join(|| demo.anchor.load(weld), || object_mesh("source", &demo.source, weld));
     let anchor = anchor.map_err(|e| PipelineError::Input(format!("{}: anchor: {e}", demo.path.display())))?;
     let (source, mut warnings) = source.map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
     warnings.extend(anchor.warnings.iter().map(|w| format!("{}: {w}", demo.anchor.name())));
-    Ok((anchor, source, warnings))
+    Ok(LoadedDemo { anchor, source, warnings })
 }
 
 /// The IBS settings a demo's `[interface]` gives: the same sample count on both objects.
@@ -149,9 +157,9 @@ pub fn demo_interface(
     weld: f64,
     cache: &InterfaceCache,
 ) -> Result<std::sync::Arc<crate::interface::Interaction>, PipelineError> {
-    let (anchor, source, _) = load_demo(demo, weld)?;
+    let loaded = load_demo(demo, weld)?;
     cache
-        .get(&anchor.mesh, &source, &interface_settings(demo))
+        .get(&loaded.anchor.mesh, &loaded.source, &interface_settings(demo))
         .map_err(|e| PipelineError::Input(format!("{}: the demo's interface: {e}", demo.path.display())))
 }
 
@@ -169,10 +177,10 @@ impl Analogy {
             || load_demo(demo, options.weld_tolerance),
             || object_mesh("target", target, options.weld_tolerance),
         );
-        let (anchor, source, mut warnings) = loaded?;
+        let mut loaded = loaded?;
         let (target, target_warnings) = target?;
-        warnings.extend(target_warnings);
-        Self::loaded_with(demo, (anchor, source, warnings), target, t0, options, cache)
+        loaded.warnings.extend(target_warnings);
+        Self::loaded_with(demo, loaded, target, t0, options, cache)
     }
 
     /// Loads the demo's objects, then prepares them against a target mesh already loaded (world
@@ -190,7 +198,7 @@ impl Analogy {
 
     fn loaded_with(
         demo: &Demo,
-        (anchor, source, warnings): (LoadedAnchor, Mesh, Vec<String>),
+        LoadedDemo { anchor, source, warnings }: LoadedDemo,
         target: Mesh,
         t0: Instant,
         options: &Options,
