@@ -109,4 +109,17 @@ fn a_library_run_checks_its_inputs_first() {
     // last: tests/hostile_inputs.rs).
     let e = run(&["run", "--demos", &bad.display().to_string(), "--target", "builtin:slim_can"]);
     assert!(e.contains("bad.toml") && e.contains("no demo file could be read"), "{e}");
+    // The flags of one analogy's recorded iterations mean nothing to a library: refused, named.
+    for flag in [
+        &["--spawn"][..],
+        &["--connect", "rerun+http://127.0.0.1:9876/proxy"],
+        &["--ibs-every", "5"],
+        &["--ibs-samples", "300"],
+        &["--record-every", "2"],
+    ] {
+        let mut args = vec!["run", "--demos", &demo, "--target", "builtin:slim_can"];
+        args.extend_from_slice(flag);
+        let e = run(&args);
+        assert!(e.contains("--demos") && e.contains(flag[0]) && e.contains("cannot be used with"), "{flag:?}: {e}");
+    }
 }

@@ -209,7 +209,7 @@ fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInputs, String>
     let mut files = Vec::new();
     for d in &l.demos {
         let spec = base.join(d);
-        files.extend(super::library::demo_files(&spec.display().to_string()).map_err(|e| format!("{e:#}"))?);
+        files.extend(super::run::demo_files(&spec.display().to_string()).map_err(|e| format!("{e:#}"))?);
     }
     let target = MeshSource::parse(&l.target, base).map_err(|m| format!("target: {m}"))?;
     let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;
@@ -797,7 +797,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     }
     write_tables(&out, &records, Some(&names), &manifest_path.display().to_string())?;
     if interrupted().is_cancelled() {
-        return Err(super::run::Interrupted {
+        return Err(super::Interrupted {
             step: None,
             what: format!("{} holds the jobs that finished; run the same command to go on", results.display()),
         }

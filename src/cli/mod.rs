@@ -14,14 +14,14 @@ mod fit;
 mod grasp;
 mod import;
 mod inputs;
+mod interrupt;
 mod itf;
-mod library;
 mod outputs;
 mod replay;
 mod run;
 mod shard;
 
-pub use run::Interrupted;
+pub use interrupt::{interrupted, Interrupted};
 
 use clap::{Parser, Subcommand};
 
@@ -61,13 +61,6 @@ enum Command {
     /// Print, as JSON, the entity paths recordings hold (for scripts that check recordings).
     #[command(hide = true)]
     Entities,
-}
-
-/// Set by Ctrl-C (SIGINT) or SIGTERM instead of killing the process: a running optimiser stops
-/// at its next iteration, and every command closes its recording properly before it exits.
-pub fn interrupted() -> &'static dina::cancel::Cancel {
-    static INTERRUPTED: std::sync::OnceLock<dina::cancel::Cancel> = std::sync::OnceLock::new();
-    INTERRUPTED.get_or_init(dina::cancel::Cancel::new)
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {

@@ -2,8 +2,9 @@
 //! target, ranked ([`dina::pipeline::library`]); the winner's result is written as `dina run`
 //! writes one, with the ranking beside it.
 
-use super::interrupted;
-use super::run::{add_outputs, print_report, RunArgs};
+use super::flags::RunArgs;
+use super::print::print_report;
+use crate::cli::{interrupted, Interrupted};
 use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object};
 use dina::interface::cache::{default_folder, InterfaceCache};
@@ -63,7 +64,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     for f in demo_files(spec)? {
         match Demo::load(&f) {
             Ok(mut demo) => {
-                super::run::apply_method_flags(&args, &mut demo)?;
+                args.method.apply(&mut demo)?;
                 demos.push(Ok(demo));
             }
             Err(e) => {
@@ -73,34 +74,33 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     }
     anyhow::ensure!(demos.iter().any(|d| d.is_ok()), "--demos {spec}: no demo file could be read (their errors above)");
-    let name =
-        args.target.clone().ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
-    let transform = super::inputs::transform("--target-transform", args.target_transform.as_deref())?;
+    let name = args
+        .target
+        .target
+        .clone()
+        .ok_or_else(|| anyhow!("--demos needs --target: the mesh to find the best analogy on"))?;
+    let transform = crate::cli::inputs::transform("--target-transform", args.target.target_transform.as_deref())?;
     let mesh = MeshSource::parse(&name, Path::new("")).map_err(|e| anyhow!("--target: {e}"))?;
     check_files(&args, &demos, &mesh)?;
     if let Some(dir) = &args.output_all {
         std::fs::create_dir_all(dir).with_context(|| format!("--output-all {}: cannot create", dir.display()))?;
     }
-    anyhow::ensure!(
-        !args.spawn && args.connect.is_none(),
-        "--demos: a library run records to a file (--record); --spawn and --connect follow one analogy's iterations"
-    );
-    let variant = dina::pipeline::variant(&args.variant).map_err(|e| anyhow!("--variant: {e}"))?;
+    let variant = dina::pipeline::variant(&args.method.variant).map_err(|e| anyhow!("--variant: {e}"))?;
     for demo in demos.iter().flatten() {
-        super::run::check_as_run(&args, demo, &variant)?;
+        args.method.check_as_run(demo, &variant)?;
     }
-    let options = super::run::options(&args, variant);
+    let options = args.method.options(variant);
     let (target, warnings) = target_mesh(&Object { mesh, transform }, options.weld_tolerance)?;
     for w in warnings {
         eprintln!("warning: {w}");
     }
-    let cache = match (args.no_cache, default_folder()) {
+    let cache = match (args.method.no_cache, default_folder()) {
         (false, Some(folder)) => InterfaceCache::new(demos.len()).with_folder(folder),
         _ => InterfaceCache::new(demos.len()),
     }
     .with_stop(interrupted().clone());
     // Opened before the work, so that an unwritable path is refused before it.
-    let recorder = match &args.record {
+    let recorder = match &args.recording.record {
         Some(path) => Some(Recorder::start(&[Sink::File(path.clone())], "dina", Layout::Library, 64 << 20)?),
         None => None,
     };
@@ -129,13 +129,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let total_ms = t0.elapsed().as_secs_f64() * 1000.0;
     write_outputs(&args, &library, &name, interrupted, total_ms)?;
-    if let (Some(r), Some(path)) = (recorder, &args.record) {
+    if let (Some(r), Some(path)) = (recorder, &args.recording.record) {
         r.send(library_messages(&library, &target));
         r.finish()?;
         say!("recording: {}", path.display());
     }
     if interrupted {
-        return Err(super::run::Interrupted {
+        return Err(Interrupted {
             step: None,
             what: "the ranking above and the outputs hold the results reached until then".into(),
         }
@@ -151,7 +151,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 /// each other, before the work. `--output-all` may write `RANK_NAME.json` and `.obj` for any
 /// rank of any demo.
 fn check_files(args: &RunArgs, demos: &[Listed], target: &MeshSource) -> anyhow::Result<()> {
-    let mut files = super::outputs::Files::default();
+    let mut files = crate::cli::outputs::Files::default();
     for listed in demos {
         match listed {
             Ok(demo) => files.demo(demo),
@@ -160,8 +160,8 @@ fn check_files(args: &RunArgs, demos: &[Listed], target: &MeshSource) -> anyhow:
     }
     files
         .object("--target", &Object { mesh: target.clone(), transform: dina::geometry::Matrix4::identity() })
-        .transform("--target-transform", args.target_transform.as_deref());
-    add_outputs(args, &mut files);
+        .transform("--target-transform", args.target.target_transform.as_deref());
+    args.add_outputs(&mut files);
     if let Some(dir) = &args.output_all {
         let names = (1..=demos.len()).flat_map(|rank| {
             // Named as write_outputs names them.
@@ -221,7 +221,7 @@ fn write_outputs(
     let Ok((analogy, outcome)) = &w.result else { return Ok(()) };
     let report = Report::new(analogy, outcome, target, interrupted, total_ms);
     print_report(&report);
-    if let Some(path) = &args.output {
+    if let Some(path) = &args.outputs.output {
         let json = serde_json::json!({
             "target": target,
             "winner": w.path.display().to_string(),
@@ -235,14 +235,14 @@ fn write_outputs(
     }
     let comment =
         format!("dina {}: {} on {target} (the library's winner)", env!("CARGO_PKG_VERSION"), w.path.display());
-    if let Some(path) = &args.output_mesh {
+    if let Some(path) = &args.outputs.output_mesh {
         write_mesh(path, &analogy.final_mesh(outcome), &format!("{comment}: the final anchor (world)"))?;
         say!("mesh: {}", path.display());
     }
-    if let Some(path) = &args.output_mesh_rina {
+    if let Some(path) = &args.outputs.output_mesh_rina {
         write_mesh(path, &analogy.rina_mesh(outcome.rigid_pose()), &format!("{comment}: RINA's anchor (world)"))?;
     }
-    if let Some(path) = &args.output_target {
+    if let Some(path) = &args.outputs.output_target {
         write_mesh(path, &analogy.setup.target, &format!("{comment}: the target (world)"))?;
     }
     Ok(())
