@@ -209,7 +209,7 @@ fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInputs, String>
     let mut files = Vec::new();
     for d in &l.demos {
         let spec = base.join(d);
-        files.extend(super::library::demo_files(&spec.display().to_string()).map_err(|e| format!("{e:#}"))?);
+        files.extend(dina::pipeline::library::demo_files(&spec.display().to_string())?);
     }
     let target = MeshSource::parse(&l.target, base).map_err(|m| format!("target: {m}"))?;
     let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;

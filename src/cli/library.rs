@@ -8,39 +8,11 @@ use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object};
 use dina::interface::cache::{default_folder, InterfaceCache};
 use dina::mesh::write::write_mesh;
-use dina::pipeline::library::{run_library_listed, target_mesh, Library, Listed};
+use dina::pipeline::library::{demo_files, run_library_listed, target_mesh, Library, Listed};
 use dina::pipeline::report::Report;
 use dina::recorder::bridge::{demo_name, library_messages, library_ranking_markdown};
 use dina::recorder::{Layout, Recorder, Sink};
 use std::path::{Path, PathBuf};
-
-/// The demo files of `--demos`: a folder's `.toml` files (sorted by name), or a comma-separated
-/// list of files.
-pub fn demo_files(spec: &str) -> anyhow::Result<Vec<PathBuf>> {
-    let path = Path::new(spec);
-    let files: Vec<PathBuf> = if path.is_dir() {
-        let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-            .with_context(|| format!("--demos {spec}: cannot read the folder"))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        files.sort();
-        anyhow::ensure!(!files.is_empty(), "--demos {spec}: the folder holds no demo files (.toml)");
-        files
-    } else {
-        let files: Vec<PathBuf> = spec.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().into()).collect();
-        anyhow::ensure!(!files.is_empty(), "--demos: give a folder of demo files or a comma-separated list of them");
-        for f in &files {
-            anyhow::ensure!(
-                f.is_file(),
-                "--demos: {}: no such demo file (give a folder, or a comma-separated list of .toml files)",
-                f.display()
-            );
-        }
-        files
-    };
-    Ok(files)
-}
 
 /// An observer that only stops on Ctrl-C.
 struct StopOnInterrupt;
@@ -60,7 +32,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     // failed demo (ranked last with its error, as one whose mesh is missing); a flag that does
     // not apply fails the run.
     let mut demos: Vec<Listed> = Vec::new();
-    for f in demo_files(spec)? {
+    for f in demo_files(spec).map_err(|e| anyhow!(e))? {
         match Demo::load(&f) {
             Ok(mut demo) => {
                 super::run::apply_method_flags(&args, &mut demo)?;

@@ -17,7 +17,7 @@ use crate::interface::cache::InterfaceCache;
 use crate::mesh::Mesh;
 use crate::optimise::Observer;
 use rayon::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// One demo of a library: its file read, or why it could not be (a failed demo, like one
 /// whose mesh is missing).
@@ -53,6 +53,36 @@ pub fn library_score(analogy: &Analogy, outcome: &Outcome) -> f64 {
         None => outcome.rina.best().terms.total,
     };
     total / analogy.setup.itf_points().0.len().max(1) as f64
+}
+
+/// The demo files of a library: a folder's `.toml` files (sorted by name), or a
+/// comma-separated list of files. The messages name `--demos`, the flag that gives the list to
+/// `dina run` (an evaluation's `[[library]]` passes each of its `demos` here).
+pub fn demo_files(spec: &str) -> Result<Vec<PathBuf>, String> {
+    let path = Path::new(spec);
+    if path.is_dir() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+            .map_err(|e| format!("--demos {spec}: cannot read the folder: {e}"))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        if files.is_empty() {
+            return Err(format!("--demos {spec}: the folder holds no demo files (.toml)"));
+        }
+        return Ok(files);
+    }
+    let files: Vec<PathBuf> = spec.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().into()).collect();
+    if files.is_empty() {
+        return Err("--demos: give a folder of demo files or a comma-separated list of them".into());
+    }
+    if let Some(f) = files.iter().find(|f| !f.is_file()) {
+        return Err(format!(
+            "--demos: {}: no such demo file (give a folder, or a comma-separated list of .toml files)",
+            f.display()
+        ));
+    }
+    Ok(files)
 }
 
 /// [`run_library_listed`] of demos all read.
