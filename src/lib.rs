@@ -7,7 +7,8 @@
 //! 3.1, using [`distance`] for d(p, O)) → [`analogy`] (a demo and a target, prepared) →
 //! [`objective`] (L_ITF and L_PEN, Eqs. 2-4) → [`optimise`] (RINA and DINA, section 3.2) →
 //! [`evaluate`] and [`metrics`] (section 4.1) → [`pipeline`] (all of it, written once) →
-//! `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature) and
+//! [`eval`] (the paper's evaluation over a manifest of pairs and variants: jobs, resume, shards,
+//! tables) → `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature) and
 //! [`export`] (JSON). [`geometry`], [`colormap`] and [`text`] (reading text files) are small helpers; [`builtin`] makes
 //! the objects of the embedded demo; [`grasp`] authors hand demos. Names follow the paper: IBS,
 //! ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t (target).
@@ -33,6 +34,7 @@ pub mod objective;
 pub mod optimise;
 pub mod parallel;
 pub mod pipeline;
+pub mod eval;
 pub mod plots;
 #[cfg(feature = "viewer")]
 pub mod recorder;

@@ -19,7 +19,6 @@ mod library;
 mod outputs;
 mod replay;
 mod run;
-mod shard;
 
 pub use run::Interrupted;
 

@@ -1,9 +1,9 @@
-//! One `dina eval` at a time in an output folder: an exclusive `flock` on `FOLDER/eval.lock`,
+//! One evaluation at a time in an output folder: an exclusive `flock` on `FOLDER/eval.lock`,
 //! which holds the holder's pid for the message. The kernel releases it when the holder exits,
 //! however it ends, so a killed evaluation never blocks the next. SLURM array tasks each lock
 //! their own shard folder, and so run side by side.
 
-use anyhow::{bail, Context};
+use super::EvalError;
 use std::io::{Read, Seek, Write};
 use std::os::fd::AsRawFd;
 use std::path::Path;
@@ -14,7 +14,7 @@ pub struct FolderLock {
 }
 
 /// Takes the lock of `folder` (which exists), or says who holds it.
-pub fn lock(folder: &Path) -> anyhow::Result<FolderLock> {
+pub fn lock(folder: &Path) -> Result<FolderLock, EvalError> {
     let path = folder.join("eval.lock");
     let mut file = std::fs::OpenOptions::new()
         .read(true)
@@ -22,12 +22,16 @@ pub fn lock(folder: &Path) -> anyhow::Result<FolderLock> {
         .create(true)
         .truncate(false)
         .open(&path)
-        .with_context(|| format!("{}: cannot write in the output folder", path.display()))?;
+        .map_err(|e| EvalError::output(&path, "cannot write in the output folder", e))?;
     // SAFETY: flock on a descriptor this function owns; it takes no pointers.
     if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
         let error = std::io::Error::last_os_error();
         if error.raw_os_error() != Some(libc::EWOULDBLOCK) {
-            bail!("{}: cannot lock the output folder ({error})", path.display());
+            return Err(EvalError::Output {
+                path,
+                what: format!("cannot lock the output folder ({error})"),
+                source: None,
+            });
         }
         let mut holder = String::new();
         let _ = file.read_to_string(&mut holder);
@@ -35,15 +39,12 @@ pub fn lock(folder: &Path) -> anyhow::Result<FolderLock> {
             "" => "another process".to_string(),
             pid => format!("process {pid}"),
         };
-        bail!(
-            "{}: another dina eval ({holder}) is writing to this folder; wait for it to finish, or give this one another --out",
-            folder.display()
-        );
+        return Err(EvalError::Locked { folder: folder.to_path_buf(), holder });
     }
     // The pid, for a later process's message; the lock itself is the flock, not the text.
     let pid = std::process::id().to_string();
     let written = file.set_len(0).and_then(|_| file.rewind()).and_then(|_| file.write_all(pid.as_bytes()));
-    written.with_context(|| format!("{}: cannot write", path.display()))?;
+    written.map_err(|e| EvalError::output(&path, "cannot write", e))?;
     Ok(FolderLock { _file: file })
 }
 

@@ -1,12 +1,12 @@
-//! What a `dina eval` job is, by content: its demo (settings and the bytes of every file it
+//! What an evaluation job is, by content: its demo (settings and the bytes of every file it
 //! names), its target's bytes, the scale, seed and variant. A job's key is the SHA-256 of
 //! these, so a results file keeps a job's result exactly as long as its inputs are unchanged,
 //! wherever its pair sits in the manifest; the target's random pose is drawn from the target's
 //! content and the seed, so a reordered manifest runs the same jobs.
 
-use dina::demo::bundle::Bundle;
-use dina::demo::{Demo, MeshSource};
-use dina::geometry::Matrix4;
+use crate::demo::bundle::Bundle;
+use crate::demo::{Demo, MeshSource};
+use crate::geometry::Matrix4;
 use sha2::{Digest as _, Sha256};
 use std::path::PathBuf;
 
@@ -27,7 +27,7 @@ pub fn demo_digest(demo: &Demo) -> Result<Digest, String> {
     // The replay plan's own step lists a demo's files; its target is the demo's source (any
     // object would do, it is left out of the hash).
     // Its messages speak of recordings, which an evaluation does not make.
-    let mut plan = Bundle::pack(demo, &demo.source, "", dina::mesh::load::DEFAULT_WELD_TOLERANCE)
+    let mut plan = Bundle::pack(demo, &demo.source, "", crate::mesh::load::DEFAULT_WELD_TOLERANCE)
         .map_err(|e| e.to_string().replace("cannot read it to store in the recording", "cannot read it"))?;
     plan.demo.path = PathBuf::new();
     let mut h = Sha256::new();
@@ -59,7 +59,7 @@ pub fn target_digest(target: &MeshSource) -> Result<Digest, String> {
 
 /// The bytes of the files a mesh file is read from besides itself (a `.gltf`'s buffers).
 fn companions(h: &mut Sha256, path: &std::path::Path) -> Result<(), String> {
-    for file in dina::mesh::load::companion_files(path) {
+    for file in crate::mesh::load::companion_files(path) {
         let bytes = std::fs::read(&file)
             .map_err(|e| format!("{}: cannot read its buffer file {} ({e})", path.display(), file.display()))?;
         field(h, &bytes);
@@ -107,8 +107,8 @@ pub fn library_key(demos: &[Digest], target: &Digest, scale: Option<f64>, seed: 
 pub fn target_pose(target: &Digest, scale: Option<f64>, seed: u64) -> Matrix4<f64> {
     let stream = Sha256::new().chain_update(b"dina eval target pose").chain_update(target).finalize();
     let stream = u64::from_le_bytes(stream[..8].try_into().unwrap_or_default());
-    let mut rng = dina::sampling::rng(seed, stream);
-    let r = dina::geometry::pose::uniform_rotation(&mut rng);
+    let mut rng = crate::sampling::rng(seed, stream);
+    let r = crate::geometry::pose::uniform_rotation(&mut rng);
     let t = nalgebra::Vector3::from_fn(|_, _| 0.2 * (rand::Rng::random::<f64>(&mut rng) - 0.5));
     let pose = nalgebra::Isometry3::from_parts(t.into(), r).to_homogeneous();
     pose * Matrix4::new_scaling(scale.unwrap_or(1.0))

@@ -1,6 +1,8 @@
-//! Which of `dina eval`'s jobs this process runs: `--shard K/N`, or the task of a SLURM array
+//! Which of an evaluation's jobs this process runs: `--shard K/N`, or the task of a SLURM array
 //! job (`--shard slurm`, or no `--shard` inside an array job), whose index and count SLURM
 //! gives in its environment.
+
+use std::path::{Path, PathBuf};
 
 /// Jobs with index = `index` mod `count` are this shard's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -9,6 +11,25 @@ pub struct Shard {
     pub count: usize,
     /// The SLURM array task it came from (its results go to a folder of their own).
     pub slurm_task: Option<i64>,
+}
+
+impl Shard {
+    /// Every job: one process runs the whole evaluation.
+    pub const WHOLE: Shard = Shard { index: 0, count: 1, slurm_task: None };
+
+    /// Whether the job of this place in the manifest's job list is this shard's.
+    pub fn has(&self, index: usize) -> bool {
+        index % self.count == self.index
+    }
+
+    /// The folder this shard writes in `out`: the tasks of an array job share one `out`, so
+    /// each writes a folder of its own in it (`shard-K-of-N`); any other shard writes `out`.
+    pub fn folder(&self, out: &Path) -> PathBuf {
+        match self.slurm_task {
+            Some(_) => out.join(format!("shard-{}-of-{}", self.index, self.count)),
+            None => out.to_path_buf(),
+        }
+    }
 }
 
 /// The shard from `--shard` and the environment (`env` reads a variable).
@@ -26,7 +47,7 @@ pub fn shard(flag: Option<&str>, env: &dyn Fn(&str) -> Option<String>) -> Result
             }
             Ok(Shard { index, count, slurm_task: None })
         }
-        None => Ok(slurm(env)?.unwrap_or(Shard { index: 0, count: 1, slurm_task: None })),
+        None => Ok(slurm(env)?.unwrap_or(Shard::WHOLE)),
     }
 }
 
