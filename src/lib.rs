@@ -22,6 +22,7 @@ pub mod capture;
 pub mod colormap;
 pub mod demo;
 pub mod distance;
+pub mod eval;
 pub mod evaluate;
 pub mod export;
 pub mod geometry;
@@ -34,7 +35,6 @@ pub mod objective;
 pub mod optimise;
 pub mod parallel;
 pub mod pipeline;
-pub mod eval;
 pub mod plots;
 #[cfg(feature = "viewer")]
 pub mod recorder;

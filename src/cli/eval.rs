@@ -65,8 +65,8 @@ impl Progress for Bars {
             Stage::Meshes => "meshes {bar:40} {pos}/{len} pairs, {eta} left",
             Stage::Jobs => "eval {bar:40} {pos}/{len} jobs, {eta} left",
         };
-        let style =
-            indicatif::ProgressStyle::with_template(template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        let style = indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
         *self.0.lock().unwrap_or_else(|e| e.into_inner()) =
             Some(indicatif::ProgressBar::new(total as u64).with_style(style));
     }

@@ -164,7 +164,8 @@ fn library_job(
         })
         .collect();
     let transform = content::target_pose(&inputs.target_digest, l.scale, seed);
-    let target = Object { mesh: inputs.target.clone(), transform }.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| chain(&e))?.0;
+    let target =
+        Object { mesh: inputs.target.clone(), transform }.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| chain(&e))?.0;
     let library = crate::pipeline::library::run_library(
         &demos,
         &target,

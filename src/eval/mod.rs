@@ -371,7 +371,10 @@ type Bad = (usize, String);
 /// Every pair's and library's inputs, read and hashed before any job runs (`None` for a bad
 /// one, listed in the third part).
 #[allow(clippy::type_complexity)]
-fn check_inputs(plan: &Plan, progress: &dyn Progress) -> (Vec<Option<PairInputs>>, Vec<Option<LibraryInputs>>, Vec<Bad>) {
+fn check_inputs(
+    plan: &Plan,
+    progress: &dyn Progress,
+) -> (Vec<Option<PairInputs>>, Vec<Option<LibraryInputs>>, Vec<Bad>) {
     progress.start(Stage::Inputs, plan.pairs.len() + plan.libraries.len());
     let step = || progress.step(Stage::Inputs);
     let checked: Vec<Result<PairInputs, String>> =

@@ -167,7 +167,10 @@ impl Appender {
 /// written whole to OUT/results.jsonl (a part may be that file itself), and the table.
 pub fn merge(parts: &[PathBuf], out: &Path, progress: &dyn Progress) -> Result<Table, EvalError> {
     if parts.is_empty() {
-        return Err(EvalError::Input { file: None, problem: "dina eval merge: give the results.jsonl files to merge".into() });
+        return Err(EvalError::Input {
+            file: None,
+            problem: "dina eval merge: give the results.jsonl files to merge".into(),
+        });
     }
     let mut all: BTreeMap<String, Record> = BTreeMap::new();
     for p in parts {

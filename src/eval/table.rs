@@ -155,11 +155,7 @@ pub fn csv(rows: &[Row]) -> String {
             r.runs,
             r.failed,
             r.f1_undefined,
-            r.means()
-                .iter()
-                .map(|c| c.map_or(String::new(), |c| format!("{c:.6}")))
-                .collect::<Vec<_>>()
-                .join(",")
+            r.means().iter().map(|c| c.map_or(String::new(), |c| format!("{c:.6}"))).collect::<Vec<_>>().join(",")
         );
     }
     csv
