@@ -32,7 +32,7 @@ from . import _dina
 from ._dina import DinaError
 
 __version__: str = _dina.__version__
-__all__ = ["Demo", "Hand", "Interface", "Result", "DinaError", "itf", "run", "builtin_mesh", "builtin_names"]
+__all__ = ["Demo", "Hand", "Interface", "Result", "DinaError", "itf", "run", "eval", "builtin_mesh", "builtin_names"]
 
 ArrayLike = Any
 MeshLike = Union[str, os.PathLike, Tuple[ArrayLike, ArrayLike], Any]
@@ -414,3 +414,29 @@ def run(
     for w in result.warnings:
         _warnings.warn(w, stacklevel=2)
     return result
+
+
+def eval(
+    manifest: Union[str, os.PathLike],
+    out: Union[str, os.PathLike],
+    *,
+    shard: Optional[str] = None,
+    no_cache: bool = False,
+    keep_meshes: bool = False,
+    progress: bool = False,
+) -> Dict[str, Any]:
+    """The evaluation of a manifest, as ``dina eval MANIFEST --out OUT`` runs it (the same
+    engine, so the same ``results.jsonl``, keys and tables; see docs/commands.md for the
+    manifest). Jobs already in ``OUT/results.jsonl`` are not run again, so a second call resumes.
+
+    ``shard`` is ``dina eval --shard`` ("K/N" or "slurm"); ``no_cache`` ignores the interface
+    cache folder; ``keep_meshes`` keeps each job's result mesh in ``OUT/meshes/``; ``progress``
+    prints a line on stderr as each job finishes. Returns a dict: ``rows`` (one dict a variant,
+    the columns of ``table.csv``, ``None`` for a mean over no defined run), ``markdown`` (the
+    text of ``table.md``), ``out`` and ``results`` (the folder and file written), ``jobs_run``
+    and ``jobs_done_before``, ``failed`` ((key, error) of the jobs that failed; a call again
+    tries them again), ``notes``; the warnings are also issued as Python warnings."""
+    raw = _dina.eval(os.fspath(manifest), os.fspath(out), shard, no_cache, keep_meshes, progress)
+    for w in raw["warnings"]:
+        _warnings.warn(w, stacklevel=2)
+    return raw

@@ -33,3 +33,11 @@ def run(
     record: Optional[str] = None,
     threads: Optional[int] = None,
 ) -> Dict[str, Any]: ...
+def eval(
+    manifest: str,
+    out: str,
+    shard: Optional[str] = None,
+    no_cache: bool = False,
+    keep_meshes: bool = False,
+    progress: bool = False,
+) -> Dict[str, Any]: ...

@@ -322,5 +322,97 @@ fn _dina(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
     m.add_function(wrap_pyfunction!(itf, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(eval, m)?)?;
     Ok(())
+}
+
+/// What `eval` reports while it runs: notes and warnings kept for the result, and with
+/// `progress` a line on stderr a finished job.
+#[derive(Default)]
+struct EvalReport {
+    print: bool,
+    jobs: (std::sync::atomic::AtomicUsize, std::sync::atomic::AtomicUsize),
+    notes: std::sync::Mutex<Vec<String>>,
+    warnings: std::sync::Mutex<Vec<String>>,
+}
+
+impl dina::eval::Progress for EvalReport {
+    fn start(&self, stage: dina::eval::Stage, total: usize) {
+        if stage == dina::eval::Stage::Jobs {
+            self.jobs.1.store(total, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+    fn step(&self, stage: dina::eval::Stage) {
+        if self.print && stage == dina::eval::Stage::Jobs {
+            let done = self.jobs.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            eprintln!("dina eval: {done}/{} jobs", self.jobs.1.load(std::sync::atomic::Ordering::Relaxed));
+        }
+    }
+    fn note(&self, text: &str) {
+        self.notes.lock().unwrap_or_else(|e| e.into_inner()).push(text.to_string());
+    }
+    fn warning(&self, text: &str) {
+        self.warnings.lock().unwrap_or_else(|e| e.into_inner()).push(text.to_string());
+    }
+}
+
+/// The evaluation of a manifest (`dina eval MANIFEST --out OUT`, the same engine): runs the jobs
+/// not in OUT/results.jsonl yet and writes the table. `shard` as `dina eval --shard`. Returns a
+/// dict: the table's rows (one a variant, the columns of table.csv), its markdown, the files
+/// written, the job counts, the failed jobs' errors, and the notes and warnings.
+#[pyfunction]
+#[pyo3(signature = (manifest, out, shard=None, no_cache=false, keep_meshes=false, progress=false))]
+fn eval<'py>(
+    py: Python<'py>,
+    manifest: PathBuf,
+    out: PathBuf,
+    shard: Option<String>,
+    no_cache: bool,
+    keep_meshes: bool,
+    progress: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let env = |name: &str| std::env::var(name).ok();
+    let shard = dina::eval::shard::shard(shard.as_deref(), &env).map_err(error)?;
+    let settings = dina::eval::Settings { shard, keep_meshes, no_cache };
+    let report = EvalReport { print: progress, ..EvalReport::default() };
+    let finished = py
+        .detach(|| {
+            let plan = dina::eval::Plan::load(&manifest)?;
+            dina::eval::run(&plan, &shard.folder(&out), &settings, &dina::cancel::Cancel::new(), &report)
+        })
+        .map_err(error)?;
+    let rows = pyo3::types::PyList::empty(py);
+    for r in &finished.table.rows {
+        let row = PyDict::new(py);
+        row.set_item("variant", &r.variant)?;
+        for (k, v) in [("pairs", r.pairs), ("seeds", r.seeds), ("runs", r.runs), ("failed", r.failed)] {
+            row.set_item(k, v)?;
+        }
+        row.set_item("f1_undefined", r.f1_undefined)?;
+        for (k, v) in [
+            ("precision", r.precision),
+            ("recall", r.recall),
+            ("f1", r.f1),
+            ("penetration_cm3", r.penetration_cm3),
+            ("dv_cm3", r.dv_cm3),
+            ("ibs_difference", r.ibs_difference),
+            ("ibs_zhao", r.ibs_zhao),
+        ] {
+            row.set_item(k, v)?;
+        }
+        rows.append(row)?;
+    }
+    let failed: Vec<(String, String)> =
+        finished.failed().iter().map(|r| (r.key.clone(), r.error.clone().unwrap_or_default())).collect();
+    let result = PyDict::new(py);
+    result.set_item("rows", rows)?;
+    result.set_item("markdown", &finished.table.markdown)?;
+    result.set_item("out", finished.out.display().to_string())?;
+    result.set_item("results", finished.results.display().to_string())?;
+    result.set_item("jobs_run", finished.counts.to_run)?;
+    result.set_item("jobs_done_before", finished.counts.done)?;
+    result.set_item("failed", failed)?;
+    result.set_item("notes", report.notes.into_inner().unwrap_or_default())?;
+    result.set_item("warnings", report.warnings.into_inner().unwrap_or_default())?;
+    Ok(result)
 }

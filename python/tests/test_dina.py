@@ -258,3 +258,43 @@ def test_mano_hand_from_a_stand_in_model_file(tmp_path):
     assert sorted(r.dina["pose_degrees"]) == [f"pca_{k}" for k in range(6)]
     with pytest.raises(dina.DinaError, match="pca_components"):
         dina.run(dina.Demo(dina.Hand.load(tmp_path / "MANO_RIGHT.pkl", pca_components=99), "builtin:ball"), "builtin:ball")
+
+
+def _eval_manifest(tmp_path):
+    """Two pairs of the rigid demo on built-in targets, one variant with few restarts."""
+    small = "rina.restarts=2,rina.iterations=10,interface.samples=1200"
+    manifest = tmp_path / "m.toml"
+    manifest.write_text(
+        f'seeds = [0]\nvariants = ["rina@{small}"]\n'
+        f'[[pair]]\ndemo = "{RIGID}"\ntarget = "builtin:tall_mug"\n'
+        f'[[pair]]\ndemo = "{RIGID}"\ntarget = "builtin:mug"\nscale = 0.9\n'
+    )
+    return manifest
+
+
+def test_eval_runs_a_manifest_and_resumes(tmp_path):
+    manifest = _eval_manifest(tmp_path)
+    first = dina.eval(manifest, tmp_path / "out", no_cache=True)
+    assert (first["jobs_run"], first["jobs_done_before"], first["failed"]) == (2, 0, [])
+    [row] = first["rows"]
+    assert row["variant"].startswith("rina@")
+    assert (row["pairs"], row["seeds"], row["runs"], row["failed"]) == (2, 1, 2, 0)
+    assert row["f1"] is None or 0.0 <= row["f1"] <= 1.0
+    assert row["ibs_difference"] is not None and row["ibs_difference"] >= 0.0
+    assert (tmp_path / "out" / "table.md").read_text() == first["markdown"]
+    assert len((tmp_path / "out" / "results.jsonl").read_text().splitlines()) == 2
+    again = dina.eval(manifest, tmp_path / "out")
+    assert (again["jobs_run"], again["jobs_done_before"]) == (0, 2)
+    assert again["rows"] == first["rows"] and again["markdown"] == first["markdown"]
+    with pytest.raises(dina.DinaError, match="give K/N"):
+        dina.eval(manifest, tmp_path / "out", shard="3/2")
+    with pytest.raises(dina.DinaError, match="cannot read the manifest"):
+        dina.eval(tmp_path / "absent.toml", tmp_path / "out")
+
+
+def test_eval_writes_the_table_the_cli_writes(tmp_path):
+    manifest = _eval_manifest(tmp_path)
+    dina.eval(manifest, tmp_path / "py")
+    subprocess.run([cli(), "eval", str(manifest), "--out", str(tmp_path / "cli")], check=True, capture_output=True)
+    for name in ["table.md", "table.csv"]:
+        assert (tmp_path / "py" / name).read_text() == (tmp_path / "cli" / name).read_text(), name
