@@ -12,9 +12,10 @@
 //! 5. The method: [`objective`] (L_ITF and L_PEN, Eqs. 2-4), [`analogy`] (a demo and a target,
 //!    prepared), [`optimise`] (RINA and DINA, section 3.2), [`evaluate`] (a result scored against
 //!    its demo).
-//! 6. Runs: [`pipeline`] (one analogy, written once, and its run loop), then `recorder` (the only
-//!    code that talks to Rerun, in its own thread; the `viewer` feature), [`export`] (JSON) and
-//!    [`plots`] (SVG).
+//! 6. Runs: [`pipeline`] (one analogy, written once, and its run loop), [`eval`] (the paper's
+//!    evaluation over a manifest of pairs and variants: jobs, resume, shards, tables), then
+//!    `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature),
+//!    [`export`] (JSON) and [`plots`] (SVG).
 //!
 //! Names follow the paper: IBS, ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t
 //! (target).
@@ -28,6 +29,7 @@ pub mod capture;
 pub mod colormap;
 pub mod demo;
 pub mod distance;
+pub mod eval;
 pub mod evaluate;
 pub mod export;
 pub mod geometry;

@@ -15,8 +15,23 @@ use std::time::Instant;
 
 /// The built-in hand demo on its own can, turned and moved, with a short schedule.
 fn analogy() -> Analogy {
+    analogy_with(&["rina.restarts=3", "rina.iterations=30", "dina.iterations=25"])
+}
+
+/// RINA's restarts that run all their iterations: 3 x 400, more than the run loop's channel
+/// holds (256 events), so that a stop must reach the optimisers to end the run early.
+fn long_analogy() -> Analogy {
+    let mut settings = vec!["rina.restarts=3", "rina.iterations=400", "rina.patience=100000", "rina.prune_ratio=0.0"];
+    settings.extend(["rina.merge_translation=0.0", "rina.merge_itf_rms=0.0", "dina.iterations=25"]);
+    analogy_with(&settings)
+}
+
+/// Events that may follow a stop: those already in the channel, and an iteration per restart.
+const IN_FLIGHT: usize = 256 + 3 * 2;
+
+fn analogy_with(settings: &[&str]) -> Analogy {
     let mut demo = Demo::load(&common::root().join("tests/demos/builtin_hand_on_can.toml")).unwrap();
-    for s in ["rina.restarts=3", "rina.iterations=30", "dina.iterations=25"] {
+    for s in settings {
         Override::parse(s).unwrap().apply(&mut demo).unwrap();
     }
     let transform =
@@ -120,14 +135,14 @@ fn followers_see_every_step_in_order_and_change_nothing() {
 
 #[test]
 fn a_cancelled_run_stops_at_a_step_and_keeps_the_best_reached() {
-    let a = analogy();
+    let a = long_analogy();
     let cancel = Cancel::new();
     let mut watch = Watch { cancel_after: Some((10, cancel.clone())), ..Watch::default() };
     let finished = run(&a, &mut [&mut watch], &cancel, context()).unwrap();
     let at = finished.interrupted_at.expect("interrupted");
     assert_eq!(at, *watch.steps.iter().max().unwrap());
-    // Stopped within a few iterations of the cancel (restarts run side by side).
-    assert!(watch.steps.len() <= 10 + 3 * 3, "{} steps after a cancel at 10", watch.steps.len());
+    // Stopped long before the 1200 iterations of RINA alone.
+    assert!(watch.steps.len() <= 10 + IN_FLIGHT, "{} steps after a cancel at 10", watch.steps.len());
     assert!(finished.outcome.dina.is_none());
     assert!(finished.report.interrupted);
     assert!(finished.outcome.rina.best().terms.total.is_finite());
@@ -135,13 +150,13 @@ fn a_cancelled_run_stops_at_a_step_and_keeps_the_best_reached() {
 
 #[test]
 fn a_failing_follower_stops_the_optimisers_and_fails_the_run() {
-    let a = analogy();
+    let a = long_analogy();
     let mut watch = Watch { fail_after: Some(5), ..Watch::default() };
     let error = run(&a, &mut [&mut watch], &Cancel::new(), context()).err().expect("a failed run");
     let RunError::Follower { what, step } = &error else { panic!("{error}") };
     assert_eq!(what, "the disk is full");
     assert_eq!(*step, *watch.steps.iter().max().unwrap());
-    assert!(watch.steps.len() <= 5 + 3 * 3, "{} steps after a failure at 5", watch.steps.len());
+    assert!(watch.steps.len() <= 5 + IN_FLIGHT, "{} steps after a failure at 5", watch.steps.len());
     assert!(error.to_string().ends_with(&format!("the optimisation stopped at step {step}")));
     assert!(!watch.results && watch.ended_ok == Some(false));
 }

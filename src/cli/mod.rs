@@ -19,7 +19,6 @@ mod itf;
 mod outputs;
 mod replay;
 mod run;
-mod shard;
 
 pub use interrupt::{interrupted, Interrupted};
 

@@ -8,7 +8,6 @@ mod one;
 mod print;
 
 pub use flags::RunArgs;
-pub use library::demo_files;
 pub use one::{execute, RunSettings};
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
