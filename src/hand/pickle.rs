@@ -67,30 +67,111 @@ fn err(at: usize, what: &str) -> String {
 
 /// Parses a whole pickle.
 pub fn parse(data: &[u8]) -> Result<Value, String> {
-    let mut stack: Vec<Item> = Vec::new();
-    let mut memo: HashMap<u32, Value> = HashMap::new();
-    let mut i = 0usize;
-    let take = |i: &mut usize, n: usize| -> Result<&[u8], String> {
-        let s = data.get(*i..*i + n).ok_or_else(|| err(*i, "the file ends inside an instruction"))?;
-        *i += n;
+    let mut machine = Machine { data, i: 0, stack: Vec::new(), memo: HashMap::new() };
+    loop {
+        let at = machine.i;
+        let op = *data.get(at).ok_or_else(|| err(at, "the file ends before the pickle's STOP"))?;
+        machine.i += 1;
+        if let Some(value) = machine.step(op, at)? {
+            return Ok(value);
+        }
+    }
+}
+
+/// The pickle stack machine: the input and where it is read, the stack, and the memo that
+/// PUT fills and GET reads.
+struct Machine<'a> {
+    data: &'a [u8],
+    i: usize,
+    stack: Vec<Item>,
+    memo: HashMap<u32, Value>,
+}
+
+fn u32le(b: &[u8]) -> u32 {
+    u32::from_le_bytes([b[0], b[1], b[2], b[3]])
+}
+
+/// A flat run of keys and values as pairs; an odd last one is dropped.
+fn pairs(items: &[Value]) -> Vec<(Value, Value)> {
+    items.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].clone(), c[1].clone())).collect()
+}
+
+impl<'a> Machine<'a> {
+    /// Runs instruction `op`, read at byte `at`: the pickle's value once it is STOP. Each
+    /// family of instructions has its own method, so this is the table of them.
+    fn step(&mut self, op: u8, at: usize) -> Result<Option<Value>, String> {
+        match op {
+            0x80 => self.skip(1)?, // PROTO
+            0x95 => self.skip(8)?, // FRAME
+            b'.' => return self.pop(at).map(Some),
+            b'(' => self.stack.push(Item::Mark),
+            b'N' => self.push(Value::None),
+            0x88 => self.push(Value::Bool(true)),
+            0x89 => self.push(Value::Bool(false)),
+            b'J' | b'K' | b'M' | 0x8a | b'I' | b'L' | b'G' | b'F' => {
+                let v = self.number(op, at)?;
+                self.push(v)
+            }
+            b'T' | b'B' | b'U' | b'C' | 0x8e | b'X' | 0x8c | b'S' | b'V' => {
+                let v = self.text(op)?;
+                self.push(v)
+            }
+            b')' | b't' | 0x85..=0x87 | b']' | b'l' | b'}' | b'd' => {
+                let v = self.collection(op, at)?;
+                self.push(v)
+            }
+            b'a' | b'e' | b's' | b'u' => self.add_to_top(op, at)?,
+            b'c' | 0x93 | b'R' | 0x81 | b'b' => self.object(op, at)?,
+            b'q' | b'r' | 0x94 | b'p' => self.put(op, at)?,
+            b'h' | b'j' | b'g' => self.get(op, at)?,
+            b'0' => {
+                self.stack.pop();
+            }
+            b'2' => {
+                let v = self.top(at)?.clone();
+                self.push(v)
+            }
+            _ => return Err(err(at, &format!("unsupported pickle instruction 0x{op:02x}"))),
+        }
+        Ok(None)
+    }
+
+    /// The next `n` bytes of the input.
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let s = self.data.get(self.i..self.i + n).ok_or_else(|| err(self.i, "the file ends inside an instruction"))?;
+        self.i += n;
         Ok(s)
-    };
-    let line = |i: &mut usize| -> Result<String, String> {
-        let start = *i;
+    }
+
+    fn skip(&mut self, n: usize) -> Result<(), String> {
+        self.take(n).map(|_| ())
+    }
+
+    /// The input up to the next newline (the text protocol's argument), without it.
+    fn line(&mut self) -> Result<String, String> {
+        let start = self.i;
+        let data = self.data;
         let end = data[start..].iter().position(|&b| b == b'\n').ok_or_else(|| err(start, "unterminated line"))?;
-        *i = start + end + 1;
+        self.i = start + end + 1;
         Ok(String::from_utf8_lossy(&data[start..start + end]).into_owned())
-    };
-    fn pop(stack: &mut Vec<Item>, at: usize) -> Result<Value, String> {
-        match stack.pop() {
+    }
+
+    fn push(&mut self, v: Value) {
+        self.stack.push(Item::Value(v))
+    }
+
+    fn pop(&mut self, at: usize) -> Result<Value, String> {
+        match self.stack.pop() {
             Some(Item::Value(v)) => Ok(v),
             _ => Err(err(at, "stack underflow")),
         }
     }
-    fn pop_mark(stack: &mut Vec<Item>, at: usize) -> Result<Vec<Value>, String> {
+
+    /// The values above the topmost mark, in stack order; the mark is removed too.
+    fn pop_mark(&mut self, at: usize) -> Result<Vec<Value>, String> {
         let mut out = Vec::new();
         loop {
-            match stack.pop() {
+            match self.stack.pop() {
                 Some(Item::Value(v)) => out.push(v),
                 Some(Item::Mark) => break,
                 None => return Err(err(at, "no mark on the stack")),
@@ -99,232 +180,213 @@ pub fn parse(data: &[u8]) -> Result<Value, String> {
         out.reverse();
         Ok(out)
     }
-    fn top(stack: &mut [Item], at: usize) -> Result<&mut Value, String> {
-        match stack.last_mut() {
+
+    fn top(&mut self, at: usize) -> Result<&mut Value, String> {
+        match self.stack.last_mut() {
             Some(Item::Value(v)) => Ok(v),
             _ => Err(err(at, "stack underflow")),
         }
     }
-    loop {
-        let at = i;
-        let op = *data.get(i).ok_or_else(|| err(i, "the file ends before the pickle's STOP"))?;
-        i += 1;
-        let u32le = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        match op {
-            0x80 => {
-                take(&mut i, 1)?;
-            } // PROTO
-            0x95 => {
-                take(&mut i, 8)?;
-            } // FRAME
-            b'.' => return pop(&mut stack, at),
-            b'(' => stack.push(Item::Mark),
-            b'N' => stack.push(Item::Value(Value::None)),
-            0x88 => stack.push(Item::Value(Value::Bool(true))),
-            0x89 => stack.push(Item::Value(Value::Bool(false))),
+
+    /// The integers and floats, binary and text.
+    fn number(&mut self, op: u8, at: usize) -> Result<Value, String> {
+        Ok(match op {
             b'J' => {
-                let b = take(&mut i, 4)?;
-                stack.push(Item::Value(Value::Int(i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as i64)))
+                let b = self.take(4)?;
+                Value::Int(i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as i64)
             }
-            b'K' => {
-                let b = take(&mut i, 1)?;
-                stack.push(Item::Value(Value::Int(b[0] as i64)))
-            }
+            b'K' => Value::Int(self.take(1)?[0] as i64),
             b'M' => {
-                let b = take(&mut i, 2)?;
-                stack.push(Item::Value(Value::Int(u16::from_le_bytes([b[0], b[1]]) as i64)))
+                let b = self.take(2)?;
+                Value::Int(u16::from_le_bytes([b[0], b[1]]) as i64)
             }
-            0x8a => {
-                let n = take(&mut i, 1)?[0] as usize;
-                let b = take(&mut i, n)?;
-                if n > 8 {
-                    return Err(err(at, "an integer wider than 64 bits"));
-                }
-                let mut v: i64 = 0;
-                for (k, &byte) in b.iter().enumerate() {
-                    v |= (byte as i64) << (8 * k);
-                }
-                if n > 0 && n < 8 && b[n - 1] & 0x80 != 0 {
-                    v -= 1i64 << (8 * n);
-                }
-                stack.push(Item::Value(Value::Int(v)))
-            }
-            b'I' => {
-                let s = line(&mut i)?;
-                let v = match s.trim() {
-                    "01" => Value::Bool(true),
-                    "00" => Value::Bool(false),
-                    t => Value::Int(t.parse().map_err(|_| err(at, "bad INT"))?),
-                };
-                stack.push(Item::Value(v))
-            }
-            b'L' => {
-                let s = line(&mut i)?;
-                stack.push(Item::Value(Value::Int(
-                    s.trim().trim_end_matches('L').parse().map_err(|_| err(at, "bad LONG"))?,
-                )))
-            }
-            b'G' => {
-                let b = take(&mut i, 8)?;
-                stack.push(Item::Value(Value::Float(f64::from_be_bytes(b.try_into().unwrap_or([0; 8])))))
-            }
-            b'F' => {
-                let s = line(&mut i)?;
-                stack.push(Item::Value(Value::Float(s.trim().parse().map_err(|_| err(at, "bad FLOAT"))?)))
-            }
+            0x8a => self.long1(at)?,
+            b'I' => match self.line()?.trim() {
+                "01" => Value::Bool(true),
+                "00" => Value::Bool(false),
+                t => Value::Int(t.parse().map_err(|_| err(at, "bad INT"))?),
+            },
+            b'L' => Value::Int(self.line()?.trim().trim_end_matches('L').parse().map_err(|_| err(at, "bad LONG"))?),
+            b'G' => Value::Float(f64::from_be_bytes(self.take(8)?.try_into().unwrap_or([0; 8]))),
+            b'F' => Value::Float(self.line()?.trim().parse().map_err(|_| err(at, "bad FLOAT"))?),
+            _ => unreachable!("step sends only numbers here"),
+        })
+    }
+
+    /// LONG1: a little-endian two's-complement integer of up to 8 bytes (Python's ints are
+    /// unbounded; wider ones are not a MANO file's).
+    fn long1(&mut self, at: usize) -> Result<Value, String> {
+        let n = self.take(1)?[0] as usize;
+        let b = self.take(n)?;
+        if n > 8 {
+            return Err(err(at, "an integer wider than 64 bits"));
+        }
+        let mut v: i64 = 0;
+        for (k, &byte) in b.iter().enumerate() {
+            v |= (byte as i64) << (8 * k);
+        }
+        if n > 0 && n < 8 && b[n - 1] & 0x80 != 0 {
+            v -= 1i64 << (8 * n);
+        }
+        Ok(Value::Int(v))
+    }
+
+    /// The byte strings and text strings, length-prefixed or one line.
+    fn text(&mut self, op: u8) -> Result<Value, String> {
+        Ok(match op {
             b'T' | b'B' => {
-                let n = u32le(take(&mut i, 4)?) as usize;
-                stack.push(Item::Value(Value::Bytes(take(&mut i, n)?.to_vec())))
+                let n = u32le(self.take(4)?) as usize;
+                Value::Bytes(self.take(n)?.to_vec())
             }
             b'U' | b'C' => {
-                let n = take(&mut i, 1)?[0] as usize;
-                stack.push(Item::Value(Value::Bytes(take(&mut i, n)?.to_vec())))
+                let n = self.take(1)?[0] as usize;
+                Value::Bytes(self.take(n)?.to_vec())
             }
             0x8e => {
-                let b = take(&mut i, 8)?;
-                let n = u64::from_le_bytes(b.try_into().unwrap_or([0; 8])) as usize;
-                stack.push(Item::Value(Value::Bytes(take(&mut i, n)?.to_vec())))
+                let n = u64::from_le_bytes(self.take(8)?.try_into().unwrap_or([0; 8])) as usize;
+                Value::Bytes(self.take(n)?.to_vec())
             }
             b'X' => {
-                let n = u32le(take(&mut i, 4)?) as usize;
-                stack.push(Item::Value(Value::Str(String::from_utf8_lossy(take(&mut i, n)?).into_owned())))
+                let n = u32le(self.take(4)?) as usize;
+                Value::Str(String::from_utf8_lossy(self.take(n)?).into_owned())
             }
             0x8c => {
-                let n = take(&mut i, 1)?[0] as usize;
-                stack.push(Item::Value(Value::Str(String::from_utf8_lossy(take(&mut i, n)?).into_owned())))
+                let n = self.take(1)?[0] as usize;
+                Value::Str(String::from_utf8_lossy(self.take(n)?).into_owned())
             }
             b'S' => {
-                let s = line(&mut i)?;
-                let t = s.trim();
-                stack.push(Item::Value(Value::Bytes(t.trim_matches(|c| c == '\'' || c == '"').as_bytes().to_vec())))
+                let s = self.line()?;
+                Value::Bytes(s.trim().trim_matches(|c| c == '\'' || c == '"').as_bytes().to_vec())
             }
-            b'V' => {
-                let s = line(&mut i)?;
-                stack.push(Item::Value(Value::Str(s)))
-            }
-            b')' => stack.push(Item::Value(Value::Tuple(Vec::new()))),
-            b't' => {
-                let items = pop_mark(&mut stack, at)?;
-                stack.push(Item::Value(Value::Tuple(items)))
-            }
+            b'V' => Value::Str(self.line()?),
+            _ => unreachable!("step sends only strings here"),
+        })
+    }
+
+    /// The tuples, lists and dicts made new: empty, from the values above a mark, or (tuples)
+    /// from the top one to three values.
+    fn collection(&mut self, op: u8, at: usize) -> Result<Value, String> {
+        Ok(match op {
+            b')' => Value::Tuple(Vec::new()),
+            b't' => Value::Tuple(self.pop_mark(at)?),
             0x85..=0x87 => {
                 let n = (op - 0x84) as usize;
                 let mut items = Vec::with_capacity(n);
                 for _ in 0..n {
-                    items.push(pop(&mut stack, at)?);
+                    items.push(self.pop(at)?);
                 }
                 items.reverse();
-                stack.push(Item::Value(Value::Tuple(items)))
+                Value::Tuple(items)
             }
-            b']' => stack.push(Item::Value(Value::List(Vec::new()))),
-            b'l' => {
-                let items = pop_mark(&mut stack, at)?;
-                stack.push(Item::Value(Value::List(items)))
-            }
-            b'}' => stack.push(Item::Value(Value::Dict(Vec::new()))),
-            b'd' => {
-                let items = pop_mark(&mut stack, at)?;
-                let pairs = items.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].clone(), c[1].clone())).collect();
-                stack.push(Item::Value(Value::Dict(pairs)))
-            }
+            b']' => Value::List(Vec::new()),
+            b'l' => Value::List(self.pop_mark(at)?),
+            b'}' => Value::Dict(Vec::new()),
+            b'd' => Value::Dict(pairs(&self.pop_mark(at)?)),
+            _ => unreachable!("step sends only new collections here"),
+        })
+    }
+
+    /// APPEND, APPENDS, SETITEM and SETITEMS: values added to the list or dict on top of the
+    /// stack.
+    fn add_to_top(&mut self, op: u8, at: usize) -> Result<(), String> {
+        match op {
             b'a' => {
-                let v = pop(&mut stack, at)?;
-                match top(&mut stack, at)? {
+                let v = self.pop(at)?;
+                match self.top(at)? {
                     Value::List(l) => l.push(v),
                     _ => return Err(err(at, "APPEND to a non-list")),
                 }
             }
             b'e' => {
-                let items = pop_mark(&mut stack, at)?;
-                match top(&mut stack, at)? {
+                let items = self.pop_mark(at)?;
+                match self.top(at)? {
                     Value::List(l) => l.extend(items),
                     _ => return Err(err(at, "APPENDS to a non-list")),
                 }
             }
             b's' => {
-                let v = pop(&mut stack, at)?;
-                let k = pop(&mut stack, at)?;
-                match top(&mut stack, at)? {
+                let v = self.pop(at)?;
+                let k = self.pop(at)?;
+                match self.top(at)? {
                     Value::Dict(d) => d.push((k, v)),
                     _ => return Err(err(at, "SETITEM on a non-dict")),
                 }
             }
             b'u' => {
-                let items = pop_mark(&mut stack, at)?;
-                match top(&mut stack, at)? {
-                    Value::Dict(d) => {
-                        d.extend(items.chunks(2).filter(|c| c.len() == 2).map(|c| (c[0].clone(), c[1].clone())))
-                    }
+                let items = self.pop_mark(at)?;
+                match self.top(at)? {
+                    Value::Dict(d) => d.extend(pairs(&items)),
                     _ => return Err(err(at, "SETITEMS on a non-dict")),
                 }
             }
+            _ => unreachable!("step sends only additions here"),
+        }
+        Ok(())
+    }
+
+    /// GLOBAL and STACK_GLOBAL (a class named), REDUCE and NEWOBJ (it called, symbolically) and
+    /// BUILD (the state given to the object on top).
+    fn object(&mut self, op: u8, at: usize) -> Result<(), String> {
+        match op {
             b'c' => {
-                let module = line(&mut i)?;
-                let name = line(&mut i)?;
-                stack.push(Item::Value(Value::Global(module, name)))
+                let module = self.line()?;
+                let name = self.line()?;
+                self.push(Value::Global(module, name))
             }
             0x93 => {
-                let name = pop(&mut stack, at)?;
-                let module = pop(&mut stack, at)?;
+                let name = self.pop(at)?;
+                let module = self.pop(at)?;
                 match (module.as_str(), name.as_str()) {
-                    (Some(m), Some(n)) => stack.push(Item::Value(Value::Global(m.into(), n.into()))),
+                    (Some(m), Some(n)) => self.push(Value::Global(m.into(), n.into())),
                     _ => return Err(err(at, "STACK_GLOBAL without names")),
                 }
             }
             b'R' | 0x81 => {
-                let args = pop(&mut stack, at)?;
-                let class = pop(&mut stack, at)?;
+                let args = self.pop(at)?;
+                let class = self.pop(at)?;
                 let args = match args {
                     Value::Tuple(a) => a,
                     other => vec![other],
                 };
-                stack.push(Item::Value(call(class, args)))
+                self.push(call(class, args))
             }
             b'b' => {
-                let state = pop(&mut stack, at)?;
-                match top(&mut stack, at)? {
+                let state = self.pop(at)?;
+                match self.top(at)? {
                     Value::Object { state: s, .. } => *s = Some(Box::new(state)),
                     _ => return Err(err(at, "BUILD on a value that is not an object")),
                 }
             }
-            b'q' => {
-                let k = take(&mut i, 1)?[0] as u32;
-                let v = top(&mut stack, at)?.clone();
-                memo.insert(k, v);
-            }
-            b'r' => {
-                let k = u32le(take(&mut i, 4)?);
-                let v = top(&mut stack, at)?.clone();
-                memo.insert(k, v);
-            }
-            0x94 => {
-                let k = memo.len() as u32;
-                let v = top(&mut stack, at)?.clone();
-                memo.insert(k, v);
-            }
-            b'p' => {
-                let k: u32 = line(&mut i)?.trim().parse().map_err(|_| err(at, "bad PUT"))?;
-                let v = top(&mut stack, at)?.clone();
-                memo.insert(k, v);
-            }
-            b'h' | b'j' | b'g' => {
-                let k = match op {
-                    b'h' => take(&mut i, 1)?[0] as u32,
-                    b'j' => u32le(take(&mut i, 4)?),
-                    _ => line(&mut i)?.trim().parse().map_err(|_| err(at, "bad GET"))?,
-                };
-                let v = memo.get(&k).cloned().ok_or_else(|| err(at, "GET of an unknown memo entry"))?;
-                stack.push(Item::Value(v))
-            }
-            b'0' => {
-                stack.pop();
-            }
-            b'2' => {
-                let v = top(&mut stack, at)?.clone();
-                stack.push(Item::Value(v))
-            }
-            _ => return Err(err(at, &format!("unsupported pickle instruction 0x{op:02x}"))),
+            _ => unreachable!("step sends only globals and objects here"),
         }
+        Ok(())
+    }
+
+    /// PUT, BINPUT, LONG_BINPUT and MEMOIZE: the top value kept in the memo under a key.
+    fn put(&mut self, op: u8, at: usize) -> Result<(), String> {
+        let k = match op {
+            b'q' => self.take(1)?[0] as u32,
+            b'r' => u32le(self.take(4)?),
+            0x94 => self.memo.len() as u32,
+            b'p' => self.line()?.trim().parse().map_err(|_| err(at, "bad PUT"))?,
+            _ => unreachable!("step sends only memo puts here"),
+        };
+        let v = self.top(at)?.clone();
+        self.memo.insert(k, v);
+        Ok(())
+    }
+
+    /// GET, BINGET and LONG_BINGET: a memo entry pushed again.
+    fn get(&mut self, op: u8, at: usize) -> Result<(), String> {
+        let k = match op {
+            b'h' => self.take(1)?[0] as u32,
+            b'j' => u32le(self.take(4)?),
+            b'g' => self.line()?.trim().parse().map_err(|_| err(at, "bad GET"))?,
+            _ => unreachable!("step sends only memo gets here"),
+        };
+        let v = self.memo.get(&k).cloned().ok_or_else(|| err(at, "GET of an unknown memo entry"))?;
+        self.push(v);
+        Ok(())
     }
 }
 
