@@ -7,9 +7,10 @@ use super::outputs::Files;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use dina::capture::contact::{touches, Touch};
-use dina::capture::demo::{choose, demo_toml, CapturedHand};
-use dina::capture::hot3d::{load_sequence, mano_pose, side_index, ObjectLibrary, Sequence};
+use dina::capture::demo::{choose, demo_toml, CapturedHand, Choice};
+use dina::capture::hot3d::{load_sequence, mano_pose, side_index, Frame, ObjectLibrary, Sequence, UmetrackPose};
 use dina::distance::SurfaceDistance;
+use dina::geometry::Matrix4;
 use dina::hand::{HandModel, Side};
 use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
 use std::collections::BTreeMap;
@@ -108,6 +109,62 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
     let sequence = load_sequence(&args.sequence)?;
     let library = ObjectLibrary::load(&args.objects)?;
     let side = args.hand.as_deref().map(parse_side).transpose()?;
+    let uid = object_asked(&args, &library)?;
+    let frame = frame_asked(&args, &sequence)?;
+    if let Some(k) = frame {
+        check_available(&sequence, k, side, uid.as_deref())?;
+    }
+
+    let (left, right) = hands(&sequence)?;
+    let surfaces = surfaces(&sequence, &library, uid.as_deref())?;
+    let all = touches(&sequence, &surfaces, &left, &right);
+
+    if args.list {
+        list(&sequence, &library, &all);
+        return Ok(());
+    }
+    let output = args.output.as_deref().expect("clap requires --output without --list");
+    let choice = choose(&all, frame, side, uid.as_deref())
+        .ok_or_else(|| nothing_touches(frame, side, uid.as_deref(), &library))?;
+    check_available(&sequence, choice.frame, Some(choice.side), Some(&choice.uid))?;
+    let chosen = Chosen::new(&args, &sequence, &library, &all, choice, [&left, &right], output);
+
+    let mut files = Files::default();
+    files
+        .input("the sequence's UmeTrack trajectory", &args.sequence.join("umetrack_hand_pose_trajectory.jsonl"))
+        .input("the sequence's object poses", &args.sequence.join("dynamic_objects.csv"))
+        .input("the sequence's hand profile", &sequence.profile)
+        .input("the object's mesh", &chosen.mesh);
+    let mut angles = chosen.pose.joint_angles.clone();
+    let (beyond, comment_limits) = keep_in_limits(args.joint_limits, chosen.model, &mut angles);
+    if chosen.pose.joint_angles[20..].iter().any(|a| *a != 0.0) {
+        eprintln!("warning: frame {}: the wrist joints' angles are not zero; UmeTrack's skinning does not use them, nor does dina", chosen.choice.frame);
+    }
+    let mut comment = chosen.comment();
+    let volume = chosen.penetration(&left, &right, &surfaces);
+    if let Some(t) = chosen.touch {
+        comment += &format!(
+            "\nCaptured contact: {} hand vertices within 2 mm of the object, deepest {:.1} mm inside; penetration {:.2} cm^3 (5 mm voxels).",
+            t.within,
+            t.deepest * 1e3,
+            volume * 1e6
+        );
+    }
+    let widen = args.joint_limits == Limits::IncludePose && beyond.is_some();
+    let text = match args.hand_model {
+        HandModelKind::Umetrack => chosen.umetrack_demo(&mut files, angles, &(comment + &comment_limits), widen)?,
+        HandModelKind::Mano => chosen.mano_demo(&mut files, &comment)?,
+    };
+    write_new(output, &text, "the demo file")?;
+    if let Some(path) = &args.keypoints {
+        chosen.write_keypoints(path)?;
+    }
+    chosen.report(volume, started);
+    Ok(())
+}
+
+/// The object `--object` names, by uid, checked to have a mesh.
+fn object_asked(args: &Hot3dArgs, library: &ObjectLibrary) -> anyhow::Result<Option<String>> {
     let uid = match &args.object {
         None => None,
         Some(key) => Some(library.resolve(key).ok_or_else(|| {
@@ -129,7 +186,12 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let frame = match (args.frame, args.timestamp) {
+    Ok(uid)
+}
+
+/// The frame `--frame` or `--timestamp` names, checked to be one of the sequence's.
+fn frame_asked(args: &Hot3dArgs, sequence: &Sequence) -> anyhow::Result<Option<usize>> {
+    Ok(match (args.frame, args.timestamp) {
         (Some(k), _) if k >= sequence.frames.len() => bail!(
             "--frame {k}: {} has {} frames (0 to {})",
             args.sequence.display(),
@@ -147,56 +209,49 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
             )
         })?),
         (None, None) => None,
-    };
-    if let Some(k) = frame {
-        check_available(&sequence, k, side, uid.as_deref())?;
-    }
+    })
+}
 
-    let (left, right) = hands(&sequence)?;
-    // Every object with a mesh that the sequence places, or only the one asked for.
+/// The surfaces of every object with a mesh that the sequence places, or only of the one
+/// asked for, by uid.
+fn surfaces(
+    sequence: &Sequence,
+    library: &ObjectLibrary,
+    uid: Option<&str>,
+) -> anyhow::Result<BTreeMap<String, SurfaceDistance>> {
     let mut surfaces = BTreeMap::new();
     let placed: std::collections::BTreeSet<&String> = sequence.frames.iter().flat_map(|f| f.objects.keys()).collect();
     for u in placed {
-        if uid.as_ref().is_some_and(|w| w != u) {
+        if uid.is_some_and(|w| w != u.as_str()) {
             continue;
         }
         let Some(path) = library.mesh(u) else { continue };
         let loaded = load_mesh(&path, DEFAULT_WELD_TOLERANCE)?;
         surfaces.insert(u.clone(), SurfaceDistance::new(&loaded.mesh));
     }
-    let all = touches(&sequence, &surfaces, &left, &right);
+    Ok(surfaces)
+}
 
-    if args.list {
-        list(&sequence, &library, &all);
-        return Ok(());
-    }
-    let output = args.output.as_deref().expect("clap requires --output without --list");
-    let choice = choose(&all, frame, side, uid.as_deref()).ok_or_else(|| {
-        anyhow!(
-            "no frame{} where {} touches {}: choose with --frame, --hand and --object (dina import hot3d --list shows what touches what)",
-            frame.map(|k| format!(" {k}")).unwrap_or_default(),
-            side.map(|s| format!("the {} hand", s)).unwrap_or("a hand".into()),
-            uid.as_deref().map(|u| library.name(u)).unwrap_or("an object with a mesh".into())
-        )
-    })?;
-    check_available(&sequence, choice.frame, Some(choice.side), Some(&choice.uid))?;
-    let f = &sequence.frames[choice.frame];
-    let touch = all.iter().find(|t| t.frame == choice.frame && t.side == choice.side && t.uid == choice.uid);
-    let mesh = library.mesh(&choice.uid).expect("chosen among objects with meshes");
-    let pose = f.hands[side_index(choice.side)].as_ref().expect("available");
-    let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+/// The error when no frame matches what the user fixed: it says what was fixed.
+fn nothing_touches(
+    frame: Option<usize>,
+    side: Option<Side>,
+    uid: Option<&str>,
+    library: &ObjectLibrary,
+) -> anyhow::Error {
+    anyhow!(
+        "no frame{} where {} touches {}: choose with --frame, --hand and --object (dina import hot3d --list shows what touches what)",
+        frame.map(|k| format!(" {k}")).unwrap_or_default(),
+        side.map(|s| format!("the {} hand", s)).unwrap_or("a hand".into()),
+        uid.map(|u| library.name(u)).unwrap_or("an object with a mesh".into())
+    )
+}
 
-    let mut files = Files::default();
-    files
-        .input("the sequence's UmeTrack trajectory", &args.sequence.join("umetrack_hand_pose_trajectory.jsonl"))
-        .input("the sequence's object poses", &args.sequence.join("dynamic_objects.csv"))
-        .input("the sequence's hand profile", &sequence.profile)
-        .input("the object's mesh", &mesh);
-    let object_name = name_in_file(&mesh.display().to_string(), out_dir);
-    let model = if choice.side == Side::Left { &left } else { &right };
-    let mut angles = pose.joint_angles.clone();
-    let beyond = limits_passed(model, &angles);
-    let comment_limits = match (args.joint_limits, beyond) {
+/// How far the captured angles pass the model's limits, and the demo comment's line on it.
+/// With `--joint-limits model` the angles are clamped into the limits, with a warning.
+fn keep_in_limits(limits: Limits, model: &HandModel, angles: &mut [f64]) -> (Option<(usize, f64)>, String) {
+    let beyond = limits_passed(model, angles);
+    let comment = match (limits, beyond) {
         (_, None) => String::new(),
         (Limits::IncludePose, Some((n, worst))) => format!(
             "\n{n} captured joint angles pass the model's limits (by up to {:.1} degrees): the limits are widened to take them in.",
@@ -213,108 +268,164 @@ fn hot3d(args: Hot3dArgs) -> anyhow::Result<()> {
             format!("\n{n} captured joint angles were clamped into the model's limits (by up to {:.1} degrees).", worst.to_degrees())
         }
     };
-    if pose.joint_angles[20..].iter().any(|a| *a != 0.0) {
-        eprintln!("warning: frame {}: the wrist joints' angles are not zero; UmeTrack's skinning does not use them, nor does dina", choice.frame);
+    (beyond, comment)
+}
+
+/// The frame, hand and object chosen, and what the demo is made of: what every step of the
+/// import after the choice reads.
+struct Chosen<'a> {
+    args: &'a Hot3dArgs,
+    sequence: &'a Sequence,
+    library: &'a ObjectLibrary,
+    choice: Choice,
+    frame: &'a Frame,
+    /// What the chosen hand touches of the chosen object in that frame, if it touches it.
+    touch: Option<&'a Touch>,
+    /// The object's mesh file.
+    mesh: PathBuf,
+    /// The hand's pose as captured.
+    pose: &'a UmetrackPose,
+    /// The sequence's UmeTrack hand of the chosen side.
+    model: &'a HandModel,
+    output: &'a Path,
+    /// The demo file's folder, which the paths written in it are relative to.
+    out_dir: &'a Path,
+}
+
+impl<'a> Chosen<'a> {
+    /// `hands` is the sequence's UmeTrack hand, left and right.
+    fn new(
+        args: &'a Hot3dArgs,
+        sequence: &'a Sequence,
+        library: &'a ObjectLibrary,
+        all: &'a [Touch],
+        choice: Choice,
+        hands: [&'a HandModel; 2],
+        output: &'a Path,
+    ) -> Self {
+        let frame = &sequence.frames[choice.frame];
+        let touch = all.iter().find(|t| t.frame == choice.frame && t.side == choice.side && t.uid == choice.uid);
+        let mesh = library.mesh(&choice.uid).expect("chosen among objects with meshes");
+        let pose = frame.hands[side_index(choice.side)].as_ref().expect("available");
+        let out_dir = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let model = if choice.side == Side::Left { hands[0] } else { hands[1] };
+        Chosen { args, sequence, library, choice, frame, touch, mesh, pose, model, output, out_dir }
     }
-    let command: Vec<String> = std::env::args().skip(1).collect();
-    let mut comment = format!(
-        "HOT3D frame {} ({} ns) of {}: the {} hand on {} ({}), imported by dina {}.\nMade with: dina {}",
-        choice.frame,
-        f.timestamp,
-        args.sequence.display(),
-        choice.side,
-        library.name(&choice.uid),
-        choice.uid,
-        env!("CARGO_PKG_VERSION"),
-        command.join(" ")
-    );
-    // The capture's own penetration, measured as the paper's V is (5 mm voxels).
-    let volume = {
-        let hand = dina::capture::contact::posed_hand(&left, &right, choice.side, pose);
-        let world = dina::mesh::Mesh::new(hand, model.rest.triangles.clone());
-        let object = surfaces[&choice.uid].mesh().transformed(&f.objects[&choice.uid]);
+
+    /// The object's world transform in the chosen frame.
+    fn object_pose(&self) -> &'a Matrix4<f64> {
+        &self.frame.objects[&self.choice.uid]
+    }
+
+    /// The demo comment's opening: what was imported, and the command that did it.
+    fn comment(&self) -> String {
+        let command: Vec<String> = std::env::args().skip(1).collect();
+        format!(
+            "HOT3D frame {} ({} ns) of {}: the {} hand on {} ({}), imported by dina {}.\nMade with: dina {}",
+            self.choice.frame,
+            self.frame.timestamp,
+            self.args.sequence.display(),
+            self.choice.side,
+            self.library.name(&self.choice.uid),
+            self.choice.uid,
+            env!("CARGO_PKG_VERSION"),
+            command.join(" ")
+        )
+    }
+
+    /// The capture's own penetration (m^3), measured as the paper's V is (5 mm voxels).
+    fn penetration(&self, left: &HandModel, right: &HandModel, surfaces: &BTreeMap<String, SurfaceDistance>) -> f64 {
+        let hand = dina::capture::contact::posed_hand(left, right, self.choice.side, self.pose);
+        let world = dina::mesh::Mesh::new(hand, self.model.rest.triangles.clone());
+        let object = surfaces[&self.choice.uid].mesh().transformed(self.object_pose());
         dina::metrics::penetration_volume(
             &SurfaceDistance::new(&object),
             &SurfaceDistance::new(&world),
             dina::metrics::PENETRATION_VOXEL,
         )
-    };
-    if let Some(t) = touch {
-        comment += &format!(
-            "\nCaptured contact: {} hand vertices within 2 mm of the object, deepest {:.1} mm inside; penetration {:.2} cm^3 (5 mm voxels).",
-            t.within,
-            t.deepest * 1e3,
-            volume * 1e6
-        );
     }
-    let widen = args.joint_limits == Limits::IncludePose && beyond.is_some();
-    let text = match args.hand_model {
-        HandModelKind::Umetrack => {
-            files.output("--output", Some(output)).output("--keypoints", args.keypoints.as_deref()).check()?;
-            let names: Vec<String> = model.dofs.iter().map(|d| d.name.clone()).collect();
-            let captured = dina::capture::hot3d::UmetrackPose { wrist: pose.wrist, joint_angles: angles };
-            let profile = name_in_file(&sequence.profile.display().to_string(), out_dir);
-            let hand = CapturedHand::Umetrack { profile: &profile, pose: &captured, dof_names: &names };
-            demo_toml(&(comment + &comment_limits), &hand, choice.side, &object_name, &f.objects[&choice.uid], widen)
+
+    /// The demo text with the UmeTrack hand, posed at `angles`, once the files are checked.
+    fn umetrack_demo(&self, files: &mut Files, angles: Vec<f64>, comment: &str, widen: bool) -> anyhow::Result<String> {
+        files.output("--output", Some(self.output)).output("--keypoints", self.args.keypoints.as_deref()).check()?;
+        let names: Vec<String> = self.model.dofs.iter().map(|d| d.name.clone()).collect();
+        let captured = UmetrackPose { wrist: self.pose.wrist, joint_angles: angles };
+        let profile = name_in_file(&self.sequence.profile.display().to_string(), self.out_dir);
+        let hand = CapturedHand::Umetrack { profile: &profile, pose: &captured, dof_names: &names };
+        Ok(demo_toml(comment, &hand, self.choice.side, &self.object_name(), self.object_pose(), widen))
+    }
+
+    /// The demo text with the MANO hand of the frame's MANO parameters, once the files are
+    /// checked.
+    fn mano_demo(&self, files: &mut Files, comment: &str) -> anyhow::Result<String> {
+        let dir = self
+            .args
+            .mano_dir
+            .as_deref()
+            .ok_or_else(|| anyhow!("--hand-model mano needs --mano-dir DIR (the folder holding MANO_RIGHT.pkl)"))?;
+        if self.choice.side == Side::Left {
+            bail!("--hand-model mano: the left hand needs smplx's fix of MANO_LEFT.pkl's shape directions, which dina does not apply; import the left hand with --hand-model umetrack");
         }
-        HandModelKind::Mano => {
-            let dir = args
-                .mano_dir
-                .as_deref()
-                .ok_or_else(|| anyhow!("--hand-model mano needs --mano-dir DIR (the folder holding MANO_RIGHT.pkl)"))?;
-            if choice.side == Side::Left {
-                bail!("--hand-model mano: the left hand needs smplx's fix of MANO_LEFT.pkl's shape directions, which dina does not apply; import the left hand with --hand-model umetrack");
-            }
-            let model_path = dir.join("MANO_RIGHT.pkl");
-            if !model_path.is_file() {
-                bail!("{}: no such file; --mano-dir is the folder holding MANO_RIGHT.pkl", model_path.display());
-            }
-            let mano = mano_pose(&args.sequence, f.timestamp, choice.side)?;
-            files
-                .input("the sequence's MANO trajectory", &args.sequence.join("mano_hand_pose_trajectory.jsonl"))
-                .input("the MANO model", &model_path)
-                .output("--output", Some(output))
-                .output("--keypoints", args.keypoints.as_deref())
-                .check()?;
-            let model = name_in_file(&model_path.display().to_string(), out_dir);
-            let hand = CapturedHand::Mano { model: &model, pose: &mano };
-            demo_toml(
-                &comment,
-                &hand,
-                choice.side,
-                &object_name,
-                &f.objects[&choice.uid],
-                args.joint_limits == Limits::IncludePose,
-            )
+        let model_path = dir.join("MANO_RIGHT.pkl");
+        if !model_path.is_file() {
+            bail!("{}: no such file; --mano-dir is the folder holding MANO_RIGHT.pkl", model_path.display());
         }
-    };
-    write_new(output, &text, "the demo file")?;
-    if let Some(path) = &args.keypoints {
-        // The landmarks of the hand as captured (the UmeTrack hand, whichever model the demo uses).
+        let mano = mano_pose(&self.args.sequence, self.frame.timestamp, self.choice.side)?;
+        files
+            .input("the sequence's MANO trajectory", &self.args.sequence.join("mano_hand_pose_trajectory.jsonl"))
+            .input("the MANO model", &model_path)
+            .output("--output", Some(self.output))
+            .output("--keypoints", self.args.keypoints.as_deref())
+            .check()?;
+        let model = name_in_file(&model_path.display().to_string(), self.out_dir);
+        let hand = CapturedHand::Mano { model: &model, pose: &mano };
+        Ok(demo_toml(
+            comment,
+            &hand,
+            self.choice.side,
+            &self.object_name(),
+            self.object_pose(),
+            self.args.joint_limits == Limits::IncludePose,
+        ))
+    }
+
+    /// The object's mesh as the demo file names it.
+    fn object_name(&self) -> String {
+        name_in_file(&self.mesh.display().to_string(), self.out_dir)
+    }
+
+    /// Writes the keypoints/1 file at `path`: the landmarks of the hand as captured (the
+    /// UmeTrack hand, whichever model the demo uses) and the object.
+    fn write_keypoints(&self, path: &Path) -> anyhow::Result<()> {
         use dina::hand::keypoints::{keypoints, tip_vertices, KeypointOrder};
+        let (model, pose) = (self.model, self.pose);
         let local = keypoints(model, &pose.joint_angles[..model.dofs.len()], &tip_vertices(model));
         let world = local.map(|p| nalgebra::Point3::from((pose.wrist * p.to_homogeneous()).xyz()));
-        let mut doc = dina::demo::keypoints::keypoints_json(&world, KeypointOrder::Openpose, choice.side);
+        let mut doc = dina::demo::keypoints::keypoints_json(&world, KeypointOrder::Openpose, self.choice.side);
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let t = &f.objects[&choice.uid];
+        let t = self.object_pose();
         let rows: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| t[(r, c)]).collect()).collect();
         doc["object"] =
-            serde_json::json!({ "mesh": name_in_file(&mesh.display().to_string(), dir), "transform": rows });
+            serde_json::json!({ "mesh": name_in_file(&self.mesh.display().to_string(), dir), "transform": rows });
         write_new(path, &serde_json::to_string_pretty(&doc)?, "the keypoints")?;
         say!("keypoints: {}", path.display());
+        Ok(())
     }
-    say!(
-        "frame {} ({} ns): the {} hand on {} ({}){}",
-        choice.frame,
-        f.timestamp,
-        choice.side,
-        library.name(&choice.uid),
-        choice.uid,
-        touch.map(|t| format!(", {} hand vertices within 2 mm", t.within)).unwrap_or_default()
-    );
-    say!("captured penetration: {:.2} cm^3 (5 mm voxels)", volume * 1e6);
-    say!("demo: {} ({:.0} ms)", output.display(), started.elapsed().as_secs_f64() * 1e3);
-    Ok(())
+
+    /// The summary once the demo is written; `volume` is the captured penetration (m^3).
+    fn report(&self, volume: f64, started: Instant) {
+        say!(
+            "frame {} ({} ns): the {} hand on {} ({}){}",
+            self.choice.frame,
+            self.frame.timestamp,
+            self.choice.side,
+            self.library.name(&self.choice.uid),
+            self.choice.uid,
+            self.touch.map(|t| format!(", {} hand vertices within 2 mm", t.within)).unwrap_or_default()
+        );
+        say!("captured penetration: {:.2} cm^3 (5 mm voxels)", volume * 1e6);
+        say!("demo: {} ({:.0} ms)", self.output.display(), started.elapsed().as_secs_f64() * 1e3);
+    }
 }
 
 /// Whether frame `k` has the hand's and the object's poses, per the masks and the files.
