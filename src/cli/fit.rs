@@ -6,7 +6,7 @@ use super::inputs;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, ValueEnum};
 use dina::demo::keypoints::Keypoints;
-use dina::demo::{hand_demo_toml, HandAnchor, HandSource};
+use dina::demo::{hand_demo_toml, HandAnchor, HandSource, MeshSource};
 use dina::distance::SurfaceDistance;
 use dina::geometry::Matrix4;
 use dina::geometry::Point3;
@@ -16,6 +16,7 @@ use dina::hand::kinematics::posed_mesh;
 use dina::hand::HandModel;
 use dina::hand::Side;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use dina::mesh::Mesh;
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -104,12 +105,105 @@ fn suspicions(
 }
 
 pub fn run(args: FitArgs) -> anyhow::Result<()> {
-    let keypoints = Keypoints::load(&args.keypoints).map_err(|e| anyhow!(e))?;
-    for w in &keypoints.warnings {
+    let given = Given::read(&args)?;
+    let (model, keypoints) = (&given.model, &given.keypoints);
+    let tips = tip_vertices(model);
+    let (fitted, normalise) = fit_keypoints(model, &tips, keypoints, args.normalise);
+    let posed = posed_mesh(model, &fitted.placement, &fitted.articulation);
+    let surface = SurfaceDistance::new(&given.mesh);
+    let (touching, volume) = contact(model, &fitted, &surface, &posed, &given.object_name);
+    let prepare = |t: &[Point3<f64>; 21]| if normalise { normalise_bones(model, &tips, t) } else { *t };
+    for w in suspicions(model, &tips, keypoints, fitted.mean_error(), &prepare) {
         eprintln!("warning: {}: {w}", args.keypoints.display());
     }
+    if volume > SUSPECT_PENETRATION {
+        let palm = dina::hand::fit::palm_centre(&posed_keypoints(model, &fitted, &tips));
+        let inside = if surface.contains(&palm) { " with its palm inside the object" } else { "" };
+        eprintln!(
+            "warning: the fitted hand is {:.1} cm^3 inside {}{inside} (above {:.0} cm^3, which a grasp's soft contact does not reach): check the object's transform against the keypoints' frame (the same origin, the same units)",
+            volume * 1e6,
+            given.object_name,
+            SUSPECT_PENETRATION * 1e6
+        );
+    }
+
+    let out_dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let text = hand_demo_toml(
+        &comment(&args, keypoints, &fitted, normalise, touching, volume),
+        &inputs::name_in_file(&args.hand, out_dir),
+        &given.anchor_lines,
+        given.side,
+        &placement_matrix(&fitted),
+        &pose_by_name(model, &fitted),
+        "",
+        &inputs::name_in_file(&given.object_mesh.name(), out_dir),
+        &given.object_transform,
+    );
+    std::fs::write(&args.output, text)
+        .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
+    say!("demo: {}", args.output.display());
+    Ok(())
+}
+
+/// What `dina fit` works from, read from the flags and the keypoints file and checked once,
+/// with their warnings printed, before any fitting.
+struct Given {
+    keypoints: Keypoints,
+    side: Side,
+    model: HandModel,
+    /// The lines a MANO hand's `[anchor]` needs beside its path (its betas and PCA size).
+    anchor_lines: String,
+    /// The object as the flags or the keypoints file name it, for messages.
+    object_name: String,
+    object_mesh: MeshSource,
+    object_transform: Matrix4<f64>,
+    mesh: Mesh,
+}
+
+impl Given {
+    fn read(args: &FitArgs) -> anyhow::Result<Self> {
+        let keypoints = Keypoints::load(&args.keypoints).map_err(|e| anyhow!(e))?;
+        for w in &keypoints.warnings {
+            eprintln!("warning: {}: {w}", args.keypoints.display());
+        }
+        let side = side(args, &keypoints)?;
+        let (hand, anchor_lines) = hand_source(args)?;
+        if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
+            bail!("--betas: only for a MANO (.pkl) hand");
+        }
+        let anchor = HandAnchor {
+            hand,
+            side: Some(side),
+            transform: Matrix4::identity(),
+            pose_degrees: Vec::new(),
+            limits_include_pose: false,
+        };
+        let (model, warnings) = anchor.model()?;
+        for w in warnings {
+            eprintln!("warning: {}: {w}", args.hand);
+        }
+        let (object_name, object_mesh, object_transform) = object(args, &keypoints)?;
+        let source = dina::demo::Object { mesh: object_mesh.clone(), transform: object_transform };
+        let mut files = super::outputs::Files::default();
+        files
+            .input("--keypoints", &args.keypoints)
+            .hand("--hand", &anchor.hand)
+            .object(if args.object.is_some() { "--object" } else { "the object the keypoints file names" }, &source)
+            .transform("--object-transform", args.object_transform.as_deref())
+            .output("--output", Some(&args.output))
+            .check()?;
+        let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
+        for w in mesh_warnings {
+            eprintln!("warning: {object_name}: {w}");
+        }
+        Ok(Given { keypoints, side, model, anchor_lines, object_name, object_mesh, object_transform, mesh })
+    }
+}
+
+/// The side: the keypoints file's, else `--side`, else right; the two must agree.
+fn side(args: &FitArgs, keypoints: &Keypoints) -> anyhow::Result<Side> {
     let given: Option<Side> = args.side.as_deref().map(str::parse).transpose().map_err(|e| anyhow!("--side: {e}"))?;
-    let side = match (keypoints.side, given) {
+    Ok(match (keypoints.side, given) {
         (Some(s), None) => s,
         (None, None) => Side::Right,
         (None, Some(given)) => given,
@@ -117,8 +211,13 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         (Some(_), Some(given)) => {
             bail!("--side {given}: the keypoints file {} says the other side", args.keypoints.display())
         }
-    };
-    let (hand, anchor_lines) = match args.hand.as_str() {
+    })
+}
+
+/// The hand `--hand` names, and the `[anchor]` lines a MANO hand's `--betas` and
+/// `--pca-components` become.
+fn hand_source(args: &FitArgs) -> anyhow::Result<(HandSource, String)> {
+    Ok(match args.hand.as_str() {
         "builtin" => (HandSource::Builtin, String::new()),
         p if p.ends_with(".json") => (HandSource::Skinned(PathBuf::from(p)), String::new()),
         p if p.ends_with(".pkl") => {
@@ -144,37 +243,24 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
                 betas.iter().map(|b| format!("{b}")).collect::<Vec<_>>().join(", "),
                 args.pca_components
             );
-            (
-                HandSource::Mano {
-                    path: PathBuf::from(p),
-                    betas,
-                    components: args.pca_components,
-                    space: Default::default(),
-                },
-                lines,
-            )
+            let source = HandSource::Mano {
+                path: PathBuf::from(p),
+                betas,
+                components: args.pca_components,
+                space: Default::default(),
+            };
+            (source, lines)
         }
         p => bail!("--hand: '{p}' is neither builtin, a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"),
-    };
-    if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
-        bail!("--betas: only for a MANO (.pkl) hand");
-    }
-    let anchor = HandAnchor {
-        hand,
-        side: Some(side),
-        transform: Matrix4::identity(),
-        pose_degrees: Vec::new(),
-        limits_include_pose: false,
-    };
-    let (model, warnings) = anchor.model()?;
-    for w in warnings {
-        eprintln!("warning: {}: {w}", args.hand);
-    }
-    // The object: the flag, else the keypoints file's.
-    let (object_name, object_mesh, object_transform) = match (&args.object, &keypoints.object) {
+    })
+}
+
+/// The object held: the flag, else the keypoints file's; its name, mesh and transform.
+fn object(args: &FitArgs, keypoints: &Keypoints) -> anyhow::Result<(String, MeshSource, Matrix4<f64>)> {
+    Ok(match (&args.object, &keypoints.object) {
         (Some(o), _) => {
             let m = inputs::transform("--object-transform", args.object_transform.as_deref())?;
-            (o.clone(), dina::demo::MeshSource::parse(o, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?, m)
+            (o.clone(), MeshSource::parse(o, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?, m)
         }
         (None, Some((mesh, m))) => {
             anyhow::ensure!(
@@ -187,31 +273,22 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             "no object: give --object MESH, or an \"object\" in {} (the demo needs the object the hand holds)",
             args.keypoints.display()
         ),
-    };
-    let source = dina::demo::Object { mesh: object_mesh.clone(), transform: object_transform };
-    let mut files = super::outputs::Files::default();
-    files
-        .input("--keypoints", &args.keypoints)
-        .hand("--hand", &anchor.hand)
-        .object(if args.object.is_some() { "--object" } else { "the object the keypoints file names" }, &source)
-        .transform("--object-transform", args.object_transform.as_deref())
-        .output("--output", Some(&args.output))
-        .check()?;
-    let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
-    for w in mesh_warnings {
-        eprintln!("warning: {object_name}: {w}");
-    }
+    })
+}
 
-    let tips = tip_vertices(&model);
-    let ratios = bone_ratios(&model, &tips, &keypoints.mano_order);
+/// The hand fitted to the keypoints, their bones first normalised to the model's when
+/// `normalise` asks (or, with `auto`, when they differ); says the fit's error. Also whether
+/// they were normalised.
+fn fit_keypoints(model: &HandModel, tips: &[usize; 5], keypoints: &Keypoints, normalise: Normalise) -> (Fit, bool) {
+    let ratios = bone_ratios(model, tips, &keypoints.mano_order);
     let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
     let differ = ratios.iter().any(|r| (r - 1.0).abs() > PROPORTION_TOLERANCE);
-    let normalise = match args.normalise {
+    let normalise = match normalise {
         Normalise::Auto => differ,
         Normalise::Always => true,
         Normalise::Never => false,
     };
-    let targets = if normalise { normalise_bones(&model, &tips, &keypoints.mano_order) } else { keypoints.mano_order };
+    let targets = if normalise { normalise_bones(model, tips, &keypoints.mano_order) } else { keypoints.mano_order };
     if normalise {
         say!(
             "bone lengths: the capture's are {:.0} % to {:.0} % of the model's; normalised to the model's",
@@ -219,11 +296,11 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             hi * 100.0
         );
     }
-    let fitted = fit(&model, &tips, &targets);
+    let fitted = fit(model, tips, &targets);
     say!("fit error: mean {:.2} mm, max {:.2} mm", fitted.mean_error() * 1e3, fitted.max_error() * 1e3);
     if normalise {
         let raw: Vec<f64> = {
-            let k = posed_keypoints(&model, &fitted, &tips);
+            let k = posed_keypoints(model, &fitted, tips);
             (0..21).map(|i| (k[i] - keypoints.mano_order[i]).norm()).collect()
         };
         say!(
@@ -232,14 +309,23 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             raw.iter().copied().fold(0.0, f64::max) * 1e3
         );
     }
-    let posed = posed_mesh(&model, &fitted.placement, &fitted.articulation);
-    let surface = SurfaceDistance::new(&mesh);
-    // What the fitted hand touches and how deep it goes, measured as `dina grasp` measures it.
-    let check = dina::hand::collision::SelfCollision::new(&model);
-    let measured = dina::grasp::measure(&model, &fitted.placement, &surface, fitted.articulation.clone(), &check);
+    (fitted, normalise)
+}
+
+/// What the fitted hand (`posed`) touches and how deep it goes, measured as `dina grasp`
+/// measures it, and said: the hand vertices within 2 mm, and the penetration volume (m^3).
+fn contact(
+    model: &HandModel,
+    fitted: &Fit,
+    surface: &SurfaceDistance,
+    posed: &Mesh,
+    object_name: &str,
+) -> (usize, f64) {
+    let check = dina::hand::collision::SelfCollision::new(model);
+    let measured = dina::grasp::measure(model, &fitted.placement, surface, fitted.articulation.clone(), &check);
     let (touching, deepest) = (measured.contact_vertices, measured.max_depth);
     let volume =
-        dina::metrics::penetration_volume(&surface, &SurfaceDistance::new(&posed), dina::metrics::PENETRATION_VOXEL);
+        dina::metrics::penetration_volume(surface, &SurfaceDistance::new(posed), dina::metrics::PENETRATION_VOXEL);
     say!(
         "contact: {touching} hand vertices within 2 mm; penetration {:.2} cm^3 (5 mm voxels), deepest {:.1} mm",
         volume * 1e6,
@@ -248,33 +334,39 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     if touching == 0 {
         eprintln!("warning: the fitted hand does not touch {object_name}; check the object's transform against the keypoints' frame");
     }
-    let prepare = |t: &[Point3<f64>; 21]| if normalise { normalise_bones(&model, &tips, t) } else { *t };
-    for w in suspicions(&model, &tips, &keypoints, fitted.mean_error(), &prepare) {
-        eprintln!("warning: {}: {w}", args.keypoints.display());
-    }
-    if volume > SUSPECT_PENETRATION {
-        let palm = dina::hand::fit::palm_centre(&posed_keypoints(&model, &fitted, &tips));
-        let inside = if surface.contains(&palm) { " with its palm inside the object" } else { "" };
-        eprintln!(
-            "warning: the fitted hand is {:.1} cm^3 inside {object_name}{inside} (above {:.0} cm^3, which a grasp's soft contact does not reach): check the object's transform against the keypoints' frame (the same origin, the same units)",
-            volume * 1e6,
-            SUSPECT_PENETRATION * 1e6
-        );
-    }
+    (touching, volume)
+}
 
+/// The fitted placement as a 4x4 matrix.
+fn placement_matrix(fitted: &Fit) -> Matrix4<f64> {
     let mut placement = Matrix4::identity();
     placement.fixed_view_mut::<3, 3>(0, 0).copy_from(&fitted.placement.rotation);
     placement.fixed_view_mut::<3, 1>(0, 3).copy_from(&fitted.placement.translation);
-    let out_dir = args.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let pose: Vec<(String, f64)> = model
+    placement
+}
+
+/// The fitted articulation as the demo's `pose`: the dofs away from zero, angles in degrees.
+fn pose_by_name(model: &HandModel, fitted: &Fit) -> Vec<(String, f64)> {
+    model
         .dofs
         .iter()
         .zip(&fitted.articulation)
         .filter(|(_, a)| a.abs() > 1e-12)
         .map(|(d, a)| (d.name.clone(), if d.angular { a.to_degrees() } else { *a }))
-        .collect();
+        .collect()
+}
+
+/// The demo file's comment: what was fitted to what, the command, and how well.
+fn comment(
+    args: &FitArgs,
+    keypoints: &Keypoints,
+    fitted: &Fit,
+    normalise: bool,
+    touching: usize,
+    volume: f64,
+) -> String {
     let command: Vec<String> = std::env::args().skip(1).collect();
-    let comment = format!(
+    format!(
         "A hand fitted to captured keypoints by `dina fit` (dina {}): {} to {} ({} order).\nMade with: dina {}\nFit error: mean {:.2} mm, max {:.2} mm{}; {touching} hand vertices within 2 mm of the object, penetration {:.2} cm^3.",
         env!("CARGO_PKG_VERSION"),
         args.hand,
@@ -285,20 +377,5 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         fitted.max_error() * 1e3,
         if normalise { " (bones normalised)" } else { "" },
         volume * 1e6,
-    );
-    let text = hand_demo_toml(
-        &comment,
-        &inputs::name_in_file(&args.hand, out_dir),
-        &anchor_lines,
-        side,
-        &placement,
-        &pose,
-        "",
-        &inputs::name_in_file(&object_mesh.name(), out_dir),
-        &object_transform,
-    );
-    std::fs::write(&args.output, text)
-        .with_context(|| format!("{}: cannot write the demo file", args.output.display()))?;
-    say!("demo: {}", args.output.display());
-    Ok(())
+    )
 }
