@@ -69,145 +69,19 @@ impl Demo {
         let raw: RawDemo = toml::from_str(crate::text::strip_bom(text))
             .map_err(|e| invalid(e.to_string().trim_end().replace('\n', "\n  ")))?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let object = |name: &str, o: RawObject| -> Result<Object, DemoError> {
-            let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| invalid(format!("{name}.mesh: {e}")))?;
-            let transform = match o.transform {
-                None => Matrix4::identity(),
-                Some(rows) => matrix(&rows).map_err(|e| invalid(format!("{name}.transform: {e}")))?,
-            };
-            Ok(Object { mesh, transform })
-        };
-        let anchor = match (raw.anchor.mesh, raw.anchor.hand) {
-            (Some(mesh), None) => {
-                if raw.anchor.pose.is_some()
-                    || raw.anchor.side.is_some()
-                    || raw.anchor.betas.is_some()
-                    || raw.anchor.pca_components.is_some()
-                    || raw.anchor.pose_space.is_some()
-                    || raw.anchor.mano.is_some()
-                    || raw.anchor.joint_limits.is_some()
-                {
-                    return Err(invalid(
-                        "anchor.pose, side, betas, pca_components, pose_space, mano, joint_limits: only a hand anchor has them; remove them or use hand = ..."
-                            .into(),
-                    ));
-                }
-                Anchor::Rigid(object("anchor", RawObject { mesh, transform: raw.anchor.transform })?)
-            }
-            (None, Some(hand)) => {
-                let source = if hand == "builtin" {
-                    HandSource::Builtin
-                } else if hand.ends_with(".json") {
-                    HandSource::Skinned(base.join(&hand))
-                } else if hand.ends_with(".pkl") {
-                    let components = raw.anchor.pca_components.unwrap_or(crate::hand::mano::DEFAULT_COMPONENTS);
-                    if !(1..=45).contains(&components) {
-                        return Err(invalid(format!("anchor.pca_components: {components}; MANO has 1 to 45")));
-                    }
-                    let betas = raw.anchor.betas.clone().unwrap_or_default();
-                    if betas.len() > 10 || betas.iter().any(|b| !b.is_finite() || b.abs() > MAX_BETA) {
-                        return Err(invalid(format!(
-                            "anchor.betas: at most 10 numbers from -{MAX_BETA} to {MAX_BETA} (MANO's shape, in standard deviations)"
-                        )));
-                    }
-                    HandSource::Mano {
-                        path: base.join(&hand),
-                        betas,
-                        components,
-                        space: raw.anchor.pose_space.unwrap_or_default(),
-                    }
-                } else {
-                    return Err(invalid(format!(
-                        "anchor.hand: '{hand}' is neither \"builtin\", a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"
-                    )));
-                };
-                if !matches!(source, HandSource::Mano { .. })
-                    && (raw.anchor.betas.is_some()
-                        || raw.anchor.pca_components.is_some()
-                        || raw.anchor.pose_space.is_some()
-                        || raw.anchor.mano.is_some())
-                {
-                    return Err(invalid(
-                        "anchor.betas, pca_components, pose_space, [anchor.mano]: only for MANO (.pkl) hands".into(),
-                    ));
-                }
-                let mut transform = match raw.anchor.transform {
-                    None => Matrix4::identity(),
-                    Some(rows) => matrix(&rows).map_err(|e| invalid(format!("anchor.transform: {e}")))?,
-                };
-                if rigid_parts(&transform, 1e-6).is_none() {
-                    return Err(invalid(
-                        "anchor.transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use a left hand file for a left hand)".into(),
-                    ));
-                }
-                let mut pose_degrees: Vec<(String, f64)> =
-                    raw.anchor.pose.clone().unwrap_or_default().into_iter().collect();
-                let mut source = source;
-                if let (Some(mano), HandSource::Mano { path: model_path, betas, components, space }) =
-                    (&raw.anchor.mano, &mut source)
-                {
-                    // The pose as captured: resolved against the model itself (its mean, its
-                    // PCA basis and its wrist joint), so the model is read here.
-                    if raw.anchor.pose.is_some() {
-                        return Err(invalid("anchor.pose and [anchor.mano]: give the pose once".into()));
-                    }
-                    let m =
-                        crate::hand::mano::load_mano(model_path).map_err(|e| invalid(format!("anchor.hand: {e}")))?;
-                    let wanted = raw.anchor.side.as_deref().and_then(|s| s.parse::<crate::hand::Side>().ok());
-                    if wanted.is_some_and(|s| s != m.side) {
-                        return Err(invalid("anchor.side: a captured MANO pose is for the model's own side; a mirrored model has no MANO parameters (use the other side's MANO file)".into()));
-                    }
-                    let inline = raw.anchor.betas.as_deref();
-                    let resolved =
-                        super::mano_pose::resolve(mano, base, &m, inline, *space, *components).map_err(invalid)?;
-                    for w in &resolved.warnings {
-                        eprintln!("warning: {}: {w}", path.display());
-                    }
-                    *betas = resolved.betas;
-                    transform *= resolved.placement;
-                    pose_degrees = resolved.pose;
-                }
-                if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
-                    return Err(invalid(format!("anchor.pose.{name}: {v} is not a number of degrees")));
-                }
-                let side = raw.anchor.side.as_deref().map(str::parse::<crate::hand::Side>).transpose();
-                let side = side.map_err(|e| invalid(format!("anchor.side: {e}")))?;
-                let limits_include_pose = match raw.anchor.joint_limits.as_deref() {
-                    None | Some("model") => false,
-                    Some("include_pose") => true,
-                    Some(other) => {
-                        return Err(invalid(format!(
-                            "anchor.joint_limits: '{other}'; use \"model\" (the hand model's limits) or \"include_pose\" (widened to take in the demo's pose)"
-                        )))
-                    }
-                };
-                Anchor::Hand(HandAnchor { hand: source, side, transform, pose_degrees, limits_include_pose })
-            }
-            (Some(_), Some(_)) => return Err(invalid("anchor: give either mesh or hand, not both".into())),
-            (None, None) => {
-                return Err(invalid("anchor: missing mesh (a rigid anchor) or hand (a hand anchor)".into()))
-            }
-        };
-        let demo = Demo {
+        let anchor = anchor(raw.anchor, base, path).map_err(invalid)?;
+        let mut demo = Demo {
             path: path.into(),
             anchor,
-            source: object("source", raw.source)?,
+            source: object("source", raw.source, base).map_err(invalid)?,
             interface: raw.interface,
             objective: raw.objective,
             rina: raw.rina,
             dina: raw.dina.clone().unwrap_or_default(),
             preset: Default::default(),
         };
-        let mut demo = demo;
         if let Some(method) = &raw.method {
-            // A setting the preset decides, written beside it, would be silently overridden.
-            let table: toml::Table = toml::from_str(text).unwrap_or_default();
-            let given = |key: &str| {
-                let (section, name) = key.split_once('.').unwrap_or((key, ""));
-                table.get(section).and_then(|s| s.get(name)).is_some()
-            };
-            super::preset::check_clash(method.preset, given, "[method] preset = \"paper\"").map_err(invalid)?;
-            super::preset::apply(method.preset, &mut demo);
+            apply_preset(method, text, &mut demo).map_err(invalid)?;
         }
         if raw.dina.is_some() && matches!(demo.anchor, Anchor::Rigid(_)) {
             return Err(invalid("[dina]: the deformable step is for hand anchors; this demo's anchor is rigid (remove [dina], or use hand = ...)".into()));
@@ -220,6 +94,151 @@ impl Demo {
     pub(crate) fn check(&self) -> Result<(), String> {
         super::limits::check(self)
     }
+}
+
+/// `[method]`'s preset applied to the demo, once no setting it decides is written beside it:
+/// that setting would be silently overridden.
+fn apply_preset(method: &RawMethod, text: &str, demo: &mut Demo) -> Result<(), String> {
+    let table: toml::Table = toml::from_str(text).unwrap_or_default();
+    let given = |key: &str| {
+        let (section, name) = key.split_once('.').unwrap_or((key, ""));
+        table.get(section).and_then(|s| s.get(name)).is_some()
+    };
+    super::preset::check_clash(method.preset, given, "[method] preset = \"paper\"")?;
+    super::preset::apply(method.preset, demo);
+    Ok(())
+}
+
+/// An object table (`name` is its key, for errors): its mesh, relative to `base`, and its
+/// transform.
+fn object(name: &str, o: RawObject, base: &Path) -> Result<Object, String> {
+    let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| format!("{name}.mesh: {e}"))?;
+    let transform = match o.transform {
+        None => Matrix4::identity(),
+        Some(rows) => matrix(&rows).map_err(|e| format!("{name}.transform: {e}"))?,
+    };
+    Ok(Object { mesh, transform })
+}
+
+/// `[anchor]`: a rigid mesh or a hand, whichever it gives (and only one).
+fn anchor(mut a: RawAnchor, base: &Path, path: &Path) -> Result<Anchor, String> {
+    match (a.mesh.take(), a.hand.take()) {
+        (Some(mesh), None) => {
+            if a.pose.is_some()
+                || a.side.is_some()
+                || a.betas.is_some()
+                || a.pca_components.is_some()
+                || a.pose_space.is_some()
+                || a.mano.is_some()
+                || a.joint_limits.is_some()
+            {
+                return Err(
+                    "anchor.pose, side, betas, pca_components, pose_space, mano, joint_limits: only a hand anchor has them; remove them or use hand = ..."
+                        .into(),
+                );
+            }
+            Ok(Anchor::Rigid(object("anchor", RawObject { mesh, transform: a.transform }, base)?))
+        }
+        (None, Some(hand)) => hand_anchor(&hand, a, base, path).map(Anchor::Hand),
+        (Some(_), Some(_)) => Err("anchor: give either mesh or hand, not both".into()),
+        (None, None) => Err("anchor: missing mesh (a rigid anchor) or hand (a hand anchor)".into()),
+    }
+}
+
+/// A hand anchor: the hand file `hand` names, its placement, pose, side and joint limits.
+/// `path` is the demo file's, for warnings.
+fn hand_anchor(hand: &str, a: RawAnchor, base: &Path, path: &Path) -> Result<HandAnchor, String> {
+    let mut source = hand_source(hand, &a, base)?;
+    if !matches!(source, HandSource::Mano { .. })
+        && (a.betas.is_some() || a.pca_components.is_some() || a.pose_space.is_some() || a.mano.is_some())
+    {
+        return Err("anchor.betas, pca_components, pose_space, [anchor.mano]: only for MANO (.pkl) hands".into());
+    }
+    let mut transform = match &a.transform {
+        None => Matrix4::identity(),
+        Some(rows) => matrix(rows).map_err(|e| format!("anchor.transform: {e}"))?,
+    };
+    if rigid_parts(&transform, 1e-6).is_none() {
+        return Err(
+            "anchor.transform: a hand's placement must be rigid (a rotation and a translation, no scale or mirror; use a left hand file for a left hand)".into(),
+        );
+    }
+    let mut pose_degrees: Vec<(String, f64)> = a.pose.clone().unwrap_or_default().into_iter().collect();
+    if let (Some(mano), HandSource::Mano { path: model_path, betas, components, space }) = (&a.mano, &mut source) {
+        let resolved = captured_mano(mano, &a, model_path, *space, *components, base, path)?;
+        *betas = resolved.betas;
+        transform *= resolved.placement;
+        pose_degrees = resolved.pose;
+    }
+    if let Some((name, v)) = pose_degrees.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(format!("anchor.pose.{name}: {v} is not a number of degrees"));
+    }
+    let side = a.side.as_deref().map(str::parse::<crate::hand::Side>).transpose();
+    let side = side.map_err(|e| format!("anchor.side: {e}"))?;
+    let limits_include_pose = match a.joint_limits.as_deref() {
+        None | Some("model") => false,
+        Some("include_pose") => true,
+        Some(other) => {
+            return Err(format!(
+                "anchor.joint_limits: '{other}'; use \"model\" (the hand model's limits) or \"include_pose\" (widened to take in the demo's pose)"
+            ))
+        }
+    };
+    Ok(HandAnchor { hand: source, side, transform, pose_degrees, limits_include_pose })
+}
+
+/// The hand model `anchor.hand` names (relative to `base`), with a MANO hand's shape and pose
+/// space checked.
+fn hand_source(hand: &str, a: &RawAnchor, base: &Path) -> Result<HandSource, String> {
+    if hand == "builtin" {
+        Ok(HandSource::Builtin)
+    } else if hand.ends_with(".json") {
+        Ok(HandSource::Skinned(base.join(hand)))
+    } else if hand.ends_with(".pkl") {
+        let components = a.pca_components.unwrap_or(crate::hand::mano::DEFAULT_COMPONENTS);
+        if !(1..=45).contains(&components) {
+            return Err(format!("anchor.pca_components: {components}; MANO has 1 to 45"));
+        }
+        let betas = a.betas.clone().unwrap_or_default();
+        if betas.len() > 10 || betas.iter().any(|b| !b.is_finite() || b.abs() > MAX_BETA) {
+            return Err(format!(
+                "anchor.betas: at most 10 numbers from -{MAX_BETA} to {MAX_BETA} (MANO's shape, in standard deviations)"
+            ));
+        }
+        Ok(HandSource::Mano { path: base.join(hand), betas, components, space: a.pose_space.unwrap_or_default() })
+    } else {
+        Err(format!(
+            "anchor.hand: '{hand}' is neither \"builtin\", a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"
+        ))
+    }
+}
+
+/// `[anchor.mano]`, the pose as captured, resolved against the model itself (its mean, its
+/// PCA basis and its wrist joint), so the model at `model_path` is read here. Its warnings
+/// are printed, naming the demo file `path`.
+fn captured_mano(
+    mano: &super::mano_pose::RawManoPose,
+    a: &RawAnchor,
+    model_path: &Path,
+    space: crate::hand::mano::ManoPoseSpace,
+    components: usize,
+    base: &Path,
+    path: &Path,
+) -> Result<super::mano_pose::ResolvedPose, String> {
+    if a.pose.is_some() {
+        return Err("anchor.pose and [anchor.mano]: give the pose once".into());
+    }
+    let m = crate::hand::mano::load_mano(model_path).map_err(|e| format!("anchor.hand: {e}"))?;
+    let wanted = a.side.as_deref().and_then(|s| s.parse::<crate::hand::Side>().ok());
+    if wanted.is_some_and(|s| s != m.side) {
+        return Err("anchor.side: a captured MANO pose is for the model's own side; a mirrored model has no MANO parameters (use the other side's MANO file)".into());
+    }
+    let inline = a.betas.as_deref();
+    let resolved = super::mano_pose::resolve(mano, base, &m, inline, space, components)?;
+    for w in &resolved.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(resolved)
 }
 
 /// A 4x4 matrix from 4 rows of 4 numbers (row-major), checked to be an invertible affine map.
