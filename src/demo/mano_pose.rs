@@ -133,24 +133,58 @@ pub fn resolve(
         Some(f) => read_arrays(f).map_err(|e| format!("anchor.mano.file: {e}"))?,
         None => BTreeMap::new(),
     };
-    let value = |field: &str, given: &Option<Given>| -> Result<Option<Vec<f64>>, String> {
+    let fields = Fields { file, arrays };
+    let mut orient = three("global_orient", fields.value("global_orient", &raw.global_orient)?)?;
+    let hand = fields.value("hand_pose", &raw.hand_pose)?;
+    let pca = fields.value("pca", &raw.pca)?;
+    let full = finger_pose(raw, m, hand, pca, &mut orient)?;
+    let transl = three("transl", fields.value("transl", &raw.transl)?)?;
+    let betas = match (fields.value("betas", &raw.betas)?, inline_betas) {
+        (Some(_), Some(_)) => return Err("anchor.mano.betas and anchor.betas: give the shape once".into()),
+        (Some(b), None) => b,
+        (None, b) => b.map(|b| b.to_vec()).unwrap_or_default(),
+    };
+    if betas.len() > 10 {
+        return Err(format!("anchor.mano.betas: {} numbers; MANO's shape has at most 10", betas.len()));
+    }
+    let mut warnings = Vec::new();
+    let pose = articulation(m, &full, space, components, &mut warnings)?;
+    let limit = crate::hand::mano_rig::PCA_LIMIT;
+    if let Some((name, v)) = pose.iter().find(|(_, v)| v.abs() > limit) {
+        return Err(format!(
+            "anchor.mano: the pose's {name} is {v:.3}, beyond the pose space's limit of {limit} (a pose far from any hand?)"
+        ));
+    }
+    let placement = placement(m, &betas, &orient, &transl);
+    Ok(ResolvedPose { placement, pose, betas, warnings })
+}
+
+/// Where `[anchor.mano]`'s fields find their numbers: inline, or in `file`'s arrays.
+struct Fields {
+    file: Option<std::path::PathBuf>,
+    arrays: BTreeMap<String, Vec<f64>>,
+}
+
+impl Fields {
+    /// The numbers of field `field`, if given, checked finite.
+    fn value(&self, field: &str, given: &Option<Given>) -> Result<Option<Vec<f64>>, String> {
         let v = match given {
             None => return Ok(None),
             Some(Given::Numbers(v)) => v.clone(),
             Some(Given::Key(key)) => {
-                let Some(f) = &file else {
+                let Some(f) = &self.file else {
                     return Err(format!(
                         "anchor.mano.{field} = \"{key}\" names an array, but there is no anchor.mano.file"
                     ));
                 };
-                arrays.get(key).cloned().ok_or_else(|| {
+                self.arrays.get(key).cloned().ok_or_else(|| {
                     format!(
                         "anchor.mano.{field}: {} has no float array '{key}'; it has {}",
                         f.display(),
-                        if arrays.is_empty() {
+                        if self.arrays.is_empty() {
                             "none".to_string()
                         } else {
-                            arrays.keys().cloned().collect::<Vec<_>>().join(", ")
+                            self.arrays.keys().cloned().collect::<Vec<_>>().join(", ")
                         }
                     )
                 })?
@@ -160,22 +194,31 @@ pub fn resolve(
             return Err(format!("anchor.mano.{field}: {x} is not a finite number"));
         }
         Ok(Some(v))
-    };
-    let three = |field: &str, v: Option<Vec<f64>>| -> Result<Vector3<f64>, String> {
-        match v {
-            None => Ok(Vector3::zeros()),
-            Some(v) if v.len() == 3 => Ok(Vector3::new(v[0], v[1], v[2])),
-            Some(v) => Err(format!("anchor.mano.{field}: {} numbers; it is 3", v.len())),
-        }
-    };
+    }
+}
+
+/// A 3-vector field (zero when not given).
+fn three(field: &str, v: Option<Vec<f64>>) -> Result<Vector3<f64>, String> {
+    match v {
+        None => Ok(Vector3::zeros()),
+        Some(v) if v.len() == 3 => Ok(Vector3::new(v[0], v[1], v[2])),
+        Some(v) => Err(format!("anchor.mano.{field}: {} numbers; it is 3", v.len())),
+    }
+}
+
+/// F, the 45 finger axis-angles that `hand_pose` or `pca` stand for (exactly one of them is
+/// given). A 48-number `hand_pose` holds the global rotation first, which sets `orient`.
+fn finger_pose(
+    raw: &RawManoPose,
+    m: &ManoModel,
+    hand: Option<Vec<f64>>,
+    pca: Option<Vec<f64>>,
+    orient: &mut Vector3<f64>,
+) -> Result<Vec<f64>, String> {
     let mean: Vec<f64> = if raw.flat_hand_mean { vec![0.0; 45] } else { m.hands_mean.clone() };
-    let mut orient = three("global_orient", value("global_orient", &raw.global_orient)?)?;
-    let hand = value("hand_pose", &raw.hand_pose)?;
-    let pca = value("pca", &raw.pca)?;
-    // F, the 45 finger axis-angles the numbers stand for.
-    let full: Vec<f64> = match (hand, pca) {
-        (Some(_), Some(_)) => return Err("anchor.mano: give hand_pose or pca, not both".into()),
-        (None, None) => return Err("anchor.mano: give hand_pose (axis-angle) or pca (PCA coefficients)".into()),
+    match (hand, pca) {
+        (Some(_), Some(_)) => Err("anchor.mano: give hand_pose or pca, not both".into()),
+        (None, None) => Err("anchor.mano: give hand_pose (axis-angle) or pca (PCA coefficients)".into()),
         (Some(h), None) => {
             let h = match h.len() {
                 45 => h,
@@ -183,7 +226,7 @@ pub fn resolve(
                     if raw.global_orient.is_some() {
                         return Err("anchor.mano.hand_pose has 48 numbers (the global rotation first) and global_orient is given too; give one of them".into());
                     }
-                    orient = Vector3::new(h[0], h[1], h[2]);
+                    *orient = Vector3::new(h[0], h[1], h[2]);
                     h[3..].to_vec()
                 }
                 n => {
@@ -192,30 +235,30 @@ pub fn resolve(
                     ))
                 }
             };
-            (0..45).map(|i| mean[i] + h[i]).collect()
+            Ok((0..45).map(|i| mean[i] + h[i]).collect())
         }
         (None, Some(c)) => {
             if c.is_empty() || c.len() > 45 {
                 return Err(format!("anchor.mano.pca: {} coefficients; MANO has 1 to 45", c.len()));
             }
-            (0..45)
+            Ok((0..45)
                 .map(|i| mean[i] + c.iter().zip(&m.hands_components).map(|(c, comp)| c * comp[i]).sum::<f64>())
-                .collect()
+                .collect())
         }
-    };
-    let transl = three("transl", value("transl", &raw.transl)?)?;
-    let betas = match (value("betas", &raw.betas)?, inline_betas) {
-        (Some(_), Some(_)) => return Err("anchor.mano.betas and anchor.betas: give the shape once".into()),
-        (Some(b), None) => b,
-        (None, b) => b.map(|b| b.to_vec()).unwrap_or_default(),
-    };
-    if betas.len() > 10 {
-        return Err(format!("anchor.mano.betas: {} numbers; MANO's shape has at most 10", betas.len()));
     }
-    // The articulation.
-    let mut warnings = Vec::new();
+}
+
+/// The articulation of finger pose `full` in the pose space DINA optimises, by dof name. In
+/// the PCA space with fewer than 45 components a pose off their span gets a warning.
+fn articulation(
+    m: &ManoModel,
+    full: &[f64],
+    space: ManoPoseSpace,
+    components: usize,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<(String, f64)>, String> {
     let offset: Vec<f64> = (0..45).map(|i| full[i] - m.hands_mean[i]).collect();
-    let pose: Vec<(String, f64)> = match space {
+    Ok(match space {
         ManoPoseSpace::AxisAngle => offset.iter().enumerate().map(|(k, v)| (format!("aa_{k}"), *v)).collect(),
         ManoPoseSpace::Pca => {
             // Least squares: C^T c = F - m over the first K components.
@@ -231,17 +274,16 @@ pub fn resolve(
             }
             code.iter().enumerate().map(|(j, v)| (format!("pca_{j}"), *v)).collect()
         }
-    };
-    let limit = crate::hand::mano_rig::PCA_LIMIT;
-    if let Some((name, v)) = pose.iter().find(|(_, v)| v.abs() > limit) {
-        return Err(format!(
-            "anchor.mano: the pose's {name} is {v:.3}, beyond the pose space's limit of {limit} (a pose far from any hand?)"
-        ));
-    }
-    let j0 = Vector3::from(m.joints(&m.shaped(&betas))[0]);
-    let r = rotation(&orient);
+    })
+}
+
+/// The hand's placement: v = R(orient) (v_local - J_0) + J_0 + transl, J_0 the wrist joint of
+/// the hand shaped by `betas`.
+fn placement(m: &ManoModel, betas: &[f64], orient: &Vector3<f64>, transl: &Vector3<f64>) -> Matrix4<f64> {
+    let j0 = Vector3::from(m.joints(&m.shaped(betas))[0]);
+    let r = rotation(orient);
     let mut placement = Matrix4::identity();
     placement.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
     placement.fixed_view_mut::<3, 1>(0, 3).copy_from(&(j0 + transl - r * j0));
-    Ok(ResolvedPose { placement, pose, betas, warnings })
+    placement
 }
