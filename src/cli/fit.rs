@@ -6,7 +6,7 @@ use super::inputs;
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, ValueEnum};
 use dina::demo::keypoints::Keypoints;
-use dina::demo::{hand_demo_toml, HandAnchor, HandSource, MeshSource};
+use dina::demo::{hand_demo_toml, HandSource, MeshSource};
 use dina::distance::SurfaceDistance;
 use dina::geometry::Matrix4;
 use dina::geometry::Point3;
@@ -171,17 +171,7 @@ impl Given {
         if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
             bail!("--betas: only for a MANO (.pkl) hand");
         }
-        let anchor = HandAnchor {
-            hand,
-            side: Some(side),
-            transform: Matrix4::identity(),
-            pose_degrees: Vec::new(),
-            limits_include_pose: false,
-        };
-        let (model, warnings) = anchor.model()?;
-        for w in warnings {
-            eprintln!("warning: {}: {w}", args.hand);
-        }
+        let (anchor, model) = super::inputs::hand_at_rest(hand, side, &args.hand)?;
         let (object_name, object_mesh, object_transform) = object(args, &keypoints)?;
         let source = dina::demo::Object { mesh: object_mesh.clone(), transform: object_transform };
         let mut files = super::outputs::Files::default();

@@ -136,17 +136,7 @@ impl Setup {
     fn read(args: &GraspArgs) -> anyhow::Result<Self> {
         let hand_source = hand_source(&args.hand)?;
         let side: Side = args.side.parse().map_err(|e| anyhow::anyhow!("--side: {e}"))?;
-        let anchor = HandAnchor {
-            hand: hand_source,
-            side: Some(side),
-            transform: Matrix4::identity(),
-            pose_degrees: Vec::new(),
-            limits_include_pose: false,
-        };
-        let (model, warnings) = anchor.model()?;
-        for w in warnings {
-            eprintln!("warning: {}: {w}", args.hand);
-        }
+        let (anchor, model) = super::inputs::hand_at_rest(hand_source, side, &args.hand)?;
         let object = Object {
             mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
             transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,

@@ -130,3 +130,24 @@ pub fn name_in_file(s: &str, dir: &Path) -> String {
         s => relative_to(Path::new(s), dir).display().to_string(),
     }
 }
+
+/// The hand `--hand` names (`flag_value`), on `side`, unplaced and at rest: the anchor a demo
+/// will hold and its model, with the loader's warnings printed.
+pub fn hand_at_rest(
+    hand: dina::demo::HandSource,
+    side: dina::hand::Side,
+    flag_value: &str,
+) -> anyhow::Result<(dina::demo::HandAnchor, dina::hand::HandModel)> {
+    let anchor = dina::demo::HandAnchor {
+        hand,
+        side: Some(side),
+        transform: Matrix4::identity(),
+        pose_degrees: Vec::new(),
+        limits_include_pose: false,
+    };
+    let (model, warnings) = anchor.model()?;
+    for w in warnings {
+        eprintln!("warning: {flag_value}: {w}");
+    }
+    Ok((anchor, model))
+}
