@@ -3,19 +3,10 @@
 
 mod common;
 
+use common::binary::{dina, fails as assert_fails, write};
 use common::scratch;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn dina(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
+use std::process::Command;
 
 fn write_bytes(dir: &Path, name: &str, bytes: &[u8]) -> String {
     let p = dir.join(name);
@@ -42,17 +33,6 @@ fn binary_stl(triangles: &[[[f32; 3]; 3]]) -> Vec<u8> {
 }
 
 const GOOD_OBJ: &str = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
-
-/// Runs dina on a bad anchor file and checks the failure: exit code, file named, reason given.
-fn assert_fails(args: &[&str], expect: &[&str]) {
-    let out = dina(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "should fail: {args:?}");
-    assert!(!err.contains("panicked"), "panicked: {err}");
-    for e in expect {
-        assert!(err.contains(e), "stderr should mention {e:?}: {err}");
-    }
-}
 
 #[test]
 fn bad_meshes_give_clear_errors() {

@@ -1,4 +1,4 @@
-//! DINA (issue: articulated hands and the deformable phase): gradients through the skinning
+//! DINA: gradients through the skinning
 //! against finite differences, joint limits, and the acceptance runs on the built-in hand demo:
 //! self-analogy with articulation (contact F1 at 2 mm >= 0.9 in 9 of 10 seeds) and a target
 //! scaled by 0.8 (DINA's contact F1 above RINA's on average).

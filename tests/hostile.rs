@@ -1,4 +1,4 @@
-//! Hostile input (issue: nine defects and twenty-six unclear answers): each case through the
+//! Hostile input: each case through the
 //! binary, as a user would meet it. `DINA_TEST_BIN` runs the cases against another `dina`
 //! binary (an older build, to see which of them it gets wrong).
 

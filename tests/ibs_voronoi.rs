@@ -1,4 +1,4 @@
-//! The IBS against brute force, and on known configurations (issue: foundation).
+//! The IBS against brute force, and on known configurations.
 
 use dina::builtin::{cuboid, sphere};
 use dina::geometry::{Matrix4, Point3, Vector3};

@@ -5,14 +5,10 @@
 
 mod common;
 
+use common::binary::dina;
 use common::scratch;
 use dina::demo::{Anchor, Demo};
 use dina::hand::keypoints::{in_order, keypoints, tip_vertices, KeypointOrder};
-use std::process::{Command, Output};
-
-fn dina(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
-}
 
 fn mean_error_mm(stdout: &str) -> f64 {
     let line = stdout.lines().find(|l| l.starts_with("fit error: mean ")).expect("a fit error line");

@@ -1,12 +1,10 @@
-//! The paper preset (issue: the paper as the paper ran it): `dina run --preset paper` sums L_ITF
-//! over every ITF point and runs the paper's plain restarts; the eval variant `paper` runs from a
-//! manifest and has its row in the table.
+//! The paper preset: `dina run --preset paper` sums L_ITF over every ITF point and runs the
+//! paper's plain restarts; the eval variant `paper` runs from a manifest and has its row in the
+//! table.
 
-use std::process::Command;
+mod common;
 
-fn dina(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dina")).args(args).output().expect("run dina")
-}
+use common::binary::dina;
 
 /// `dina run` of the built-in rigid demo on the tall mug (30 iterations, no scores) with
 /// `extra` flags: its JSON output.

@@ -1,4 +1,4 @@
-//! Results a user can take away (issue: one analogy pipeline): `dina run --output-mesh` and
+//! Results a user can take away: `dina run --output-mesh` and
 //! `--output-mesh-rina` write the anchor where DINA and RINA put it, `--output-target` the
 //! target, all in world coordinates. Scored here by brute force, independently of dina's own
 //! metrics code (every triangle for the distances, the generalised winding number for inside),

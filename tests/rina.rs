@@ -1,4 +1,4 @@
-//! RINA (issue: rigid interaction analogy): gradients against finite differences, and the
+//! RINA: gradients against finite differences, and the
 //! self-analogy acceptance on a built-in demo and on a real-mesh demo.
 
 mod common;

@@ -1,5 +1,5 @@
 //! The pose space of a hand: which joint turns about which axis, and how far (limited joint
-//! angles, one of the pose spaces the DINA issue allows for non-MANO hands).
+//! angles, one of the pose spaces of non-MANO hands).
 //!
 //! Axes come from the skeleton alone, so every hand with MANO's joints gets the same anatomy:
 //! - the palm normal n points out of the palm: n = s (u x f) with u from the pinky's root to the
