@@ -326,8 +326,13 @@ impl RunRecording {
         self.send(document(paths::SCORES, scores_markdown(outcome)));
         // The cameras: the demo's on its hand and source, the analogy's on the result.
         let demo_eye = super::scene::camera(&setup.anchor.vertices, &setup.source.vertices);
-        let final_vertices = analogy.final_mesh(outcome).vertices;
-        let world_eye = super::scene::camera(&final_vertices, &setup.target.vertices);
+        // The analogy's camera looks at the final result's contact, from where it is seen.
+        let final_mesh = analogy.final_mesh(outcome);
+        let final_contact = contact_vertices(&final_mesh.vertices, &setup.target_surface, CONTACT_THRESHOLD);
+        let contact: Vec<Point3<f64>> =
+            final_mesh.vertices.iter().zip(&final_contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect();
+        let world_eye = super::eye::contact_eye(&final_mesh, &setup.target, &contact)
+            .unwrap_or_else(|| super::scene::camera(&final_mesh.vertices, &setup.target.vertices));
         self.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
         // The winner, marked where it reached its best in the per-restart plot.
         self.send(Message::Batch(vec![

@@ -9,6 +9,7 @@
 //! recording back.
 
 pub mod bridge;
+pub mod eye;
 pub mod messages;
 pub mod paths;
 pub mod provenance;

@@ -291,6 +291,7 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
         .with_time_panel(
             rerun::blueprint::TimePanel::new()
                 .with_timeline("step")
+                .with_state(COLLAPSED)
                 .with_play_state(rerun::blueprint::components::PlayState::Following),
         ),
         Layout::Library => Blueprint::new(
@@ -312,8 +313,20 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
             .with_column_shares([1.3, 1.0]),
         ),
     };
+    // The panels the layout does not need start collapsed, and the user opens them: the
+    // blueprint tree, the selection, and the time panel's streams (its slider and controls stay).
+    let blueprint = blueprint
+        .with_blueprint_panel(rerun::blueprint::BlueprintPanel::new().with_state(COLLAPSED))
+        .with_selection_panel(rerun::blueprint::SelectionPanel::new().with_state(COLLAPSED));
+    let blueprint = match layout {
+        Layout::Analogy { .. } => blueprint,
+        _ => blueprint.with_time_panel(rerun::blueprint::TimePanel::new().with_state(COLLAPSED)),
+    };
     (blueprint, views)
 }
+
+/// A panel visible, but as small as it can be.
+const COLLAPSED: rerun::blueprint::components::PanelState = rerun::blueprint::components::PanelState::Collapsed;
 
 /// The loss plots, one tab each: RINA's total per restart, every restart's final loss as a bar,
 /// DINA's terms, and every series together.
