@@ -324,9 +324,12 @@ impl RunRecording {
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
         self.send(document(paths::SCORES, scores_markdown(outcome)));
-        // The cameras: the demo's on its hand and source, the analogy's on the result.
-        let demo_eye = super::scene::camera(&setup.anchor.vertices, &setup.source.vertices);
-        // The analogy's camera looks at the final result's contact, from where it is seen.
+        // The cameras, each on its interaction's contact, from where most of it is seen: the
+        // demo's on its hand and source, the analogy's on the final result.
+        let demo_points: Vec<Point3<f64>> =
+            setup.anchor.vertices.iter().zip(&demo_contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect();
+        let demo_eye = super::eye::contact_eye(&setup.anchor, &setup.source, &demo_points)
+            .unwrap_or_else(|| super::scene::camera(&setup.anchor.vertices, &setup.source.vertices));
         let final_mesh = analogy.final_mesh(outcome);
         let final_contact = contact_vertices(&final_mesh.vertices, &setup.target_surface, CONTACT_THRESHOLD);
         let contact: Vec<Point3<f64>> =
