@@ -19,7 +19,8 @@ fn analogy() -> Analogy {
 }
 
 /// RINA's restarts that run all their iterations: 3 x 400, more than the run loop's channel
-/// holds (256 events), so that a stop must reach the optimisers to end the run early.
+/// holds ([`EVENTS_IN_FLIGHT`](dina::pipeline::run::EVENTS_IN_FLIGHT) events), so that a stop
+/// must reach the optimisers to end the run early.
 fn long_analogy() -> Analogy {
     let mut settings = vec!["rina.restarts=3", "rina.iterations=400", "rina.patience=100000", "rina.prune_ratio=0.0"];
     settings.extend(["rina.merge_translation=0.0", "rina.merge_itf_rms=0.0", "dina.iterations=25"]);
@@ -27,7 +28,7 @@ fn long_analogy() -> Analogy {
 }
 
 /// Events that may follow a stop: those already in the channel, and an iteration per restart.
-const IN_FLIGHT: usize = 256 + 3 * 2;
+const IN_FLIGHT: usize = dina::pipeline::run::EVENTS_IN_FLIGHT + 3 * 2;
 
 fn analogy_with(settings: &[&str]) -> Analogy {
     let mut demo = Demo::load(&common::root().join("tests/demos/builtin_hand_on_can.toml")).unwrap();

@@ -196,7 +196,7 @@ fn optimise(
     cancel: &Cancel,
     pool: Option<&rayon::ThreadPool>,
 ) -> (Result<Outcome, String>, i64) {
-    let (tx, rx) = bounded::<RunEvent>(256);
+    let (tx, rx) = bounded::<RunEvent>(EVENTS_IN_FLIGHT);
     let halt = Cancel::new();
     let timeline = Timeline::of(analogy);
     let mut last_step = 0;
@@ -234,6 +234,10 @@ fn optimise(
     });
     (outcome, last_step)
 }
+
+/// How many events may wait between the optimisers and the followers: the optimisers wait when
+/// it is full, so a stop reaches them within this many events (and an iteration per restart).
+pub const EVENTS_IN_FLIGHT: usize = 256;
 
 /// How often a run shows its progress as a line when stderr is not a terminal.
 const PLAIN_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);

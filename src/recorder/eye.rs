@@ -68,7 +68,8 @@ pub fn contact_eye(anchor: &Mesh, object: &Mesh, contact: &[Point3<f64>]) -> Opt
     let radius = ((hi - lo).norm() * 0.5).max(1e-3);
     let occluders: Vec<TriMesh> = [anchor, object].into_iter().filter_map(occluder).collect();
     let points = evenly_strided(contact, POINTS);
-    let counts: Vec<usize> = spread_directions(DIRECTIONS)
+    let directions = spread_directions(DIRECTIONS);
+    let counts: Vec<usize> = directions
         .par_iter()
         .map(|d| visible(&occluders, &points, &(center + d * (2.2 * radius)), CLEARANCE))
         .collect();
@@ -77,7 +78,7 @@ pub fn contact_eye(anchor: &Mesh, object: &Mesh, contact: &[Point3<f64>]) -> Opt
     if count == 0 {
         return None;
     }
-    let dir = spread_directions(DIRECTIONS)[best];
+    let dir = directions[best];
     let up = [Vector3::z(), Vector3::y()]
         .into_iter()
         .find_map(|u| (u - dir * u.dot(&dir)).try_normalize(1e-3))
