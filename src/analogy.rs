@@ -154,6 +154,7 @@ impl AnalogySetup {
         RigidObjective {
             itf_points: &self.rina_points.points,
             itf_demo: &self.rina_points.demo,
+            itf_weight: None,
             anchor_points: &self.anchor_points,
             anchor: &self.anchor_surface,
             target: &self.target_surface,

@@ -148,3 +148,42 @@ fn one_step_starts_from_rinas_restarts_and_its_weight_holds_the_fingers() {
     let (held, free) = (departure("100"), departure("0"));
     assert!(free > 0.1 && held < free / 4.0, "L1 weight 100: {held} rad in all; weight 0: {free}");
 }
+
+#[test]
+fn dinas_force_arrows_sum_to_its_rigid_gradient_and_its_landscape_passes_through_its_result() {
+    use dina::objective::landscape::{slices, HeldArticulation, Ranges};
+    let c = case(|s| s.transformed(&random_rigid(5)), 1, &InterfaceCache::default());
+    let hand = c.hand.as_ref().unwrap();
+    let rina = c.rina(1, &Silent);
+    let d = c.dina(&rina.best().pose, &Silent).expect("a hand demo");
+    let objective = c.dina_objective(hand);
+    // The arrows' wrench about the pose's centre against finite differences of the objective
+    // in the six rigid directions, at DINA's result nudged 2 mm into the target.
+    let pose =
+        HandPose { rigid: d.pose.rigid.retract(&Vector3::zeros(), &Vector3::new(0.0, 0.0, -0.002)), ..d.pose.clone() };
+    let forces = objective.forces(&pose);
+    let (mut t, mut delta) = (Vector3::zeros(), Vector3::zeros());
+    for f in &forces {
+        t += f.gradient;
+        delta += (f.at.coords - pose.rigid.translation).cross(&f.gradient);
+    }
+    let wrench = [delta.x, delta.y, delta.z, t.x, t.y, t.z];
+    let f = |p: &HandPose| objective.evaluate(p, &mut ArticulatedHints::new(&objective)).terms.total;
+    let h = 1e-7;
+    let fd: Vec<f64> =
+        (0..6).map(|k| (f(&common::nudged(&pose, k, h)) - f(&common::nudged(&pose, k, -h))) / (2.0 * h)).collect();
+    let scale = fd.iter().map(|g| g.abs()).fold(1e-9, f64::max);
+    for k in 0..6 {
+        assert!((wrench[k] - fd[k]).abs() < 2e-3 * scale, "component {k}: arrows {wrench:?} vs FD {fd:?}");
+    }
+    // The slices at the result, with the articulation held, pass through the loss DINA reports
+    // (up to rounding: the held hand tests the target's samples in its own frame).
+    let probe = HeldArticulation::new(&objective, &d.pose.articulation);
+    let ranges = Ranges { rotation: 2f64.to_radians(), translation: 0.002 };
+    for s in slices(&probe, &d.pose.rigid, &ranges, 9) {
+        let (at, reported) = (s.terms[4], d.terms);
+        for (a, b) in [(at.total, reported.total), (at.itf, reported.itf), (at.pen, reported.pen)] {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-6), "slice {a} vs DINA's {b}");
+        }
+    }
+}

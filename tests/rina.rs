@@ -51,6 +51,98 @@ fn finite_difference(setup: &AnalogySetup, pose: &RigidPose, h: f64) -> [f64; 6]
     g
 }
 
+/// `truth` as a pose about the demo's pivot, nudged (about 3 degrees, 1-2 cm) until both
+/// penetration terms are active (or not nudged further when `any` is set).
+fn penetrating_pose(setup: &AnalogySetup, truth: &Matrix4<f64>, any: bool) -> RigidPose {
+    let pivot = setup.frame.source;
+    let (r, t) = dina::geometry::pose::rigid_parts(truth, 1e-9).unwrap();
+    let exact = RigidPose {
+        rotation: nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+        translation: r * pivot.coords + t,
+        pivot,
+    };
+    let obj = setup.objective();
+    (0..200)
+        .map(|k| {
+            let mut rng = sampling::rng(k, 5);
+            let mut v = || nalgebra::Vector3::from_fn(|_, _| dina::geometry::pose::standard_normal(&mut rng));
+            exact.retract(&(v() * 0.03), &(v() * 0.012))
+        })
+        .find(|p| {
+            let t = obj.evaluate(p, &mut Hints::new(&obj)).terms;
+            any || (t.pen_anchor > 0.0 && t.pen_target > 0.0)
+        })
+        .expect("a pose where both penetration terms are active")
+}
+
+#[test]
+fn force_arrows_are_each_points_negative_gradient_and_sum_to_the_finite_difference_gradient() {
+    use dina::objective::Term;
+    let setup = builtin_setup(&random_rigid(3), Weights::default(), &InterfaceCache::default());
+    let pose = penetrating_pose(&setup, &random_rigid(3), false);
+    let obj = setup.objective();
+    let forces = obj.forces(&pose);
+    for term in [Term::Itf, Term::PenAnchor, Term::PenTarget] {
+        assert!(forces.iter().any(|f| f.term == term), "{term:?} has no arrow at this pose");
+    }
+    // Their wrench about the pose's centre is the objective's gradient, by finite differences.
+    let (mut t, mut delta) = (Vector3::zeros(), Vector3::zeros());
+    for f in &forces {
+        t += f.gradient;
+        delta += (f.at.coords - pose.translation).cross(&f.gradient);
+    }
+    let fd = finite_difference(&setup, &pose, 1e-7);
+    let wrench = [delta.x, delta.y, delta.z, t.x, t.y, t.z];
+    let scale = fd.iter().map(|g| g.abs()).fold(1e-9, f64::max);
+    for k in 0..6 {
+        assert!((wrench[k] - fd[k]).abs() < 2e-3 * scale, "component {k}: arrows {wrench:?} vs FD {fd:?}");
+    }
+    // Each ITF arrow is the gradient of its own term w |d(x, O_t) - d_demo| in x.
+    let mut checked = 0;
+    for (k, p) in obj.itf_points.iter().enumerate() {
+        let x = Point3::from(pose.rotation * (p - pose.pivot) + pose.translation);
+        let Some(f) = forces.iter().find(|f| f.term == Term::Itf && f.at == x) else { continue };
+        let term = |y: Point3<f64>| obj.weights.itf * (obj.target.closest(&y).distance - obj.itf_demo[k]).abs();
+        let h = 1e-7;
+        for a in 0..3 {
+            let mut e = Vector3::zeros();
+            e[a] = h;
+            let fd = (term(x + e) - term(x - e)) / (2.0 * h);
+            assert!((fd - f.gradient[a]).abs() < 1e-4, "ITF point {k} axis {a}: FD {fd} vs arrow {}", f.gradient[a]);
+        }
+        checked += 1;
+    }
+    assert!(checked > 20, "only {checked} ITF arrows checked");
+}
+
+#[test]
+fn the_landscape_passes_through_rinas_result_and_is_lowest_there_unless_the_budget_cut_it_short() {
+    use dina::objective::landscape::{landscape, Ranges};
+    let cache = InterfaceCache::default();
+    let setup = builtin_setup(&random_rigid(104), Weights::default(), &cache);
+    let obj = setup.objective();
+    let lowest_at_result = |settings: &RinaSettings| {
+        let result = run_rina(&obj, &setup.frame, settings, 4, &Silent);
+        let best = result.best();
+        let moves: Vec<_> = result.restarts.iter().map(|r| (r.initial, r.pose)).collect();
+        let ranges = Ranges::covering(&moves, 5f64.to_radians(), 0.005);
+        let l = landscape(&obj, &best.pose, ranges, 21);
+        let mut lowest = 0;
+        for s in &l.slices {
+            assert_eq!(s.offsets[10], 0.0);
+            assert_eq!(s.terms[10].total, best.terms.total, "the slice passes through the recorded loss");
+            if s.terms[s.lowest()].total >= s.terms[10].total {
+                lowest += 1;
+            }
+        }
+        assert_eq!(l.plane.terms[10 * 21 + 10].total, best.terms.total, "the 2D slice too");
+        lowest
+    };
+    assert_eq!(lowest_at_result(&RinaSettings::default()), 6, "a converged result is the lowest point of every slice");
+    let cut = RinaSettings { iterations: 4, patience: 4, ..RinaSettings::default() };
+    assert!(lowest_at_result(&cut) < 6, "after 4 iterations some slice still falls away from the result");
+}
+
 #[test]
 fn gradients_match_finite_differences() {
     // A pose near the demo's, pushed into the target so that both penetration terms are active.
@@ -59,29 +151,9 @@ fn gradients_match_finite_differences() {
         (Weights { itf: 0.0, pen: 1.0, lambda: 2.0 }, "L_PEN"),
         (Weights::default(), "total"),
     ] {
-        let g_true = random_rigid(3);
-        let setup = builtin_setup(&g_true, weights, &InterfaceCache::default());
-        let pivot = setup.frame.source;
-        let (r, t) = dina::geometry::pose::rigid_parts(&g_true, 1e-9).unwrap();
-        // g_true as a pose about the pivot, then nudged 4 mm sideways and 3 degrees.
-        let exact = RigidPose {
-            rotation: nalgebra::UnitQuaternion::from_rotation_matrix(&r),
-            translation: r * pivot.coords + t,
-            pivot,
-        };
+        let setup = builtin_setup(&random_rigid(3), weights, &InterfaceCache::default());
+        let pose = penetrating_pose(&setup, &random_rigid(3), what == "L_ITF");
         let obj = setup.objective();
-        // The first nudge (about 3 degrees, 1-2 cm) that makes both penetration terms active.
-        let pose = (0..200)
-            .map(|k| {
-                let mut rng = sampling::rng(k, 5);
-                let mut v = || nalgebra::Vector3::from_fn(|_, _| dina::geometry::pose::standard_normal(&mut rng));
-                exact.retract(&(v() * 0.03), &(v() * 0.012))
-            })
-            .find(|p| {
-                let t = obj.evaluate(p, &mut Hints::new(&obj)).terms;
-                what == "L_ITF" || (t.pen_anchor > 0.0 && t.pen_target > 0.0)
-            })
-            .expect("a pose where both penetration terms are active");
         let eval = obj.evaluate(&pose, &mut Hints::new(&obj));
         let fd = finite_difference(&setup, &pose, 1e-7);
         for k in 0..6 {

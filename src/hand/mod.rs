@@ -199,6 +199,33 @@ impl HandModel {
     }
 
     /// Clamps every angle into its limits.
+    /// The dofs of `articulation` that sit on one of their limits (within `tolerance`), with
+    /// `true` for the upper one. A dof whose two limits are one value is fixed, not held.
+    pub fn dofs_at_limit(&self, articulation: &[f64], tolerance: f64) -> Vec<(usize, bool)> {
+        let mut held = Vec::new();
+        for (k, (a, d)) in articulation.iter().zip(&self.dofs).enumerate() {
+            if d.upper - d.lower <= tolerance {
+                continue;
+            }
+            if (a - d.lower).abs() <= tolerance {
+                held.push((k, false));
+            } else if (a - d.upper).abs() <= tolerance {
+                held.push((k, true));
+            }
+        }
+        held
+    }
+
+    /// Which finger a dof moves, for grouping plots: the joint's name without its number
+    /// ("index", "thumb", "wrist"), or "pca" for MANO's PCA coefficients.
+    pub fn dof_group(&self, k: usize) -> &'static str {
+        if matches!(self.pose_space, PoseSpace::Mano(_)) {
+            return "pca";
+        }
+        let joint = self.dofs.get(k).map_or(0, |d| d.joint.min(15));
+        JOINT_NAMES[joint].trim_end_matches(|c: char| c.is_ascii_digit())
+    }
+
     pub fn clamp(&self, articulation: &mut [f64]) {
         for (a, d) in articulation.iter_mut().zip(&self.dofs) {
             *a = a.clamp(d.lower, d.upper);
@@ -279,5 +306,27 @@ mod tests {
         let e = "middle".parse::<Side>().unwrap_err();
         assert_eq!(e.to_string(), "'middle': use left or right");
         assert!("Left".parse::<Side>().is_err(), "sides are lower case, as in demo files");
+    }
+
+    #[test]
+    fn dofs_at_a_limit_are_found_by_brute_force_and_fixed_dofs_are_not_held() {
+        let mut hand = super::builtin::builtin_hand();
+        let mut articulation: Vec<f64> = hand.dofs.iter().map(|d| 0.5 * (d.lower + d.upper)).collect();
+        articulation[0] = hand.dofs[0].lower;
+        articulation[3] = hand.dofs[3].upper + 1e-9;
+        let fixed = hand.dofs.len() - 1;
+        hand.dofs[fixed].upper = hand.dofs[fixed].lower;
+        articulation[fixed] = hand.dofs[fixed].lower;
+        let brute: Vec<(usize, bool)> = (0..hand.dofs.len())
+            .filter(|&k| hand.dofs[k].upper - hand.dofs[k].lower > 1e-6)
+            .filter_map(|k| {
+                let d = &hand.dofs[k];
+                let a = articulation[k];
+                ((a - d.lower).abs() < 1e-6).then_some((k, false)).or(((a - d.upper).abs() < 1e-6).then_some((k, true)))
+            })
+            .collect();
+        assert_eq!(hand.dofs_at_limit(&articulation, 1e-6), brute);
+        assert_eq!(brute, vec![(0, false), (3, true)]);
+        assert_eq!(hand.dof_group(0), super::JOINT_NAMES[hand.dofs[0].joint].trim_end_matches(char::is_numeric));
     }
 }

@@ -16,7 +16,7 @@
 //! than its fastest vertex, so a sample whose clearance exceeds how far the hand's vertices have
 //! travelled since it was last measured is still outside.
 
-use super::{nearest, penetration, LossTerms, Weights, NO_HINT};
+use super::{nearest, penetration, LossTerms, PointForce, Term, Weights, NO_HINT};
 use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
@@ -119,9 +119,53 @@ impl ArticulatedObjective<'_> {
     }
 
     pub fn evaluate(&self, pose: &HandPose, hints: &mut ArticulatedHints) -> ArticulatedEvaluation {
+        self.evaluate_with(pose, hints, |_| {})
+    }
+
+    /// Every point's pull (L_ITF) and push (L_PEN) on the deformed hand at `pose`, in the order
+    /// the loss sums them (see [`super::PointForce`]).
+    pub fn forces(&self, pose: &HandPose) -> Vec<PointForce> {
+        let mut forces = Vec::new();
+        self.evaluate_with(pose, &mut ArticulatedHints::new(self), |f| forces.push(f));
+        forces
+    }
+
+    /// [`Self::evaluate`], handing each point's share of the gradient (before it is spread over
+    /// its triangle's corners) to `sink` as it is added.
+    pub fn evaluate_with(
+        &self,
+        pose: &HandPose,
+        hints: &mut ArticulatedHints,
+        sink: impl FnMut(PointForce),
+    ) -> ArticulatedEvaluation {
         let frames = kinematics::frames(self.hand, &pose.articulation);
         let model = kinematics::skin(self.hand, &frames);
         let world: Vec<Point3<f64>> = model.iter().map(|s| pose.rigid.apply(&self.placement.apply(s))).collect();
+        let (terms, gv, itf_distance) = self.on_vertices(&world, &pose.articulation, hints, sink);
+        let mut gradient = self.pull_back(pose, &frames, &world, &gv);
+        for (g, (t, d)) in gradient[6..].iter_mut().zip(pose.articulation.iter().zip(self.demo_articulation)) {
+            // d|u|/du = sign(u), taken as 0 at u = 0 (the demo's angle).
+            let sign = if t > d {
+                1.0
+            } else if t < d {
+                -1.0
+            } else {
+                0.0
+            };
+            *g += 2.0 * self.regulariser * (t - d) + self.regulariser_l1 * sign;
+        }
+        ArticulatedEvaluation { terms, gradient, itf_distance, vertices: world }
+    }
+
+    /// The loss terms of the hand at its world `vertices` (skinned at `articulation`, which only
+    /// the regularisers read), each vertex's gradient, and d(x, O_t) for every ITF point.
+    fn on_vertices(
+        &self,
+        world: &[Point3<f64>],
+        articulation: &[f64],
+        hints: &mut ArticulatedHints,
+        mut sink: impl FnMut(PointForce),
+    ) -> (LossTerms, Vec<Vector3<f64>>, Vec<f64>) {
         let triangles = &self.hand.rest.triangles;
         let mut gv = vec![Vector3::zeros(); world.len()];
         let mut terms = LossTerms::default();
@@ -136,7 +180,7 @@ impl ArticulatedObjective<'_> {
         if self.weights.itf != 0.0 {
             // The queries side by side (each exact, so the same answers on any thread count),
             // the sums below in the points' order, so the loss is the same bit for bit.
-            let points: Vec<Point3<f64>> = self.itf.iter().map(|p| on_surface(&self.hand.rest, &world, p)).collect();
+            let points: Vec<Point3<f64>> = self.itf.iter().map(|p| on_surface(&self.hand.rest, world, p)).collect();
             let found: Vec<_> = points
                 .par_iter()
                 .zip(hints.itf.par_iter_mut())
@@ -152,6 +196,7 @@ impl ArticulatedObjective<'_> {
                 if c.distance > 0.0 && residual != 0.0 {
                     let g = (x - c.point) * (self.weights.itf * w * residual.signum() / c.distance);
                     spread(&mut gv, p.triangle, &p.barycentric, g);
+                    sink(PointForce { term: Term::Itf, at: x, gradient: g });
                 }
             }
         }
@@ -171,13 +216,14 @@ impl ArticulatedObjective<'_> {
                 let x = world[v as usize];
                 terms.pen_anchor += (s.closest.point - x).dot(&s.normal).max(0.0);
                 gv[v as usize] -= s.normal * self.weights.pen;
+                sink(PointForce { term: Term::PenAnchor, at: x, gradient: -s.normal * self.weights.pen });
             }
             // Target samples inside the deformed hand: depth (x_a - x_j) . n_a; moving the
             // surface point x_a changes it by n_a . dx_a.
             if !hints.last.is_empty() {
                 hints.travel += world.iter().zip(&hints.last).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
             }
-            let bounds = crate::geometry::bounding_box(&world).unwrap_or((Point3::origin(), Point3::origin()));
+            let bounds = crate::geometry::bounding_box(world).unwrap_or((Point3::origin(), Point3::origin()));
             let mut fresh = false;
             let w = self.weights.pen * self.weights.lambda;
             for (k, x) in self.target_samples.iter().enumerate() {
@@ -187,9 +233,9 @@ impl ArticulatedObjective<'_> {
                 }
                 if !fresh {
                     match &mut hints.surface {
-                        Some(s) => s.set_vertices(&world),
+                        Some(s) => s.set_vertices(world),
                         None => {
-                            hints.surface = Some(SurfaceDistance::new(&Mesh::new(world.clone(), triangles.clone())))
+                            hints.surface = Some(SurfaceDistance::new(&Mesh::new(world.to_vec(), triangles.clone())))
                         }
                     }
                     fresh = true;
@@ -200,6 +246,7 @@ impl ArticulatedObjective<'_> {
                     hints.target_clear[k] = (hints.travel, -1.0);
                     terms.pen_target += self.weights.lambda * (s.closest.point - x).dot(&s.normal).max(0.0);
                     spread(&mut gv, s.closest.triangle, &s.closest.barycentric, s.normal * w);
+                    sink(PointForce { term: Term::PenTarget, at: s.closest.point, gradient: s.normal * w });
                 } else {
                     hints.target_clear[k] = (hints.travel, s.closest.distance);
                 }
@@ -207,7 +254,7 @@ impl ArticulatedObjective<'_> {
         }
         terms.pen = terms.pen_anchor + terms.pen_target;
         let (mut regulariser, mut l1) = (0.0, 0.0);
-        for (t, d) in pose.articulation.iter().zip(self.demo_articulation) {
+        for (t, d) in articulation.iter().zip(self.demo_articulation) {
             regulariser += (t - d).powi(2);
             l1 += (t - d).abs();
         }
@@ -215,21 +262,8 @@ impl ArticulatedObjective<'_> {
             + self.weights.pen * terms.pen
             + self.regulariser * regulariser
             + self.regulariser_l1 * l1;
-
-        let mut gradient = self.pull_back(pose, &frames, &world, &gv);
-        for (g, (t, d)) in gradient[6..].iter_mut().zip(pose.articulation.iter().zip(self.demo_articulation)) {
-            // d|u|/du = sign(u), taken as 0 at u = 0 (the demo's angle).
-            let sign = if t > d {
-                1.0
-            } else if t < d {
-                -1.0
-            } else {
-                0.0
-            };
-            *g += 2.0 * self.regulariser * (t - d) + self.regulariser_l1 * sign;
-        }
-        hints.last = world.clone();
-        ArticulatedEvaluation { terms, gradient, itf_distance, vertices: world }
+        hints.last = world.to_vec();
+        (terms, gv, itf_distance)
     }
 }
 
@@ -245,15 +279,11 @@ impl ArticulatedObjective<'_> {
         world: &[Point3<f64>],
         gv: &[Vector3<f64>],
     ) -> Vec<f64> {
-        let (mut grad_delta, mut grad_t) = (Vector3::zeros(), Vector3::zeros());
-        for (x, g) in world.iter().zip(gv) {
-            grad_t += g;
-            grad_delta += (x.coords - pose.rigid.translation).cross(g);
-        }
+        let rigid = rigid_gradient(&pose.rigid, world, gv);
         let to_model = (pose.rigid.rotation.to_rotation_matrix().matrix() * self.placement.rotation).transpose();
         let model_gradient: Vec<Vector3<f64>> = gv.iter().map(|g| to_model * g).collect();
         let dtheta = kinematics::articulation_gradient(self.hand, frames, &model_gradient);
-        let mut gradient = vec![grad_delta.x, grad_delta.y, grad_delta.z, grad_t.x, grad_t.y, grad_t.z];
+        let mut gradient = rigid.to_vec();
         gradient.extend(dtheta);
         gradient
     }
@@ -265,6 +295,17 @@ impl ArticulatedObjective<'_> {
             kinematics::skin(self.hand, &frames).iter().map(|s| pose.rigid.apply(&self.placement.apply(s))).collect();
         (frames, world)
     }
+}
+
+/// The gradient of a function of world vertices (`gv` at `world`) with respect to the rigid
+/// pose's rotation step and translation step (x = R (y - c) + t moves by dt + delta x (x - t)).
+pub fn rigid_gradient(rigid: &RigidPose, world: &[Point3<f64>], gv: &[Vector3<f64>]) -> [f64; 6] {
+    let (mut grad_delta, mut grad_t) = (Vector3::zeros(), Vector3::zeros());
+    for (x, g) in world.iter().zip(gv) {
+        grad_t += g;
+        grad_delta += (x.coords - rigid.translation).cross(g);
+    }
+    [grad_delta.x, grad_delta.y, grad_delta.z, grad_t.x, grad_t.y, grad_t.z]
 }
 
 /// The point at barycentric coordinates `p` of a triangle of `mesh`'s topology over `vertices`.

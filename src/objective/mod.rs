@@ -15,6 +15,7 @@
 
 pub mod articulated;
 pub mod contactopt;
+pub mod landscape;
 
 use crate::distance::SurfaceDistance;
 use crate::geometry::pose::RigidPose;
@@ -52,6 +53,9 @@ pub struct RigidObjective<'a> {
     /// ITF points X_a on the anchor, and their demo distances d(p, O_s).
     pub itf_points: &'a [Point3<f64>],
     pub itf_demo: &'a [f64],
+    /// Each ITF point's weight in L_ITF (`None`: all 1, as RINA's is). DINA's objective with its
+    /// articulation held is a rigid one with weights ([`landscape::HeldArticulation`]).
+    pub itf_weight: Option<&'a [f64]>,
     /// Anchor points tested for penetration into the target (its vertices, or a subset).
     pub anchor_points: &'a [Point3<f64>],
     /// The anchor surface, for target samples inside it.
@@ -108,6 +112,28 @@ pub struct Evaluation {
     pub itf_distance: Vec<f64>,
 }
 
+/// Which term of the loss a point's pull or push belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Term {
+    /// An ITF point's |d_demo - d(x, O_t)| (L_ITF).
+    Itf,
+    /// An anchor point inside the target (L_PEN's first sum).
+    PenAnchor,
+    /// A target sample inside the anchor (L_PEN's second sum, times lambda).
+    PenTarget,
+}
+
+/// One point's share of the gradient: where it acts (world) and the gradient of its own term
+/// of the total loss with respect to moving the anchor's surface there. The force the
+/// optimiser feels from it is `-gradient`; summed as a wrench about the pose's centre
+/// (`sum g`, `sum (x - t) x g`) they make [`Evaluation::gradient`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointForce {
+    pub term: Term,
+    pub at: Point3<f64>,
+    pub gradient: Vector3<f64>,
+}
+
 fn nearest(surface: &SurfaceDistance, p: &Point3<f64>, hint: &mut u32) -> crate::distance::Closest {
     let c = if *hint == NO_HINT { surface.closest(p) } else { surface.closest_near(p, *hint) };
     *hint = c.triangle;
@@ -143,6 +169,18 @@ fn penetration(
 
 impl RigidObjective<'_> {
     pub fn evaluate(&self, pose: &RigidPose, hints: &mut Hints) -> Evaluation {
+        self.evaluate_with(pose, hints, |_| {})
+    }
+
+    /// Every point's pull (L_ITF) and push (L_PEN) at `pose`, in the order the loss sums them.
+    pub fn forces(&self, pose: &RigidPose) -> Vec<PointForce> {
+        let mut forces = Vec::new();
+        self.evaluate_with(pose, &mut Hints::new(self), |f| forces.push(f));
+        forces
+    }
+
+    /// [`Self::evaluate`], handing each point's share of the gradient to `sink` as it is added.
+    pub fn evaluate_with(&self, pose: &RigidPose, hints: &mut Hints, mut sink: impl FnMut(PointForce)) -> Evaluation {
         let mut grad_delta = Vector3::zeros();
         let mut grad_t = Vector3::zeros();
         let mut terms = LossTerms::default();
@@ -159,10 +197,14 @@ impl RigidObjective<'_> {
                 let x = Point3::from(q + pose.translation);
                 let c = nearest(self.target, &x, &mut hints.itf[k]);
                 let residual = c.distance - self.itf_demo[k];
-                terms.itf += residual.abs();
+                // A weight of 1 leaves every product as it is, bit for bit.
+                let w = self.itf_weight.map_or(1.0, |w| w[k]);
+                terms.itf += w * residual.abs();
                 itf_distance.push(c.distance);
                 if c.distance > 0.0 && residual != 0.0 {
-                    accumulate(q, (x - c.point) * (self.weights.itf * residual.signum() / c.distance));
+                    let g = (x - c.point) * (self.weights.itf * w * residual.signum() / c.distance);
+                    accumulate(q, g);
+                    sink(PointForce { term: Term::Itf, at: x, gradient: g });
                 }
             }
         }
@@ -177,7 +219,9 @@ impl RigidObjective<'_> {
                 {
                     let depth = (s.closest.point - x).dot(&s.normal).max(0.0);
                     terms.pen_anchor += depth;
-                    accumulate(q, -s.normal * self.weights.pen);
+                    let g = -s.normal * self.weights.pen;
+                    accumulate(q, g);
+                    sink(PointForce { term: Term::PenAnchor, at: x, gradient: g });
                 }
             }
             // Target samples inside the moved anchor, measured in the anchor's own frame.
@@ -192,6 +236,7 @@ impl RigidObjective<'_> {
                     let w = self.weights.pen * self.weights.lambda;
                     grad_t += n * w;
                     grad_delta += (x.coords - pose.translation).cross(&n) * w;
+                    sink(PointForce { term: Term::PenTarget, at: *x, gradient: n * w });
                 }
             }
         }

@@ -29,11 +29,24 @@ pub struct RecordOptions {
     pub ibs_samples: usize,
     /// Record every K-th iteration (1: all).
     pub record_every: usize,
+    /// The force arrows every K-th iteration (0: never).
+    pub forces_every: usize,
+    /// Samples per side of the loss landscape at the results (0: none).
+    pub landscape: usize,
+    /// The view the recording opens on.
+    pub first_view: super::messages::FirstView,
 }
 
 impl Default for RecordOptions {
     fn default() -> Self {
-        Self { ibs_every: 20, ibs_samples: 1200, record_every: 1 }
+        Self {
+            ibs_every: 20,
+            ibs_samples: 1200,
+            record_every: 1,
+            forces_every: 5,
+            landscape: 21,
+            first_view: Default::default(),
+        }
     }
 }
 
@@ -82,8 +95,26 @@ pub fn view_of(analogy: &Analogy) -> RinaView {
         dina_itf_demo: setup.dina_itf_points().1.to_vec(),
         timeline: Timeline::of(analogy),
         hand_triangles: analogy.hand.as_ref().map(|h| Arc::new(h.model.rest.triangles.clone())),
-        radius: (setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1) * 0.004) as f32,
+        radius: (anchor_size(setup) * 0.006) as f32,
+        force_scale: super::why::forces::scale(anchor_size(setup), largest_point_gradient(analogy)),
     }
+}
+
+fn anchor_size(setup: &AnalogySetup) -> f64 {
+    setup.anchor.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
+}
+
+/// The largest gradient one point can have in RINA's or DINA's objective: its weight times the
+/// largest per-point weight (the force arrows' common scale).
+fn largest_point_gradient(analogy: &Analogy) -> f64 {
+    let w = analogy.setup.objective().weights;
+    let mut largest = w.itf.max(w.pen).max(w.pen * w.lambda);
+    if let Some(hand) = &analogy.hand {
+        let d = analogy.dina_objective(hand);
+        let top = d.itf_weight.iter().copied().fold(0.0, f64::max);
+        largest = largest.max(d.weights.itf * top).max(d.weights.pen).max(d.weights.pen * d.weights.lambda);
+    }
+    largest
 }
 
 /// A run's recording: where it goes and what it shows. It opens before the run and closes at
@@ -98,6 +129,9 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
+    /// What the force arrows' evaluations learnt (they only make the next one cheaper).
+    rina_hints: Option<crate::objective::Hints>,
+    dina_hints: Option<crate::objective::articulated::ArticulatedHints>,
 }
 
 impl RunRecording {
@@ -110,7 +144,12 @@ impl RunRecording {
         estimate: u64,
         cancel: &Cancel,
     ) -> Result<Self, RecorderError> {
-        let layout = Layout::Analogy { restarts: analogy.demo.rina.restarts, hand: analogy.hand.is_some() };
+        let layout = Layout::Analogy {
+            restarts: analogy.demo.rina.restarts,
+            hand: analogy.hand.is_some(),
+            joint_groups: analogy.hand.as_ref().map_or(0, |h| super::why::joints::group_mask(&h.model)),
+            first: options.first_view,
+        };
         let recording = Self {
             recorder: Some(Recorder::start(sinks, "dina", layout, estimate)?),
             view: Arc::new(view_of(analogy)),
@@ -118,6 +157,8 @@ impl RunRecording {
             cancel: cancel.clone(),
             pending: Some(crossbeam::sync::WaitGroup::new()),
             dina_begun: false,
+            rina_hints: None,
+            dina_hints: None,
         };
         recording.setup(analogy);
         Ok(recording)
@@ -135,6 +176,40 @@ impl RunRecording {
         for m in self.view.setup_messages(&s.anchor, &s.source, &s.target, &s.demo) {
             self.send(m);
         }
+        let mut timeless = vec![Message::Clock(crate::recorder::Clock::Static)];
+        timeless.extend(super::why::legend::messages(&self.view.scales(&s.demo), &self.legend_notes()));
+        if let Some(hand) = &analogy.hand {
+            timeless.extend(super::why::joints::styles(&hand.model));
+        }
+        self.send(Message::Batch(timeless));
+    }
+
+    /// The legend's words on the arrows, the contact colours and the joints.
+    fn legend_notes(&self) -> String {
+        use super::why::forces::{ITF_COLOR, PEN_COLOR};
+        let hex = |c: [u8; 3]| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
+        let every = self.options.forces_every;
+        let forces = if every == 0 {
+            "- **forces**: not recorded (`--forces-every 0`)\n".to_string()
+        } else {
+            format!(
+                "- **forces** (`world/forces`, every {every}th iteration): each arrow is a point's pull or push on the anchor, the negative gradient of its own term; blue ({}) an ITF point (L_ITF), red ({}) a penetrating point (L_PEN). Length: {:.1} mm per unit of gradient (a point of L_ITF at weight 1 pulls with 1 unit)\n",
+                hex(ITF_COLOR),
+                hex(PEN_COLOR),
+                self.view.force_scale * 1000.0
+            )
+        };
+        format!(
+            "{forces}- **joints at a limit** (`world/joints_at_limit`, DINA's result): red points, labelled\n\n{}",
+            super::scene::contact_legend()
+        )
+    }
+
+    /// The force arrows at `pose` of RINA's objective, or of DINA's.
+    fn forces(&self, clock: Message, forces: &[crate::objective::PointForce]) {
+        let mut batch = vec![clock];
+        batch.extend(super::why::forces::arrows(forces, self.view.force_scale, self.view.radius() * 0.5));
+        self.send(Message::Batch(batch));
     }
 
     pub fn log(&self, step_restart: usize, iteration: usize, level: Level, text: String) {
@@ -172,12 +247,19 @@ impl RunRecording {
         );
     }
 
-    fn rina_iteration(&self, setup: &AnalogySetup, s: &Snapshot) {
+    fn rina_iteration(&mut self, setup: &AnalogySetup, s: &Snapshot) {
         let (view, o) = (&self.view, self.options);
         if !s.iteration.is_multiple_of(o.record_every) {
             return;
         }
         self.send(view.iteration(s));
+        if o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every) {
+            let objective = setup.objective();
+            let hints = self.rina_hints.get_or_insert_with(|| crate::objective::Hints::new(&objective));
+            let mut forces = Vec::new();
+            objective.evaluate_with(&s.pose, hints, |f| forces.push(f));
+            self.forces(view.clock_at(s.restart, s.iteration), &forces);
+        }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
             let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
@@ -187,8 +269,8 @@ impl RunRecording {
         }
     }
 
-    fn dina_iteration(&mut self, setup: &AnalogySetup, hand: &HandSetup, s: &DinaSnapshot) {
-        let o = self.options;
+    fn dina_iteration(&mut self, analogy: &Analogy, hand: &HandSetup, s: &DinaSnapshot) {
+        let (setup, o) = (&analogy.setup, self.options);
         if !s.iteration.is_multiple_of(o.record_every) {
             return;
         }
@@ -202,9 +284,23 @@ impl RunRecording {
                     hand.model.dofs.len()
                 ),
             ));
+            let mut limits = vec![self.view.dina_clock_at(s.iteration)];
+            limits.extend(super::why::joints::limits(&hand.model));
+            self.send(Message::Batch(limits));
         }
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &s.vertices, p)).collect();
         self.send(self.view.dina_iteration(s, &itf_world));
+        let mut angles = vec![self.view.dina_clock_at(s.iteration)];
+        angles.extend(super::why::joints::angles(&hand.model, &s.pose.articulation));
+        self.send(Message::Batch(angles));
+        if o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every) {
+            let objective = analogy.dina_objective(hand);
+            let hints =
+                self.dina_hints.get_or_insert_with(|| crate::objective::articulated::ArticulatedHints::new(&objective));
+            let mut forces = Vec::new();
+            objective.evaluate_with(&s.pose, hints, |f| forces.push(f));
+            self.forces(self.view.dina_clock_at(s.iteration), &forces);
+        }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
             let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
@@ -246,7 +342,7 @@ impl Follower for RunRecording {
             RunEvent::RinaIteration(s) => self.rina_iteration(&analogy.setup, s),
             RunEvent::DinaIteration(s) => {
                 if let Some(h) = &analogy.hand {
-                    self.dina_iteration(&analogy.setup, h, s);
+                    self.dina_iteration(analogy, h, s);
                 }
             }
             RunEvent::RestartEnds(r) => self.restart_ends(r),
@@ -269,7 +365,11 @@ impl Follower for RunRecording {
         if let Some(step) = interrupted_at {
             self.log(restarts, 0, Level::Warn, format!("interrupted at step {step}"));
         }
-        self.record_results(analogy, outcome);
+        let mut cameras = self.record_results(analogy, outcome);
+        self.record_why(analogy, outcome);
+        let bounds = analogy.setup.target.bounds().unwrap_or_default();
+        cameras.push((paths::RESTARTS, super::why::restarts::eye(outcome.rina.restarts.len(), bounds)));
+        self.send(Message::Cameras(cameras));
     }
 
     fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), String> {
@@ -289,7 +389,7 @@ impl Follower for RunRecording {
 impl RunRecording {
     /// The results in the recording: RINA's chosen pose one step after the last restart, with
     /// its IBS; DINA's hand one step after its last iteration, with its IBS.
-    fn record_results(&self, analogy: &Analogy, outcome: &Outcome) {
+    fn record_results(&self, analogy: &Analogy, outcome: &Outcome) -> Vec<(&'static str, super::Eye)> {
         let (view, setup, o) = (&self.view, &analogy.setup, self.options);
         let end = analogy.demo.rina.restarts;
         let best = outcome.rina.best();
@@ -336,7 +436,7 @@ impl RunRecording {
             final_mesh.vertices.iter().zip(&final_contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect();
         let world_eye = super::eye::contact_eye(&final_mesh, &setup.target, &contact)
             .unwrap_or_else(|| super::scene::camera(&final_mesh.vertices, &setup.target.vertices));
-        self.send(Message::Cameras(vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)]));
+        let cameras = vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)];
         // The winner, marked where it reached its best in the per-restart plot.
         self.send(Message::Batch(vec![
             Message::Clock(crate::recorder::Clock::Static),
@@ -366,7 +466,7 @@ impl RunRecording {
                 self.send(view.result_ibs(None, &ibs, &a, ibs_clip(setup)));
             }
         }
-        let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
+        let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return cameras };
         let objective = analogy.dina_objective(hand);
         let eval = objective.evaluate(&d.pose, &mut crate::objective::articulated::ArticulatedHints::new(&objective));
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
@@ -402,6 +502,70 @@ impl RunRecording {
             if let Ok(ibs) = compute_ibs(&a, &b) {
                 self.send(view.result_ibs(Some(d.iterations), &ibs, &a, ibs_clip(setup)));
             }
+        }
+        cameras
+    }
+}
+
+impl RunRecording {
+    /// The "why" views of the results: the forces at RINA's and DINA's results, every restart
+    /// beside the target, the loss landscapes, and the joints DINA left at a limit.
+    fn record_why(&self, analogy: &Analogy, outcome: &Outcome) {
+        use super::why;
+        use crate::objective::landscape::{landscape, HeldArticulation, Ranges};
+        let (view, setup, o) = (&self.view, &analogy.setup, self.options);
+        let (end, best) = (analogy.demo.rina.restarts, outcome.rina.best());
+        if o.forces_every > 0 {
+            self.forces(view.clock_at(end, 0), &setup.objective().forces(&best.pose));
+        }
+        let mut timeless = vec![Message::Clock(crate::recorder::Clock::Static)];
+        timeless.extend(why::restarts::scene(
+            &setup.anchor,
+            &setup.target,
+            &outcome.rina.restarts,
+            best.restart,
+            view.radius() * 2.0,
+        ));
+        self.send(Message::Batch(timeless));
+        if o.landscape > 0 {
+            let moves: Vec<_> =
+                outcome.rina.restarts.iter().filter(|r| !r.never_ran()).map(|r| (r.initial, r.pose)).collect();
+            let ranges = Ranges::covering(&moves, 5f64.to_radians(), 0.005);
+            let rina = landscape(&setup.objective(), &best.pose, ranges, o.landscape);
+            let mut batch = vec![Message::Clock(crate::recorder::Clock::Static)];
+            batch.extend(why::landscape::messages("rina", "RINA's chosen result", &rina));
+            self.send(Message::Batch(batch));
+        }
+        let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return };
+        let objective = analogy.dina_objective(hand);
+        let clock = view.dina_clock_at(d.iterations);
+        if o.forces_every > 0 {
+            self.forces(clock.clone(), &objective.forces(&d.pose));
+        }
+        let mut angles = vec![clock.clone()];
+        angles.extend(why::joints::angles(&hand.model, &d.pose.articulation));
+        angles.extend(why::joints::limits(&hand.model));
+        let held = hand.model.dofs_at_limit(&d.pose.articulation, why::joints::AT_LIMIT);
+        let frames = crate::hand::kinematics::frames(&hand.model, &d.pose.articulation);
+        let pivots: Vec<Point3<f64>> = held
+            .iter()
+            .filter(|_| !matches!(hand.model.pose_space, crate::hand::PoseSpace::Mano(_)))
+            .map(|&(k, _)| d.pose.rigid.apply(&hand.placement.apply(&frames.dof_pivot[k])))
+            .collect();
+        let marked: Vec<(usize, bool)> = if pivots.is_empty() { Vec::new() } else { held.clone() };
+        angles.push(why::joints::held_markers(&hand.model, &marked, &pivots, view.radius() * 1.5));
+        self.send(Message::Batch(angles));
+        if let Some(text) = why::joints::held_text(&hand.model, &held) {
+            self.send(view.dina_event(d.iterations, Level::Warn, text));
+        }
+        if o.landscape > 0 {
+            let start = outcome.rina.restarts.get(d.from_restart).map_or(best.pose, |r| r.pose);
+            let ranges = Ranges::covering(&[(start, d.pose.rigid)], 2f64.to_radians(), 0.002);
+            let probe = HeldArticulation::new(&objective, &d.pose.articulation);
+            let dina = landscape(&probe, &d.pose.rigid, ranges, o.landscape);
+            let mut batch = vec![Message::Clock(crate::recorder::Clock::Static)];
+            batch.extend(why::landscape::messages("dina", "DINA's result (its articulation held)", &dina));
+            self.send(Message::Batch(batch));
         }
     }
 }

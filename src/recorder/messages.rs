@@ -17,10 +17,25 @@ pub enum Layout {
     /// `dina itf`: the interface in 3D beside the summary.
     Interface,
     /// `dina run`: the demo beside the analogy, the losses per phase and the event log;
-    /// `restarts` RINA restarts, `hand` whether DINA runs.
-    Analogy { restarts: usize, hand: bool },
+    /// `restarts` RINA restarts, `hand` whether DINA runs, `joint_groups` which of
+    /// [`crate::recorder::why::joints::GROUPS`] the hand's dofs fall in (bit k: group k).
+    Analogy { restarts: usize, hand: bool, joint_groups: u8, first: FirstView },
     /// `dina run --demos`: the winner beside every demo's result, the ranking and the scores.
     Library,
+}
+
+/// Which view a `dina run` recording opens on (its tab comes first, and so is shown).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FirstView {
+    /// The analogy in 3D, with the loss plots below the demo.
+    #[default]
+    Analogy,
+    /// Every restart's final pose side by side.
+    Restarts,
+    /// The loss landscape at RINA's result.
+    Landscape,
+    /// DINA's joint angles against their limits.
+    Joints,
 }
 
 /// A 3D view's camera: where the eye is, the point it looks at, and which way is up.
@@ -72,6 +87,18 @@ pub enum Message {
     Cameras(Vec<(&'static str, Eye)>),
     /// A time series drawn as markers (not a line), under `name` in the legend.
     MarkerSeries { entity: String, name: String },
+    /// A time series drawn as a line of `color` and `width` (points), under `name` in the legend.
+    LineSeries { entity: String, name: String, color: [u8; 3], width: f32 },
+    /// Arrows from `origins` along `vectors`, one colour for all.
+    Arrows { entity: String, origins: Vec<[f32; 3]>, vectors: Vec<[f32; 3]>, color: [u8; 3], radius: f32 },
+    /// Points with a text label each, one colour for all.
+    Labels { entity: String, positions: Vec<[f32; 3]>, labels: Vec<String>, color: [u8; 3], radius: f32 },
+    /// 2D points (pixels of a 2D view) with a text label each, one colour for all.
+    Labels2D { entity: String, positions: Vec<[f32; 2]>, labels: Vec<String>, color: [u8; 3] },
+    /// An RGB image, row by row from the top (`rgb.len() == 3 * width * height`).
+    Image { entity: String, width: u32, height: u32, rgb: Vec<u8> },
+    /// A bar chart with the bars at `abscissa`, all of `color`.
+    Curve { entity: String, abscissa: Vec<f64>, values: Vec<f64>, color: [u8; 3] },
     /// A bar chart (one bar per value, in order).
     Bars { entity: String, values: Vec<f64> },
     /// Clears an entity from this time on (it disappears from the views until logged again).

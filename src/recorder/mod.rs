@@ -17,6 +17,7 @@ pub mod read;
 pub mod scene;
 pub mod session;
 mod thread;
+pub mod why;
 
 pub use messages::{Clock, Eye, Layout, Level, Message};
 pub use thread::{check_viewer_url, Recorder, RecorderError, RecordingSummary, Sink};

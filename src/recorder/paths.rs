@@ -7,7 +7,6 @@ pub const DEMO: &str = "demo";
 pub const DEMO_ANCHOR: &str = "demo/anchor";
 pub const DEMO_SOURCE: &str = "demo/source";
 pub const DEMO_ITF: &str = "demo/itf";
-pub const DEMO_LEGEND: &str = "demo/legend";
 /// The demo's contact: the anchor's vertices within 2 mm of the source (the metric's ground truth).
 pub const DEMO_CONTACT: &str = "demo/contact";
 
@@ -21,7 +20,6 @@ pub const IBS: &str = "world/ibs";
 /// The IBS of RINA's chosen result and of DINA's: outside `world`, so that at the results the
 /// analogy view shows the hand and its contact; add it to the view to see it.
 pub const RESULT_IBS: &str = "result_ibs";
-pub const LEGEND: &str = "world/legend";
 pub const LEGEND_ITF: &str = "world/legend/itf";
 pub const LEGEND_IBS: &str = "world/legend/ibs";
 pub const SAMPLES_ANCHOR: &str = "world/samples/anchor";
@@ -29,6 +27,26 @@ pub const SAMPLES_SOURCE: &str = "world/samples/source";
 /// The hand's vertices touching the object: in `dina grasp`, all of them; in `dina run`, at
 /// RINA's chosen result and at DINA's, coloured by contact in the result and in the demo.
 pub const CONTACT: &str = "world/contact";
+
+/// The pull of each ITF point (along the negative gradient of its L_ITF term) and the push of
+/// each penetrating point (its L_PEN term), as arrows in world coordinates.
+pub const FORCES_ITF: &str = "world/forces/itf";
+pub const FORCES_PEN: &str = "world/forces/pen";
+/// DINA's joints held at a limit at its result, labelled by name.
+pub const JOINTS_AT_LIMIT: &str = "world/joints_at_limit";
+/// DINA's joints, each as percent of its range (0: its lower limit, 100: its upper; MANO's
+/// PCA coefficients in their box): `joints/FINGER/DOF`, with `joints/FINGER/lower_limit` and
+/// `upper_limit` the two lines.
+pub const JOINTS: &str = "joints";
+/// Every RINA restart's final pose side by side: `restarts/restart_K/target` (its own copy of
+/// the target), `restarts/restart_K/pose/anchor` (coloured by its final loss; the chosen one
+/// opaque), `restarts/restart_K/loss` (a label).
+pub const RESTARTS: &str = "restarts";
+/// The loss landscape at RINA's result and at DINA's: `landscape/PHASE/DOF/TERM` (1D slices
+/// as bars over the offset) and `landscape/PHASE/plane` (the 2D slice as a heat map).
+pub const LANDSCAPE: &str = "landscape";
+/// The colour scales and the arrows' scale, in a 2D view beside the analogy.
+pub const LEGEND_2D: &str = "legend";
 
 /// Loss time series: `loss/restart_K/TERM` and `loss/dina/TERM`.
 pub const LOSS: &str = "loss";
@@ -86,11 +104,16 @@ pub fn absolute(path: &str) -> String {
 /// What a `dina run` recording holds: timeless entities, and entities on the `step` timeline
 /// (with restart 0's and DINA's losses), for checks.
 pub fn run_entities(hand: bool) -> (Vec<String>, Vec<String>) {
-    let fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, DEMO_CONTACT, TARGET].map(absolute).to_vec();
-    let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG, CONTACT].map(absolute).to_vec();
+    let mut fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, DEMO_CONTACT, TARGET].map(absolute).to_vec();
+    fixed.extend(
+        [format!("{}/pose/anchor", restart_pose(0)), format!("{}/summary", landscape("rina"))].map(|p| absolute(&p)),
+    );
+    let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG, CONTACT, FORCES_ITF].map(absolute).to_vec();
     timed.extend(LOSS_TERMS.iter().map(|t| absolute(&restart_loss(0, t))));
     if hand {
         timed.extend(LOSS_TERMS.iter().map(|t| absolute(&dina_loss(t))));
+        timed.push(absolute(JOINTS_AT_LIMIT));
+        fixed.push(absolute(&format!("{}/summary", landscape("dina"))));
     }
     (fixed, timed)
 }
@@ -105,4 +128,19 @@ pub fn library_entities() -> Vec<String> {
 /// What a `dina itf` (or `dina demo`) recording holds, all timeless.
 pub fn itf_entities() -> Vec<String> {
     [ANCHOR, SOURCE, IBS, ITF, SAMPLES_ANCHOR, SAMPLES_SOURCE, LEGEND_ITF, SUMMARY].map(absolute).to_vec()
+}
+
+/// `joints/FINGER/DOF`.
+pub fn joint(finger: &str, dof: &str) -> String {
+    format!("{JOINTS}/{finger}/{dof}")
+}
+
+/// `restarts/restart_K`.
+pub fn restart_pose(restart: usize) -> String {
+    format!("{RESTARTS}/restart_{restart}")
+}
+
+/// `landscape/PHASE` (`rina` or `dina`).
+pub fn landscape(phase: &str) -> String {
+    format!("{LANDSCAPE}/{phase}")
 }

@@ -207,6 +207,8 @@ pub struct RinaView {
     pub dina_itf_demo: Vec<f64>,
     pub timeline: crate::pipeline::run::Timeline,
     pub radius: f32,
+    /// The force arrows' length per unit of gradient (metres), fixed for the run.
+    pub force_scale: f64,
     /// The hand's triangles (a hand anchor), for the normals of the deformed mesh.
     pub hand_triangles: Option<std::sync::Arc<Vec<[u32; 3]>>>,
 }
@@ -308,15 +310,20 @@ impl RinaView {
         Message::Batch(vec![self.dina_clock(iteration), ibs_mesh(ibs, anchor_samples, clip)])
     }
 
-    /// Timeless context: the demo and the target, the anchor's mesh, legends.
-    pub fn setup_messages(&self, anchor: &Mesh, source: &Mesh, target: &Mesh, demo: &Interaction) -> Vec<Message> {
+    /// The colour scales of the run's views: the ITF error (fixed) and the demo's ITF distance.
+    pub fn scales(&self, demo: &Interaction) -> [ColorScale; 2] {
         let mm: Vec<f64> = demo.itf.distance.iter().map(|d| d * 1000.0).collect();
-        let demo_scale = ColorScale::for_values("demo ITF distance", "mm", &mm, 1.0);
-        let error_scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
-        let (lo, hi) = bounding_box(anchor.vertices.iter().chain(&source.vertices)).unwrap_or_default();
-        let size = (hi - lo).norm() as f32;
-        let (tlo, thi) = bounding_box(&target.vertices).unwrap_or_default();
-        let tsize = (thi - tlo).norm() as f32;
+        [
+            ColorScale::new("ITF error (analogy)", "mm", 0.0, ITF_ERROR_SCALE_MM),
+            ColorScale::for_values("ITF distance (demo)", "mm", &mm, 1.0),
+        ]
+    }
+
+    /// Timeless context: the demo and the target, the anchor's mesh (the legend is a 2D view,
+    /// [`super::why::legend`]).
+    pub fn setup_messages(&self, anchor: &Mesh, source: &Mesh, target: &Mesh, demo: &Interaction) -> Vec<Message> {
+        let [_, demo_scale] = self.scales(demo);
+        let mm: Vec<f64> = demo.itf.distance.iter().map(|d| d * 1000.0).collect();
         let mut messages = vec![Message::Clock(Clock::Static)];
         messages.extend(interaction_messages(
             paths::DEMO,
@@ -328,19 +335,7 @@ impl RinaView {
             self.radius,
         ));
         messages.extend([
-            Message::Legend {
-                entity: paths::DEMO_LEGEND.into(),
-                scale: demo_scale,
-                origin: [hi.x as f32 + 0.1 * size, lo.y as f32, lo.z as f32],
-                length: 0.5 * size,
-            },
             mesh_message(paths::TARGET, target, SOURCE_COLOR),
-            Message::Legend {
-                entity: paths::LEGEND.into(),
-                scale: error_scale,
-                origin: [thi.x as f32 + 0.3 * tsize, tlo.y as f32, tlo.z as f32],
-                length: 0.5 * tsize,
-            },
             // At step 0, not static: a deforming hand replaces its vertices later.
             self.clock(0, 0),
             mesh_message(paths::ANCHOR, anchor, ANCHOR_COLOR),

@@ -92,8 +92,9 @@ fn record_provenance(r: &RunRecording, session: &Session, analogy: &Analogy) -> 
 
 /// About how many bytes a run's recording takes, at most: measured sizes of each kind of message
 /// (a RINA step's pose and ITF points, a DINA step's hand vertices and normals, one recorded
-/// IBS per thousand samples), times how many the settings record, plus the demo's meshes and
-/// the input files the replay plan carries.
+/// IBS per thousand samples, a step's force arrows and joint angles), times how many the
+/// settings record, plus the demo's meshes, the restarts' copies of the anchor and the target,
+/// the loss landscapes and the input files the replay plan carries.
 pub fn recording_estimate(analogy: &Analogy, o: &RecordOptions) -> u64 {
     let d = &analogy.demo;
     let itf = analogy.setup.itf_points().0.len() as u64;
@@ -113,8 +114,24 @@ pub fn recording_estimate(analogy: &Analogy, o: &RecordOptions) -> u64 {
         .map(|m| (m.vertices.len() * 24 + m.triangles.len() * 12) as u64)
         .sum::<u64>();
     let files = [&s.anchor, &s.source, &s.target].iter().map(|m| m.vertices.len() as u64 * 80).sum::<u64>();
+    // A step's arrows: one per ITF point (24 bytes), and the few penetrating points.
+    let (rina_forces, dina_forces) = match o.forces_every {
+        0 => (0, 0),
+        k => (
+            ((d.rina.restarts * d.rina.iterations).div_ceil(k) + 1) as u64,
+            (analogy.deformable_iterations().div_ceil(k) + 1) as u64,
+        ),
+    };
+    let dina_itf = analogy.setup.dina_itf_points().0.len() as u64;
+    let dofs = analogy.hand.as_ref().map_or(0, |h| h.model.dofs.len()) as u64;
+    let restart_meshes = d.rina.restarts as u64 * (meshes / 3) * 2;
+    let landscapes = 2 * (18 * o.landscape as u64 * 16 + (o.landscape * o.landscape) as u64 * 3 + 4096);
     rina_steps * (600 + itf * 16)
-        + dina_steps * (600 + itf * 16 + hand_vertices * 24)
+        + dina_steps * (600 + itf * 16 + hand_vertices * 24 + dofs * 40)
+        + rina_forces * (1200 + itf * 24)
+        + dina_forces * (1200 + dina_itf * 24)
+        + restart_meshes
+        + landscapes
         + ibs * (o.ibs_samples as u64 * 130)
         + meshes * 2
         + files

@@ -1,6 +1,6 @@
 //! The recorder thread and its handle.
 
-use super::messages::{Clock, Layout, Level, Message};
+use super::messages::{Clock, FirstView, Layout, Level, Message};
 use super::paths;
 use crossbeam::channel::{bounded, Receiver, Sender};
 use std::path::{Path, PathBuf};
@@ -265,15 +265,48 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
             ])
             .with_column_shares([3.0, 1.0]),
         ),
-        Layout::Analogy { restarts, hand } => Blueprint::new(
+        Layout::Analogy { restarts, hand, joint_groups, first } => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
                     view3d("demo (ITF coloured by distance)", paths::DEMO, &mut views),
-                    Tabs::new(loss_views(restarts, hand)).into(),
+                    Tabs::new(plot_tabs(restarts, hand, joint_groups, first)).into(),
                 ])
+                .with_row_shares(if matches!(first, FirstView::Landscape | FirstView::Joints) {
+                    [1.0, 2.0]
+                } else {
+                    [1.0, 1.0]
+                })
                 .into(),
                 Vertical::new([
-                    view3d("analogy (ITF coloured by error)", paths::WORLD, &mut views),
+                    Horizontal::new([
+                        Tabs::new({
+                            let analogy = view3d("analogy (ITF coloured by error)", paths::WORLD, &mut views);
+                            let restarts =
+                                view3d("restarts side by side (colour: final loss)", paths::RESTARTS, &mut views);
+                            if first == FirstView::Restarts {
+                                [restarts, analogy]
+                            } else {
+                                [analogy, restarts]
+                            }
+                        })
+                        .into(),
+                        Vertical::new([
+                            rerun::blueprint::Spatial2DView::new("legend")
+                                .with_origin(paths::absolute(paths::LEGEND_2D))
+                                .with_contents([
+                                    paths::absolute(&format!("{}/bars", paths::LEGEND_2D)),
+                                    paths::absolute(&format!("{}/labels", paths::LEGEND_2D)),
+                                ])
+                                .into(),
+                            TextDocumentView::new("legend (words)")
+                                .with_origin(paths::absolute(&format!("{}/text", paths::LEGEND_2D)))
+                                .into(),
+                        ])
+                        .with_row_shares([1.0, 2.0])
+                        .into(),
+                    ])
+                    .with_column_shares([4.0, 1.0])
+                    .into(),
                     Tabs::new([
                         TextDocumentView::new("scores").with_origin(paths::absolute(paths::SCORES)).into(),
                         TextLogView::new("events").with_origin(paths::absolute(paths::LOG)).into(),
@@ -351,6 +384,71 @@ fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLik
         );
     }
     views.push(TimeSeriesView::new("all losses").with_origin(paths::absolute(paths::LOSS)).into());
+    views
+}
+
+/// The plots' tabs: the losses, then the "why" tabs, the one `first` names in front.
+fn plot_tabs(restarts: usize, hand: bool, joint_groups: u8, first: FirstView) -> Vec<rerun::blueprint::ContainerLike> {
+    let mut tabs: Vec<(&str, rerun::blueprint::ContainerLike)> =
+        loss_views(restarts, hand).into_iter().map(|v| ("loss", v)).collect();
+    tabs.extend(why_views(hand, joint_groups));
+    let front = match first {
+        FirstView::Landscape => "landscape-rina",
+        FirstView::Joints => "joints",
+        FirstView::Analogy | FirstView::Restarts => "loss",
+    };
+    if let Some(k) = tabs.iter().position(|(name, _)| *name == front) {
+        let tab = tabs.remove(k);
+        tabs.insert(0, tab);
+    }
+    tabs.into_iter().map(|(_, v)| v).collect()
+}
+
+/// The "why" tabs, by name: DINA's joints (one plot per finger), and the loss landscape at RINA's result
+/// and at DINA's (a bar chart per degree of freedom, the 2D slice, the summary).
+fn why_views(hand: bool, joint_groups: u8) -> Vec<(&'static str, rerun::blueprint::ContainerLike)> {
+    use super::why::joints::GROUPS;
+    use rerun::blueprint::{BarChartView, Grid, Spatial2DView, TextDocumentView, TimeSeriesView};
+    let mut views: Vec<(&'static str, rerun::blueprint::ContainerLike)> = Vec::new();
+    if hand && joint_groups != 0 {
+        let plots: Vec<rerun::blueprint::ContainerLike> = GROUPS
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| joint_groups & (1 << k) != 0)
+            .map(|(_, g)| {
+                TimeSeriesView::new(format!("{g}: % of each joint's range (red: its limits)"))
+                    .with_origin(paths::absolute(&format!("{}/{g}", paths::JOINTS)))
+                    .into()
+            })
+            .collect();
+        views.push(("joints", Grid::new(plots).with_name("DINA: joints").into()));
+    }
+    let phases: &[(&str, &str, &str)] = if hand {
+        &[("rina", "RINA", "landscape-rina"), ("dina", "DINA", "landscape-dina")]
+    } else {
+        &[("rina", "RINA", "landscape-rina")]
+    };
+    for (phase, title, name) in phases {
+        let root = paths::landscape(phase);
+        let mut cells: Vec<rerun::blueprint::ContainerLike> = crate::objective::landscape::DOF_NAMES
+            .iter()
+            .map(|d| {
+                let unit = if d.starts_with("rotate") { "deg" } else { "mm" };
+                BarChartView::new(format!("{d} ({unit}): total, L_ITF, L_PEN"))
+                    .with_origin(paths::absolute(&format!("{root}/{d}")))
+                    .into()
+            })
+            .collect();
+        cells.push(
+            Spatial2DView::new("2D slice (white: the result)")
+                .with_origin(paths::absolute(&format!("{root}/plane")))
+                .into(),
+        );
+        cells.push(
+            TextDocumentView::new("is it a minimum?").with_origin(paths::absolute(&format!("{root}/summary"))).into(),
+        );
+        views.push((name, Grid::new(cells).with_grid_columns(4).with_name(format!("{title}: loss landscape")).into()));
+    }
     views
 }
 
@@ -517,6 +615,63 @@ fn run(
     Ok(summary)
 }
 
+/// The archetype of one of the "why" views' messages (plots' styles, arrows, labels, images,
+/// curves), with its entity.
+fn why_archetype(message: Message) -> Option<(String, Box<dyn rerun::AsComponents>)> {
+    Some(match message {
+        Message::LineSeries { entity, name, color, width } => (
+            entity,
+            Box::new(
+                rerun::SeriesLines::new()
+                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
+                    .with_widths([width])
+                    .with_names([name]),
+            ),
+        ),
+        Message::Arrows { entity, origins, vectors, color, radius } => (
+            entity,
+            Box::new(
+                rerun::Arrows3D::from_vectors(vectors)
+                    .with_origins(origins)
+                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
+                    .with_radii([radius]),
+            ),
+        ),
+        Message::Labels { entity, positions, labels, color, radius } => (
+            entity,
+            Box::new(
+                rerun::Points3D::new(positions)
+                    .with_labels(labels)
+                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
+                    .with_radii([radius])
+                    .with_show_labels(true),
+            ),
+        ),
+        Message::Labels2D { entity, positions, labels, color } => (
+            entity,
+            Box::new(
+                rerun::Points2D::new(positions)
+                    .with_labels(labels)
+                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
+                    .with_radii([0.5])
+                    .with_show_labels(true),
+            ),
+        ),
+        Message::Image { entity, width, height, rgb } => {
+            (entity, Box::new(rerun::Image::from_rgb24(rgb, [width, height])))
+        }
+        Message::Curve { entity, abscissa, values, color } => (
+            entity,
+            Box::new(
+                rerun::BarChart::new(values)
+                    .with_abscissa(abscissa)
+                    .with_color(rerun::Color::from_rgb(color[0], color[1], color[2])),
+            ),
+        ),
+        _ => return None,
+    })
+}
+
 /// Area-weighted vertex normals of a triangle mesh (zero for unused vertices).
 fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
     let mut n = vec![nalgebra::Vector3::<f32>::zeros(); vertices.len()];
@@ -630,6 +785,16 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
                 .with_marker_sizes([6.0])
                 .with_names([name]),
         )?,
+        m @ (Message::LineSeries { .. }
+        | Message::Arrows { .. }
+        | Message::Labels { .. }
+        | Message::Labels2D { .. }
+        | Message::Image { .. }
+        | Message::Curve { .. }) => {
+            if let Some((entity, archetype)) = why_archetype(m) {
+                log(&entity, archetype.as_ref())?;
+            }
+        }
         // Handled by the recorder loop (the layout is sent again).
         Message::Cameras(_) => {}
         Message::Batch(messages) => {

@@ -132,6 +132,43 @@ pub struct RecordFlags {
     /// and losses), for long runs; 1 records every iteration. At most 1000000.
     #[arg(long, default_value_t = 1, conflicts_with = "demos")]
     pub record_every: usize,
+    /// Record the force arrows (each ITF point's pull, each penetrating point's push) every K-th
+    /// iteration (0: never). Each costs one evaluation of the objective on the recorder's side
+    /// and about 24 bytes per point. At most 1000000.
+    #[arg(long, default_value_t = 5, conflicts_with = "demos")]
+    pub forces_every: usize,
+    /// Samples per side of the loss landscape recorded at RINA's and DINA's results (1D slices
+    /// along the anchor's six axes and a 2D slice; 0: none). Costs 6 N + 12 + N^2 objective
+    /// evaluations per result; 0 or 3 to 101.
+    #[arg(long, default_value_t = 21, conflicts_with = "demos")]
+    pub landscape: usize,
+    /// The view the recording opens on (the others are a tab away).
+    #[arg(long, value_enum, default_value_t = OpenOn::Analogy, conflicts_with = "demos")]
+    pub open_on: OpenOn,
+}
+
+/// `--open-on`: the recording's first view.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OpenOn {
+    /// The analogy in 3D (ITF, forces, contact).
+    Analogy,
+    /// Every restart's final pose side by side.
+    Restarts,
+    /// The loss landscape at RINA's result.
+    Landscape,
+    /// DINA's joint angles against their limits.
+    Joints,
+}
+
+impl From<OpenOn> for dina::recorder::messages::FirstView {
+    fn from(o: OpenOn) -> Self {
+        match o {
+            OpenOn::Analogy => Self::Analogy,
+            OpenOn::Restarts => Self::Restarts,
+            OpenOn::Landscape => Self::Landscape,
+            OpenOn::Joints => Self::Joints,
+        }
+    }
 }
 
 impl MethodFlags {

@@ -61,14 +61,21 @@ impl RunSettings {
     /// The flags, checked.
     pub fn from_args(args: RunArgs) -> anyhow::Result<Self> {
         let most = dina::demo::limits::MAX_ITERATIONS;
-        for (flag, every, least) in
-            [("--record-every", args.recording.record_every, 1), ("--ibs-every", args.recording.ibs_every, 0)]
-        {
+        for (flag, every, least) in [
+            ("--record-every", args.recording.record_every, 1),
+            ("--ibs-every", args.recording.ibs_every, 0),
+            ("--forces-every", args.recording.forces_every, 0),
+        ] {
             anyhow::ensure!(
                 (least..=most).contains(&every),
                 "{flag} {every}: must be from {least} to {most} (the most iterations a run has)"
             );
         }
+        let landscape = args.recording.landscape;
+        anyhow::ensure!(
+            landscape == 0 || (3..=101).contains(&landscape),
+            "--landscape {landscape}: must be 0 (none) or from 3 to 101 samples per side"
+        );
         if let Some(problem) =
             dina::demo::limits::samples_problem(args.recording.ibs_samples).filter(|_| args.recording.ibs_every > 0)
         {
@@ -141,6 +148,9 @@ impl RunSettings {
                 ibs_every: args.recording.ibs_every,
                 ibs_samples: args.recording.ibs_samples,
                 record_every: args.recording.record_every,
+                forces_every: args.recording.forces_every,
+                landscape,
+                first_view: args.recording.open_on.into(),
             },
             options,
             outputs,
