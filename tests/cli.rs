@@ -368,3 +368,32 @@ fn run_variant_is_checked_before_any_work() {
     assert_fails(&["run", "--variant", "one_step"], &["--variant", "one_step@0.1"]);
     assert_fails(&["run", "--variant", "dina@dina.nope=1"], &["--variant", "dina.nope", "no such setting"]);
 }
+
+#[test]
+fn dina_diff_finds_no_difference_in_a_recording_against_itself_and_the_first_step_two_seeds_differ_at() {
+    let dir = scratch("diff");
+    let rec = |name: &str, seed: &str| {
+        let p = dir.join(name).display().to_string();
+        let args =
+            ["run", "--restarts", "2", "--iterations", "30", "--seed", seed, "--record-every", "3", "--record", &p];
+        let out = dina(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        p
+    };
+    let (a, b) = (rec("a.rrd", "1"), rec("b.rrd", "2"));
+    let both = dir.join("both.rrd").display().to_string();
+    let out = dina(&["diff", &a, &a]);
+    let said = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success() && said.contains("are identical bit for bit"), "{said}");
+    assert!(said.contains("the same settings, inputs, commit and command line"), "{said}");
+    let out = dina(&["diff", &a, &b, "-o", &both]);
+    let said = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The two seeds draw different restarts, so restart 0's first recorded loss already differs.
+    assert!(said.contains("the first at step 0 (/loss/restart_0/"), "{said}");
+    assert!(said.contains("seed"), "the provenance names the seeds: {said}");
+    let written = std::fs::metadata(&both).map(|m| m.len()).unwrap_or(0);
+    assert!(written > 10_000, "the diff recording holds both runs ({written} bytes)");
+    // It never writes over an input.
+    assert_fails(&["diff", &a, &b, "-o", &a], &["are the same file"]);
+}

@@ -9,6 +9,7 @@ macro_rules! say {
     }};
 }
 
+mod diff;
 mod eval;
 mod fit;
 mod grasp;
@@ -57,6 +58,9 @@ enum Command {
     /// Run a recorded `dina run` again from the recording alone, and say whether the losses are
     /// identical bit for bit (and where they first differ).
     Replay(replay::ReplayArgs),
+    /// What differs between two recordings of `dina run` (the losses step by step, the
+    /// provenance), and with -o one recording that holds both.
+    Diff(diff::DiffArgs),
     /// Print, as JSON, the entity paths recordings hold (for scripts that check recordings).
     #[command(hide = true)]
     Entities,
@@ -82,6 +86,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(args) => fit::run(args),
         Command::Import(args) => import::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Diff(args) => diff::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Entities => {
             use dina::recorder::paths;

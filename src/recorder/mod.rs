@@ -9,6 +9,7 @@
 //! recording back.
 
 pub mod bridge;
+pub mod diff;
 pub mod eye;
 pub mod messages;
 pub mod paths;

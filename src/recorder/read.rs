@@ -75,6 +75,15 @@ fn frame(file: &mut std::fs::File) -> std::io::Result<([u8; 4], bool)> {
 }
 
 pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
+    read_with_chunks(path, |_| false).map(|(contents, _)| contents)
+}
+
+/// [`read_recording`], also keeping the data chunks of the entities `keep` accepts (by path,
+/// with its leading slash), in the order they were written.
+pub fn read_with_chunks(
+    path: &Path,
+    keep: impl Fn(&str) -> bool,
+) -> Result<(RecordingContents, Vec<re_chunk::Chunk>), ReadError> {
     let name = path.display().to_string();
     let open = |source| ReadError::Open { path: name.clone(), source };
     let mut file = std::fs::File::open(path).map_err(open)?;
@@ -88,6 +97,7 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
     let scalars = re_chunk::ComponentIdentifier::from("Scalars:scalars");
     let step = re_chunk::TimelineName::from_static_str("step");
     let mut out = RecordingContents { closed, ..Default::default() };
+    let mut kept = Vec::new();
     let mut read_any = false;
     for msg in decoder {
         let msg = match msg {
@@ -100,7 +110,10 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
             Err(e) => return Err(ReadError::Decode { path: name.clone(), detail: e.to_string() }),
         };
         read_any = true;
-        let re_log_types::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
+        let re_log_types::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
+        if store.kind() != re_log_types::StoreKind::Recording {
+            continue;
+        }
         let chunk = match re_chunk::Chunk::from_arrow_msg(&arrow) {
             Ok(c) => c,
             Err(e) => {
@@ -117,8 +130,11 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, ReadError> {
         let times: Vec<i64> = chunk.iter_component_indices(step, scalars).map(|(t, _)| t.as_i64()).collect();
         let values: Vec<f64> = chunk.iter_slices::<f64>(scalars).filter_map(|v| v.first().copied()).collect();
         if !values.is_empty() {
-            out.scalars.entry(entity).or_default().extend(times.into_iter().zip(values));
+            out.scalars.entry(entity.clone()).or_default().extend(times.into_iter().zip(values));
+        }
+        if keep(&entity) {
+            kept.push(chunk);
         }
     }
-    Ok(out)
+    Ok((out, kept))
 }
