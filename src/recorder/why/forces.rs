@@ -9,9 +9,9 @@ pub const ITF_COLOR: [u8; 3] = [40, 190, 255];
 pub const PEN_COLOR: [u8; 3] = [235, 50, 60];
 
 /// Arrow length per unit of gradient: the largest single point's gradient (`largest`, the
-/// biggest per-point weight of any term) is drawn `0.06` of the anchor's size long.
+/// biggest per-point weight of any term) is drawn `0.15` of the anchor's size long.
 pub fn scale(anchor_size: f64, largest: f64) -> f64 {
-    0.06 * anchor_size / largest.max(1e-12)
+    0.15 * anchor_size / largest.max(1e-12)
 }
 
 /// The arrows of one step: `world/forces/itf` and `world/forces/pen` (an empty set clears the
