@@ -135,7 +135,8 @@ fn the_landscape_passes_through_rinas_result_and_is_lowest_there_unless_the_budg
                 lowest += 1;
             }
         }
-        assert_eq!(l.plane.terms[10 * 21 + 10].total, best.terms.total, "the 2D slice too");
+        let n = dina::objective::landscape::plane_samples(21);
+        assert_eq!(l.plane.terms[(n / 2) * n + n / 2].total, best.terms.total, "the 2D slice too");
         lowest
     };
     assert_eq!(lowest_at_result(&RinaSettings::default()), 6, "a converged result is the lowest point of every slice");

@@ -264,13 +264,20 @@ pub struct Landscape {
     pub plane: Plane,
 }
 
-/// The landscape at `pose`: the six 1D slices and the 2D slice along the two directions of
-/// largest curvature, `samples` per side. Costs 6 `samples` + 12 + `samples`^2 evaluations.
+/// The 2D slice's samples per side for `samples` per 1D slice: about half, odd (so that the
+/// pose is a sample), at least 3. The plane costs its square, so it is coarser than the lines.
+pub fn plane_samples(samples: usize) -> usize {
+    (samples / 2).max(3) | 1
+}
+
+/// The landscape at `pose`: the six 1D slices, `samples` per side, and the 2D slice along the
+/// two directions of largest curvature, [`plane_samples`] per side. Costs 6 `samples` + 12 +
+/// [`plane_samples`]^2 evaluations.
 pub fn landscape<P: Probe>(probe: &P, pose: &RigidPose, ranges: Ranges, samples: usize) -> Landscape {
     let slices = slices(probe, pose, &ranges, samples);
     let h = hessian(probe, pose, &ranges, 2.0 / samples.max(2) as f64);
     let (a, b) = principal_directions(&h);
-    Landscape { ranges, slices, plane: plane(probe, pose, &ranges, a, b, samples) }
+    Landscape { ranges, slices, plane: plane(probe, pose, &ranges, a, b, plane_samples(samples)) }
 }
 
 #[cfg(test)]

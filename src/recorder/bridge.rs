@@ -562,7 +562,9 @@ impl RunRecording {
             let start = outcome.rina.restarts.get(d.from_restart).map_or(best.pose, |r| r.pose);
             let ranges = Ranges::covering(&[(start, d.pose.rigid)], 2f64.to_radians(), 0.002);
             let probe = HeldArticulation::new(&objective, &d.pose.articulation);
-            let dina = landscape(&probe, &d.pose.rigid, ranges, o.landscape);
+            // DINA's objective costs about twenty times RINA's per evaluation (every ITF point,
+            // the deformed hand): half the samples along each line.
+            let dina = landscape(&probe, &d.pose.rigid, ranges, (o.landscape / 2).max(3) | 1);
             let mut batch = vec![Message::Clock(crate::recorder::Clock::Static)];
             batch.extend(why::landscape::messages("dina", "DINA's result (its articulation held)", &dina));
             self.send(Message::Batch(batch));

@@ -138,8 +138,9 @@ pub struct RecordFlags {
     #[arg(long, default_value_t = 5, conflicts_with = "demos")]
     pub forces_every: usize,
     /// Samples per side of the loss landscape recorded at RINA's and DINA's results (1D slices
-    /// along the anchor's six axes and a 2D slice; 0: none). Costs 6 N + 12 + N^2 objective
-    /// evaluations per result; 0 or 3 to 101.
+    /// along the anchor's six axes, N samples each, and a 2D slice of about N/2 per side; 0:
+    /// none; at DINA's result half of N). Costs 6 N + 12 + (N/2)^2 objective evaluations per
+    /// result; 0 or 3 to 101.
     #[arg(long, default_value_t = 21, conflicts_with = "demos")]
     pub landscape: usize,
     /// The view the recording opens on (the others are a tab away).
