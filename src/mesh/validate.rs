@@ -2,7 +2,6 @@
 //! user should know). Pure functions over [`Mesh`]; the loader attaches the file name.
 
 use super::Mesh;
-use std::collections::HashMap;
 
 /// Why a mesh cannot be used.
 #[derive(Clone, Debug, PartialEq)]
@@ -229,15 +228,40 @@ pub fn clean_and_warn(mesh: Mesh) -> (Mesh, Vec<MeshWarning>) {
 }
 
 /// (boundary edges, non-manifold edges): undirected edges used by one face, and by more than two.
+/// Each edge is filed under its lower vertex and a vertex's few edges sorted side by side, so
+/// that equal edges are counted without a hash map.
 pub fn edge_counts(mesh: &Mesh) -> (usize, usize) {
-    let mut count: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
-    for &[a, b, c] in &mesh.triangles {
-        for (u, v) in [(a, b), (b, c), (c, a)] {
-            *count.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+    let edges = |&[a, b, c]: &[u32; 3]| [(a, b), (b, c), (c, a)].map(|(u, v)| (u.min(v) as usize, u.max(v)));
+    let slots = mesh.vertices.len().max(mesh.triangles.iter().flatten().map(|&i| i as usize + 1).max().unwrap_or(0));
+    let mut start = vec![0usize; slots + 1];
+    for t in &mesh.triangles {
+        for (lo, _) in edges(t) {
+            start[lo + 1] += 1;
         }
     }
-    let boundary = count.values().filter(|&&n| n == 1).count();
-    let non_manifold = count.values().filter(|&&n| n > 2).count();
+    for k in 1..start.len() {
+        start[k] += start[k - 1];
+    }
+    let mut fill = start.clone();
+    let mut upper = vec![0u32; start[slots]];
+    for t in &mesh.triangles {
+        for (lo, hi) in edges(t) {
+            upper[fill[lo]] = hi;
+            fill[lo] += 1;
+        }
+    }
+    let (mut boundary, mut non_manifold) = (0, 0);
+    for v in 0..slots {
+        let ends = &mut upper[start[v]..start[v + 1]];
+        ends.sort_unstable();
+        for run in ends.chunk_by(|a, b| a == b) {
+            match run.len() {
+                1 => boundary += 1,
+                2 => {}
+                _ => non_manifold += 1,
+            }
+        }
+    }
     (boundary, non_manifold)
 }
 
@@ -245,6 +269,7 @@ pub fn edge_counts(mesh: &Mesh) -> (usize, usize) {
 mod tests {
     use super::*;
     use nalgebra::Point3;
+    use std::collections::HashMap;
 
     fn tetra() -> Mesh {
         Mesh::new(
@@ -270,6 +295,22 @@ mod tests {
         assert!(w.contains(&MeshWarning::BoundaryEdges(3)));
         let big = tetra().transformed(&nalgebra::Matrix4::new_scaling(100.0));
         assert!(clean_and_warn(big).1.iter().any(|w| matches!(w, MeshWarning::LooksLikeMillimetres { .. })));
+    }
+
+    #[test]
+    fn edge_counts_agree_with_a_hash_map_of_edges() {
+        let mut m = tetra();
+        m.vertices.push(Point3::new(1., 1., -1.));
+        m.triangles.extend([[0, 1, 4], [1, 0, 4], [4, 4, 2], [2, 3, 4], [6, 5, 0]]);
+        let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+        for &[a, b, c] in &m.triangles {
+            for (u, v) in [(a, b), (b, c), (c, a)] {
+                *count.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+            }
+        }
+        let expected = (count.values().filter(|&&n| n == 1).count(), count.values().filter(|&&n| n > 2).count());
+        assert_eq!(edge_counts(&m), expected);
+        assert_eq!(edge_counts(&Mesh::default()), (0, 0));
     }
 
     #[test]
