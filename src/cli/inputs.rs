@@ -31,12 +31,21 @@ pub fn announce_large(role: &str, path: &Path) {
     }
 }
 
-/// Loads a mesh, prints its warnings, applies its world transform.
-pub fn mesh(role: &str, path: &Path, world: &Matrix4<f64>, weld_tolerance: f64) -> anyhow::Result<Mesh> {
-    announce_large(role, path);
-    let loaded = load_mesh(path, weld_tolerance)?;
-    print_warnings(role, path, &loaded.warnings);
-    Ok(loaded.mesh.transformed(world))
+/// Loads two meshes side by side, prints their warnings, applies their world transforms; the
+/// first one's warnings and error first, as reading them one after the other gives them.
+pub fn mesh_pair(
+    (role_a, path_a, world_a): (&str, &Path, &Matrix4<f64>),
+    (role_b, path_b, world_b): (&str, &Path, &Matrix4<f64>),
+    weld_tolerance: f64,
+) -> anyhow::Result<(Mesh, Mesh)> {
+    announce_large(role_a, path_a);
+    announce_large(role_b, path_b);
+    let (a, b) = rayon::join(|| load_mesh(path_a, weld_tolerance), || load_mesh(path_b, weld_tolerance));
+    let a = a?;
+    print_warnings(role_a, path_a, &a.warnings);
+    let b = b?;
+    print_warnings(role_b, path_b, &b.warnings);
+    Ok((a.mesh.transformed(world_a), b.mesh.transformed(world_b)))
 }
 
 pub fn print_warnings(role: &str, path: &Path, warnings: &[dina::mesh::validate::MeshWarning]) {

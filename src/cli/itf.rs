@@ -116,11 +116,11 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;
     let source_transform = inputs::transform("--source-transform", args.source_transform.as_deref())?;
     let (anchor, source, names) = match (&args.anchor, &args.source) {
-        (Some(a), Some(s)) => (
-            inputs::mesh("anchor", a, &anchor_transform, weld_tolerance)?,
-            inputs::mesh("source", s, &source_transform, weld_tolerance)?,
-            (a.display().to_string(), s.display().to_string()),
-        ),
+        (Some(a), Some(s)) => {
+            let (anchor, source) =
+                inputs::mesh_pair(("anchor", a, &anchor_transform), ("source", s, &source_transform), weld_tolerance)?;
+            (anchor, source, (a.display().to_string(), s.display().to_string()))
+        }
         (None, None) => {
             let (a, s) = builtin::default_scene();
             (

@@ -1,7 +1,8 @@
-//! Reading OBJ (tobj), PLY (ply-rs-bw), STL (stl_io) and glTF 2.0 (gltf: `.gltf`, `.glb`) files
-//! into a checked [`Mesh`].
+//! Reading OBJ (dina's own reader of the common records, tobj for the rest), PLY (ply-rs-bw),
+//! STL (stl_io) and glTF 2.0 (gltf: `.gltf`, `.glb`) files into a checked [`Mesh`].
 
 mod gltf_mesh;
+mod obj;
 
 use super::validate::{self, MeshProblem, MeshWarning};
 use super::Mesh;
@@ -277,7 +278,26 @@ impl ShortFaces {
 /// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
 /// and zero-area faces dropped (with a warning).
 pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
-    let (raw, mut read) = read_checked(path, read_obj)?;
+    load_mesh_with(path, weld_tolerance, ObjReader::Fast)
+}
+
+/// The OBJ reader of [`load_mesh_with`]. Both give the same mesh and the same errors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObjReader {
+    /// dina's own reader of the records scans and exporters write, handing any other file to
+    /// tobj ([`load_mesh`] uses it).
+    Fast,
+    /// tobj for every file: the general reader, for comparing the two in tests and benchmarks.
+    General,
+}
+
+/// [`load_mesh`] with the OBJ reader `reader`.
+pub fn load_mesh_with(path: &Path, weld_tolerance: f64, reader: ObjReader) -> Result<LoadedMesh, MeshError> {
+    let read = match reader {
+        ObjReader::Fast => read_obj_fast,
+        ObjReader::General => read_obj,
+    };
+    let (raw, mut read) = read_checked(path, read)?;
     let mut loaded = cleaned(path, raw, weld_tolerance)?;
     read.append(&mut loaded.warnings);
     loaded.warnings = read;
@@ -339,14 +359,30 @@ fn parse_error(path: &Path, format: &'static str, detail: impl std::fmt::Display
     MeshError::Parse { path: path.into(), format, detail: detail.to_string() }
 }
 
-fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
+/// An OBJ file through dina's own reader, or through tobj ([`read_obj_text`]) when the file holds
+/// records that reader leaves to it.
+fn read_obj_fast(path: &Path) -> Result<RawMesh, MeshError> {
     let text = crate::text::read_text(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    match obj::parse(&text) {
+        Some(read) => Ok(read.into()),
+        None => read_obj_text(path, &text),
+    }
+}
+
+/// An OBJ file through tobj.
+fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
+    let text = crate::text::read_text(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
+    read_obj_text(path, &text)
+}
+
+/// An OBJ file's text (`path` names it in errors) through tobj.
+fn read_obj_text(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
+    let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
     // What tobj reads: continuation lines joined, without polylines (`l`: not faces, whatever
     // their length; tobj fans long ones into triangles) or faces of fewer than 3 vertices.
     let (mut kept, mut lines, mut short, mut vertex_records) =
         (String::with_capacity(text.len()), 0, ShortFaces::default(), 0);
-    for (line, statement) in statements(&text) {
+    for (line, statement) in statements(text) {
         let mut words = statement.split_whitespace();
         match words.next() {
             Some("l") => {
@@ -366,7 +402,7 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     let (models, _materials) =
         tobj::load_obj_buf(&mut kept.as_bytes(), &options, |_| Err(tobj::LoadError::OpenFileFailed)).map_err(|e| {
             // tobj does not say where: the same text read line by line does.
-            match parse_obj_in_order(path, &text) {
+            match parse_obj_in_order(path, text) {
                 Err(located @ MeshError::Parse { .. }) => located,
                 _ => parse_error(path, "OBJ", e),
             }
@@ -375,7 +411,7 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     // tobj numbers vertices its own way: a NaN is told by its line in the file.
     let finite = |c: &[f64]| c.iter().all(|x| x.is_finite());
     if models.iter().any(|m| !finite(&m.mesh.positions)) {
-        if let Some(e) = non_finite_vertex(path, &text) {
+        if let Some(e) = non_finite_vertex(path, text) {
             return Err(e);
         }
     }
