@@ -61,6 +61,9 @@ pub enum IbsError {
 /// Relative size (of the scene's diagonal) below which two samples count as one point.
 const MERGE_EPS: f64 = 1e-9;
 
+/// Items of a long sequential loop between two looks at the stop flag.
+const STOP_EVERY: usize = 4096;
+
 /// Builds the IBS between anchor and source samples, closed by the bounding shell of
 /// [`bounding_shell`].
 pub fn compute_ibs(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<Ibs, IbsError> {
@@ -71,7 +74,7 @@ pub fn compute_ibs(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<Ibs
 pub fn compute_ibs_until(
     anchor: &[Point3<f64>],
     source: &[Point3<f64>],
-    stop: &dyn Fn() -> bool,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Ibs, IbsError> {
     if anchor.is_empty() {
         return Err(IbsError::NoSamples("anchor"));
@@ -115,7 +118,10 @@ pub fn compute_ibs_until(
     let tol = MERGE_EPS * diag;
     // Every anchor-source Delaunay edge once, in (anchor, source) order, with one tet around it.
     let mut edges: Vec<(u64, u32)> = Vec::new();
-    for (t, tet) in dt.tets() {
+    for (k, (t, tet)) in dt.tets().enumerate() {
+        if k % STOP_EVERY == 0 && stop() {
+            return Err(IbsError::Stopped);
+        }
         for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
             let (a, s) = match (class(tet.v[i]), class(tet.v[j])) {
                 (Some(true), Some(false)) => (tet.v[i], tet.v[j]),
@@ -126,7 +132,8 @@ pub fn compute_ibs_until(
         }
     }
     // Each phase after the Delaunay takes a second or more at a million samples on a busy
-    // machine: the stop is asked between them.
+    // machine: the stop is asked between them and inside their loops, every STOP_EVERY items
+    // of a sequential loop and at every face of the parallel one.
     if stop() {
         return Err(IbsError::Stopped);
     }
@@ -139,11 +146,19 @@ pub fn compute_ibs_until(
         .into_par_iter()
         .map(|t| if dt.is_alive(t) { dt.circumcenter(t) } else { Point3::origin() })
         .collect();
+    if stop() {
+        return Err(IbsError::Stopped);
+    }
 
     // Each face independently (in parallel, order kept): its ring of tets, cleaned of repeats.
     let faces: Vec<Option<(u32, u32, Vec<u32>)>> = edges
         .par_iter()
         .map(|&(key, t)| {
+            // Asked at every face (a relaxed load beside a ring of tets): once stopped, the
+            // faces left are skipped and the run's faces dropped below.
+            if stop() {
+                return None;
+            }
             let (a, s) = ((key >> 32) as u32, key as u32);
             let mut ring = ring_around_edge(&dt, t, a, s)?; // None: unbounded
                                                             // Co-spherical neighbours share a circumcentre: drop the repeats.
@@ -167,7 +182,10 @@ pub fn compute_ibs_until(
     // Assembly: one IBS vertex per circumcentre used, so neighbouring faces share corners.
     let mut ibs = Ibs { shell, ..Default::default() };
     let mut vertex_of = vec![u32::MAX; dt.slots()];
-    for (a, s, ring) in faces.into_iter().flatten() {
+    for (k, (a, s, ring)) in faces.into_iter().flatten().enumerate() {
+        if k % STOP_EVERY == 0 && stop() {
+            return Err(IbsError::Stopped);
+        }
         let (ai, si) = (kept[a as usize], kept[s as usize]);
         let ids: Vec<u32> = ring
             .iter()
@@ -234,4 +252,44 @@ fn push_face(ibs: &mut Ibs, ids: &[u32], a: &Point3<f64>, s: &Point3<f64>, pair:
         ibs.pairs.push(pair);
     }
     ibs.faces += 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+    /// Two overlapping clouds of `n` points each, from a fixed sequence.
+    fn clouds(n: usize) -> (Vec<Point3<f64>>, Vec<Point3<f64>>) {
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut cloud = |dx: f64| (0..n).map(|_| Point3::new(next() + dx, next(), next())).collect::<Vec<_>>();
+        (cloud(0.0), cloud(0.7))
+    }
+
+    #[test]
+    fn the_phases_after_the_delaunay_ask_the_stop_flag_inside_their_loops() {
+        let (a, s) = clouds(8000);
+        let calls = AtomicUsize::new(0);
+        let ibs = compute_ibs_until(&a, &s, &|| {
+            calls.fetch_add(1, Relaxed);
+            false
+        })
+        .unwrap();
+        let total = calls.load(Relaxed);
+        // The faces' loop asks at each of its Delaunay edges (each face has one).
+        assert!(total > ibs.faces, "{total} looks at the stop flag for {} faces", ibs.faces);
+        // A stop seen at any look, the first, the last or one inside the faces' loop, ends the
+        // build with Stopped, never with a part of the IBS.
+        for k in [1, total / 2, total - ibs.faces / 2, total - 1, total] {
+            let seen = AtomicUsize::new(0);
+            let stopped = compute_ibs_until(&a, &s, &|| seen.fetch_add(1, Relaxed) + 1 >= k);
+            assert!(matches!(stopped, Err(IbsError::Stopped)), "stop at look {k} of {total}");
+        }
+    }
 }
