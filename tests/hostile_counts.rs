@@ -43,6 +43,9 @@ fn counts_beyond_their_bounds_are_refused_with_the_settings_name() {
     fails(&run(&["--variant", "dina@dina.iterations=1000000000"]), &["dina.iterations", "at most 1000000"]);
     fails(&run(&["--ibs-every", "10000000000"]), &["--ibs-every", "1000000"]);
     fails(&run(&["--record-every", "0"]), &["--record-every", "from 1"]);
+    fails(&run(&["--landscape", "2"]), &["--landscape 2", "3 to 101"]);
+    fails(&run(&["--landscape", "102"]), &["--landscape 102", "3 to 101"]);
+    fails(&run(&["--landscape", "0", "--open-on", "landscape"]), &["--open-on landscape", "--landscape 0"]);
     fails(&run(&["--ibs-samples", "100000000"]), &["--ibs-samples", "at most 10000000"]);
     fails(&["itf", "--samples", "18446744073709551615"], &["--samples", "at most 10000000"]);
     fails(&["itf", "--anchor-samples", "20000000"], &["--anchor-samples", "at most"]);

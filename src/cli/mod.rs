@@ -94,7 +94,13 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let (_, rigid_timed) = paths::run_entities(false);
             say!(
                 "{}",
-                serde_json::json!({ "itf": paths::itf_entities(), "run_static": fixed, "run_timed": timed, "run_timed_rigid": rigid_timed })
+                serde_json::json!({
+                    "itf": paths::itf_entities(),
+                    "run_static": fixed,
+                    "run_timed": timed,
+                    "run_timed_rigid": rigid_timed,
+                    "run_landscape": paths::landscape_entities(true),
+                })
             );
             Ok(())
         }

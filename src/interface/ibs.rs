@@ -85,7 +85,39 @@ pub fn compute_ibs_until(
     if anchor.iter().chain(source).any(|p| !p.coords.iter().all(|c| c.is_finite())) {
         return Err(IbsError::NonFinite);
     }
+    closed_by(anchor, source, bounding_shell(anchor, source), stop)
+}
+
+/// The part of the IBS within `clip` of its generators: the IBS of the samples within `2 clip`
+/// of the other object's ([`super::near::near_each_other`]), closed by the shell of all of them,
+/// so that part's corners are those of [`compute_ibs`]; the rest is coarser. `pairs` index
+/// the full inputs. For a view that clips the IBS there, at a fraction of the cost when the
+/// objects are larger than the clip.
+pub fn compute_ibs_near(anchor: &[Point3<f64>], source: &[Point3<f64>], clip: f64) -> Result<Ibs, IbsError> {
+    if anchor.iter().chain(source).any(|p| !p.coords.iter().all(|c| c.is_finite())) {
+        return Err(IbsError::NonFinite);
+    }
     let shell = bounding_shell(anchor, source);
+    let (ka, ks) = super::near::near_each_other(anchor, source, 2.0 * clip);
+    if ka.is_empty() {
+        // No two samples within 2 clip: no part of the IBS is that near its generators.
+        return Ok(Ibs { shell, ..Default::default() });
+    }
+    let pick = |points: &[Point3<f64>], k: &[usize]| -> Vec<Point3<f64>> { k.iter().map(|&i| points[i]).collect() };
+    let mut ibs = closed_by(&pick(anchor, &ka), &pick(source, &ks), shell, &|| false)?;
+    for p in &mut ibs.pairs {
+        *p = [ka[p[0] as usize] as u32, ks[p[1] as usize] as u32];
+    }
+    Ok(ibs)
+}
+
+/// The IBS of non-empty, finite samples, closed by `shell`.
+fn closed_by(
+    anchor: &[Point3<f64>],
+    source: &[Point3<f64>],
+    shell: Vec<Point3<f64>>,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Ibs, IbsError> {
     let (na, ns) = (anchor.len(), source.len());
     let all: Vec<Point3<f64>> = anchor.iter().chain(source).chain(&shell).copied().collect();
     let (lo, hi) = bounding_box(&all).expect("non-empty");
@@ -291,5 +323,45 @@ mod tests {
             let stopped = compute_ibs_until(&a, &s, &|| seen.fetch_add(1, Relaxed) + 1 >= k);
             assert!(matches!(stopped, Err(IbsError::Stopped)), "stop at look {k} of {total}");
         }
+    }
+
+    /// The IBS vertices within `clip` of their generating anchor sample.
+    fn near_corners(ibs: &Ibs, anchor: &[Point3<f64>], clip: f64) -> Vec<Point3<f64>> {
+        let mut seen = vec![false; ibs.vertices.len()];
+        for (t, tri) in ibs.triangles.iter().enumerate() {
+            for &v in tri {
+                seen[v as usize] |= (ibs.vertices[v as usize] - anchor[ibs.pairs[t][0] as usize]).norm() <= clip;
+            }
+        }
+        (0..ibs.vertices.len()).filter(|&v| seen[v]).map(|v| ibs.vertices[v]).collect()
+    }
+
+    #[test]
+    fn the_near_ibs_has_the_corners_of_the_full_one_within_the_clip() {
+        // Two bumpy spheres of radius about 1 a gap of 0.1 apart, clipped at 0.3: most samples
+        // are far. (The bumps keep the samples off one common sphere, a degenerate diagram.)
+        let (noise, _) = clouds(3000);
+        let bumpy = |c: Point3<f64>, n: usize| -> Vec<Point3<f64>> {
+            let unit = crate::interface::shell::fibonacci_sphere(&Point3::origin(), 1.0, n);
+            unit.iter().zip(&noise).map(|(p, e)| c + p.coords * (1.0 + 0.02 * (e.x - 0.5))).collect()
+        };
+        let (a, s) = (bumpy(Point3::origin(), 3000), bumpy(Point3::new(2.1, 0.3, 0.0), 2500));
+        let clip = 0.3;
+        let full = compute_ibs(&a, &s).unwrap();
+        let near = compute_ibs_near(&a, &s, clip).unwrap();
+        let (ka, ks) = crate::interface::near::near_each_other(&a, &s, 2.0 * clip);
+        assert!(ka.len() < a.len() / 3 && ks.len() < s.len() / 3, "the test's clip leaves most samples out");
+        assert!(near.pairs.iter().all(|p| (p[0] as usize) < a.len() && (p[1] as usize) < s.len()));
+        // Corners just inside the clip in one are within the clip in the other (a corner on the
+        // clip's edge may fall either side by rounding).
+        let close = |p: &Point3<f64>, q: &[Point3<f64>]| q.iter().any(|x| (x - p).norm() < 1e-9);
+        let (f_in, n_in) = (near_corners(&full, &a, 0.999 * clip), near_corners(&near, &a, 0.999 * clip));
+        let (f_all, n_all) = (near_corners(&full, &a, clip), near_corners(&near, &a, clip));
+        assert!(f_in.len() > 100, "{} corners within the clip", f_in.len());
+        assert!(f_in.iter().all(|p| close(p, &n_all)), "a corner of the full IBS is missing");
+        assert!(n_in.iter().all(|p| close(p, &f_all)), "the near IBS has a corner the full one has not");
+        // Far apart, nothing is within the clip and the near IBS is empty.
+        let far: Vec<_> = s.iter().map(|p| p + nalgebra::Vector3::new(5.0, 0.0, 0.0)).collect();
+        assert!(compute_ibs_near(&a, &far, clip).unwrap().triangles.is_empty());
     }
 }

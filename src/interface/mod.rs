@@ -5,10 +5,11 @@
 pub mod cache;
 pub mod ibs;
 pub mod itf;
+pub mod near;
 pub mod shell;
 pub mod stored;
 
-pub use ibs::{compute_ibs, Ibs, IbsError};
+pub use ibs::{compute_ibs, compute_ibs_near, Ibs, IbsError};
 pub use itf::{extract_itf, Itf};
 pub use shell::bounding_shell;
 

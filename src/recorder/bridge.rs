@@ -13,7 +13,7 @@ use crate::distance::SurfaceDistance;
 use crate::geometry::order::{evenly_strided, evenly_strided_indices};
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
-use crate::interface::compute_ibs;
+use crate::interface::compute_ibs_near;
 use crate::objective::articulated::{on_surface, SurfacePoint};
 use crate::optimise::{DinaSnapshot, Snapshot};
 use crate::pipeline::run::{Follower, RunError, RunEvent, Timeline};
@@ -31,7 +31,8 @@ pub struct RecordOptions {
     pub record_every: usize,
     /// The force arrows every K-th iteration (0: never).
     pub forces_every: usize,
-    /// Samples per side of the loss landscape at the results (0: none).
+    /// Samples per side of the loss landscape at the results (0: none, the default: it costs
+    /// about as much as the rest of the recording; [`LANDSCAPE_SAMPLES`] when asked for).
     pub landscape: usize,
     /// The view the recording opens on.
     pub first_view: super::messages::FirstView,
@@ -43,12 +44,15 @@ impl Default for RecordOptions {
             ibs_every: 20,
             ibs_samples: 1200,
             record_every: 1,
-            forces_every: 5,
-            landscape: 21,
+            forces_every: 10,
+            landscape: 0,
             first_view: Default::default(),
         }
     }
 }
+
+/// Samples per side of the loss landscape when it is asked for without a number.
+pub const LANDSCAPE_SAMPLES: usize = 21;
 
 /// One loss value as recorded: entity (absolute path), step, value.
 pub type LossSample = (String, i64, f64);
@@ -148,6 +152,7 @@ impl RunRecording {
             restarts: analogy.demo.rina.restarts,
             hand: analogy.hand.is_some(),
             joint_groups: analogy.hand.as_ref().map_or(0, |h| super::why::joints::group_mask(&h.model)),
+            landscape: options.landscape > 0,
             first: options.first_view,
         };
         let recording = Self {
@@ -264,7 +269,7 @@ impl RunRecording {
             let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
             let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
             self.ibs_job(Box::new(move || {
-                compute_ibs(&a, &b).ok().map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
+                compute_ibs_near(&a, &b, clip).ok().map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -305,7 +310,7 @@ impl RunRecording {
             let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
             let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
             self.ibs_job(Box::new(move || {
-                compute_ibs(&a, &b).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
+                compute_ibs_near(&a, &b, clip).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -461,9 +466,9 @@ impl RunRecording {
             ),
         ));
         if o.ibs_every > 0 {
-            let (a, b) = ibs_inputs(setup, &best.pose, o.ibs_samples);
-            if let Ok(ibs) = compute_ibs(&a, &b) {
-                self.send(view.result_ibs(None, &ibs, &a, ibs_clip(setup)));
+            let ((a, b), clip) = (ibs_inputs(setup, &best.pose, o.ibs_samples), ibs_clip(setup));
+            if let Ok(ibs) = compute_ibs_near(&a, &b, clip) {
+                self.send(view.result_ibs(None, &ibs, &a, clip));
             }
         }
         let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return cameras };
@@ -498,9 +503,9 @@ impl RunRecording {
             ),
         ));
         if o.ibs_every > 0 {
-            let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples);
-            if let Ok(ibs) = compute_ibs(&a, &b) {
-                self.send(view.result_ibs(Some(d.iterations), &ibs, &a, ibs_clip(setup)));
+            let ((a, b), clip) = (dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples), ibs_clip(setup));
+            if let Ok(ibs) = compute_ibs_near(&a, &b, clip) {
+                self.send(view.result_ibs(Some(d.iterations), &ibs, &a, clip));
             }
         }
         cameras

@@ -105,17 +105,20 @@ pub fn absolute(path: &str) -> String {
 /// (with restart 0's and DINA's losses), for checks.
 pub fn run_entities(hand: bool) -> (Vec<String>, Vec<String>) {
     let mut fixed = [DEMO_ANCHOR, DEMO_SOURCE, DEMO_ITF, DEMO_CONTACT, TARGET].map(absolute).to_vec();
-    fixed.extend(
-        [format!("{}/pose/anchor", restart_pose(0)), format!("{}/summary", landscape("rina"))].map(|p| absolute(&p)),
-    );
+    fixed.push(absolute(&format!("{}/pose/anchor", restart_pose(0))));
     let mut timed: Vec<String> = [ANCHOR, ITF, IBS, LOG, CONTACT, FORCES_ITF].map(absolute).to_vec();
     timed.extend(LOSS_TERMS.iter().map(|t| absolute(&restart_loss(0, t))));
     if hand {
         timed.extend(LOSS_TERMS.iter().map(|t| absolute(&dina_loss(t))));
         timed.push(absolute(JOINTS_AT_LIMIT));
-        fixed.push(absolute(&format!("{}/summary", landscape("dina"))));
     }
     (fixed, timed)
+}
+
+/// What `--landscape` adds to a `dina run` recording (timeless).
+pub fn landscape_entities(hand: bool) -> Vec<String> {
+    let phases: &[&str] = if hand { &["rina", "dina"] } else { &["rina"] };
+    phases.iter().map(|p| absolute(&format!("{}/summary", landscape(p)))).collect()
 }
 
 /// What a `dina run --demos` recording holds, all timeless.

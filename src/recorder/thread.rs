@@ -265,11 +265,11 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
             ])
             .with_column_shares([3.0, 1.0]),
         ),
-        Layout::Analogy { restarts, hand, joint_groups, first } => Blueprint::new(
+        Layout::Analogy { restarts, hand, joint_groups, landscape, first } => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
                     view3d("demo (ITF coloured by distance)", paths::DEMO, &mut views),
-                    Tabs::new(plot_tabs(restarts, hand, joint_groups, first)).into(),
+                    Tabs::new(plot_tabs(restarts, hand, joint_groups, landscape, first)).into(),
                 ])
                 .with_row_shares(if matches!(first, FirstView::Landscape | FirstView::Joints) {
                     [1.0, 2.0]
@@ -388,10 +388,16 @@ fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLik
 }
 
 /// The plots' tabs: the losses, then the "why" tabs, the one `first` names in front.
-fn plot_tabs(restarts: usize, hand: bool, joint_groups: u8, first: FirstView) -> Vec<rerun::blueprint::ContainerLike> {
+fn plot_tabs(
+    restarts: usize,
+    hand: bool,
+    joint_groups: u8,
+    landscape: bool,
+    first: FirstView,
+) -> Vec<rerun::blueprint::ContainerLike> {
     let mut tabs: Vec<(&str, rerun::blueprint::ContainerLike)> =
         loss_views(restarts, hand).into_iter().map(|v| ("loss", v)).collect();
-    tabs.extend(why_views(hand, joint_groups));
+    tabs.extend(why_views(hand, joint_groups, landscape));
     let front = match first {
         FirstView::Landscape => "landscape-rina",
         FirstView::Joints => "joints",
@@ -404,9 +410,10 @@ fn plot_tabs(restarts: usize, hand: bool, joint_groups: u8, first: FirstView) ->
     tabs.into_iter().map(|(_, v)| v).collect()
 }
 
-/// The "why" tabs, by name: DINA's joints (one plot per finger), and the loss landscape at RINA's result
-/// and at DINA's (a bar chart per degree of freedom, the 2D slice, the summary).
-fn why_views(hand: bool, joint_groups: u8) -> Vec<(&'static str, rerun::blueprint::ContainerLike)> {
+/// The "why" tabs, by name: DINA's joints (one plot per finger), and (when recorded) the loss
+/// landscape at RINA's result and at DINA's (a bar chart per degree of freedom, the 2D slice,
+/// the summary).
+fn why_views(hand: bool, joint_groups: u8, landscape: bool) -> Vec<(&'static str, rerun::blueprint::ContainerLike)> {
     use super::why::joints::GROUPS;
     use rerun::blueprint::{BarChartView, Grid, Spatial2DView, TextDocumentView, TimeSeriesView};
     let mut views: Vec<(&'static str, rerun::blueprint::ContainerLike)> = Vec::new();
@@ -423,7 +430,9 @@ fn why_views(hand: bool, joint_groups: u8) -> Vec<(&'static str, rerun::blueprin
             .collect();
         views.push(("joints", Grid::new(plots).with_name("DINA: joints").into()));
     }
-    let phases: &[(&str, &str, &str)] = if hand {
+    let phases: &[(&str, &str, &str)] = if !landscape {
+        &[]
+    } else if hand {
         &[("rina", "RINA", "landscape-rina"), ("dina", "DINA", "landscape-dina")]
     } else {
         &[("rina", "RINA", "landscape-rina")]

@@ -135,14 +135,15 @@ pub struct RecordFlags {
     /// Record the force arrows (each ITF point's pull, each penetrating point's push) every K-th
     /// iteration (0: never). Each costs one evaluation of the objective on the recorder's side
     /// and about 24 bytes per point. At most 1000000.
-    #[arg(long, default_value_t = 5, conflicts_with = "demos")]
+    #[arg(long, default_value_t = 10, conflicts_with = "demos")]
     pub forces_every: usize,
-    /// Samples per side of the loss landscape recorded at RINA's and DINA's results (1D slices
-    /// along the anchor's six axes, N samples each, and a 2D slice of about N/2 per side; 0:
-    /// none; at DINA's result half of N). Costs 6 N + 12 + (N/2)^2 objective evaluations per
-    /// result; 0 or 3 to 101.
-    #[arg(long, default_value_t = 21, conflicts_with = "demos")]
-    pub landscape: usize,
+    /// Record the loss landscape at RINA's and DINA's results: 1D slices along the anchor's six
+    /// axes, N samples each (21 when the flag is given without a number), and a 2D slice of
+    /// about N/2 per side; at DINA's result half of N. Off by default: it costs
+    /// 6 N + 12 + (N/2)^2 objective evaluations per result, about as much as the rest of the
+    /// recording. 0 (none) or 3 to 101.
+    #[arg(long, num_args = 0..=1, default_missing_value = "21", conflicts_with = "demos")]
+    pub landscape: Option<usize>,
     /// The view the recording opens on (the others are a tab away).
     #[arg(long, value_enum, default_value_t = OpenOn::Analogy, conflicts_with = "demos")]
     pub open_on: OpenOn,

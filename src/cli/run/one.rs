@@ -71,7 +71,16 @@ impl RunSettings {
                 "{flag} {every}: must be from {least} to {most} (the most iterations a run has)"
             );
         }
-        let landscape = args.recording.landscape;
+        let opens_on_landscape = args.recording.open_on == super::flags::OpenOn::Landscape;
+        let landscape = match args.recording.landscape {
+            // The view asked for is recorded.
+            None if opens_on_landscape => dina::recorder::bridge::LANDSCAPE_SAMPLES,
+            None => 0,
+            Some(0) if opens_on_landscape => {
+                bail!("--open-on landscape with --landscape 0: there would be no landscape to open on")
+            }
+            Some(n) => n,
+        };
         anyhow::ensure!(
             landscape == 0 || (3..=101).contains(&landscape),
             "--landscape {landscape}: must be 0 (none) or from 3 to 101 samples per side"
