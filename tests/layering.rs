@@ -108,3 +108,62 @@ fn the_check_sees_a_use_against_the_layering() {
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(found["mesh"], BTreeSet::from(["objective".to_string()]));
 }
+
+/// The functions of the Rust files under `dir` with their length in lines (from `fn` to the
+/// closing brace at the same indentation, as rustfmt lays them out), longest first.
+fn function_lengths(dir: &Path) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                out.extend(lengths_in(&text).into_iter().map(|(n, name)| (n, format!("{}: {name}", path.display()))));
+            }
+        }
+    }
+    out.sort_unstable_by(|a, b| b.cmp(a));
+    out
+}
+
+/// Each function of one rustfmt-formatted file, with its length in lines.
+fn lengths_in(text: &str) -> Vec<(usize, String)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let body = line.trim_start();
+        let indent = line.len() - body.len();
+        let head = ["pub fn ", "fn ", "pub(crate) fn ", "pub(super) fn ", "const fn ", "pub const fn "]
+            .iter()
+            .find_map(|p| body.strip_prefix(p));
+        let Some(rest) = head else { continue };
+        if body.ends_with(';') {
+            continue;
+        }
+        let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+        let close = format!("{}}}", " ".repeat(indent));
+        if let Some(k) = lines[i + 1..].iter().position(|l| l.starts_with(&close) && !l[indent..].starts_with("} else")) {
+            out.push((k + 2, name));
+        }
+    }
+    out
+}
+
+#[test]
+fn no_function_of_the_library_or_the_cli_reaches_120_lines() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let lengths = function_lengths(&src);
+    assert!(lengths.len() > 500, "found only {} functions", lengths.len());
+    let long: Vec<_> = lengths.iter().filter(|(n, _)| *n >= 120).collect();
+    assert!(long.is_empty(), "functions of 120 lines or more (split them): {long:?}");
+}
+
+#[test]
+fn the_length_count_sees_a_long_function() {
+    let body = "    let x = 1;\n".repeat(130);
+    let text = format!("fn short() {{\n}}\n\npub fn long() {{\n{body}    if x {{\n    }} else {{\n    }}\n}}\n");
+    assert_eq!(lengths_in(&text), vec![(2, "short".to_string()), (135, "long".to_string())]);
+}

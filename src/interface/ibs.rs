@@ -148,21 +148,7 @@ fn closed_by(
 
     let area_eps = 1e-14 * diag * diag;
     let tol = MERGE_EPS * diag;
-    // Every anchor-source Delaunay edge once, in (anchor, source) order, with one tet around it.
-    let mut edges: Vec<(u64, u32)> = Vec::new();
-    for (k, (t, tet)) in dt.tets().enumerate() {
-        if k % STOP_EVERY == 0 && stop() {
-            return Err(IbsError::Stopped);
-        }
-        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
-            let (a, s) = match (class(tet.v[i]), class(tet.v[j])) {
-                (Some(true), Some(false)) => (tet.v[i], tet.v[j]),
-                (Some(false), Some(true)) => (tet.v[j], tet.v[i]),
-                _ => continue,
-            };
-            edges.push(((a as u64) << 32 | s as u64, t));
-        }
-    }
+    let mut edges = anchor_source_edges(&dt, &class, stop)?;
     // Each phase after the Delaunay takes a second or more at a million samples on a busy
     // machine: the stop is asked between them and inside their loops, every STOP_EVERY items
     // of a sequential loop and at every face of the parallel one.
@@ -232,6 +218,31 @@ fn closed_by(
         push_face(&mut ibs, &ids, &all[ai], &all[si], [ai as u32, (si - na) as u32]);
     }
     Ok(ibs)
+}
+
+/// Every anchor-source Delaunay edge, in (anchor, source) order as one key, with a tet around
+/// it (unsorted, repeated once per tet); `class` says Some(true) for an anchor vertex,
+/// Some(false) for a source vertex.
+fn anchor_source_edges(
+    dt: &Delaunay,
+    class: &dyn Fn(u32) -> Option<bool>,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<(u64, u32)>, IbsError> {
+    let mut edges: Vec<(u64, u32)> = Vec::new();
+    for (k, (t, tet)) in dt.tets().enumerate() {
+        if k % STOP_EVERY == 0 && stop() {
+            return Err(IbsError::Stopped);
+        }
+        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+            let (a, s) = match (class(tet.v[i]), class(tet.v[j])) {
+                (Some(true), Some(false)) => (tet.v[i], tet.v[j]),
+                (Some(false), Some(true)) => (tet.v[j], tet.v[i]),
+                _ => continue,
+            };
+            edges.push(((a as u64) << 32 | s as u64, t));
+        }
+    }
+    Ok(edges)
 }
 
 /// The Voronoi face dual to Delaunay edge (a, b): the tetrahedra around the edge, in order,

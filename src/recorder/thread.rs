@@ -694,6 +694,30 @@ fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]
     n.iter().map(|v| v.try_normalize(0.0).unwrap_or_default().into()).collect()
 }
 
+/// A colour bar in 3D: SWATCHES boxes stacked up from `origin`, `length` tall, labelled at
+/// its ends and middle.
+fn legend_boxes(scale: &crate::colormap::ColorScale, origin: [f32; 3], length: f32) -> rerun::Boxes3D {
+    const SWATCHES: usize = 24;
+    let h = length / SWATCHES as f32;
+    let centers: Vec<[f32; 3]> =
+        (0..SWATCHES).map(|k| [origin[0], origin[1], origin[2] + h * (k as f32 + 0.5)]).collect();
+    let colors: Vec<rerun::Color> = (0..SWATCHES)
+        .map(|k| {
+            let v = scale.min + (scale.max - scale.min) * (k as f64 + 0.5) / SWATCHES as f64;
+            let [r, g, b] = scale.color(v);
+            rerun::Color::from_rgb(r, g, b)
+        })
+        .collect();
+    let mut labels = vec![String::new(); SWATCHES];
+    labels[0] = format!("{} {:.1} {}", scale.title, scale.min, scale.unit);
+    labels[SWATCHES / 2] = format!("{:.1} {}", 0.5 * (scale.min + scale.max), scale.unit);
+    labels[SWATCHES - 1] = format!("{:.1} {}", scale.max, scale.unit);
+    rerun::Boxes3D::from_centers_and_half_sizes(centers, vec![[h * 0.8, h * 0.8, h * 0.5]; SWATCHES])
+        .with_colors(colors)
+        .with_labels(labels)
+        .with_fill_mode(rerun::FillMode::Solid)
+}
+
 fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message) -> rerun::RecordingStreamResult<()> {
     let log = |entity: &str, archetype: &dyn rerun::AsComponents| {
         if *is_static {
@@ -736,29 +760,7 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
                 colors.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b)).collect();
             log(&entity, &rerun::Points3D::new(positions).with_colors(colors).with_radii([radius]))?;
         }
-        Message::Legend { entity, scale, origin, length } => {
-            const SWATCHES: usize = 24;
-            let h = length / SWATCHES as f32;
-            let centers: Vec<[f32; 3]> =
-                (0..SWATCHES).map(|k| [origin[0], origin[1], origin[2] + h * (k as f32 + 0.5)]).collect();
-            let colors: Vec<rerun::Color> = (0..SWATCHES)
-                .map(|k| {
-                    let v = scale.min + (scale.max - scale.min) * (k as f64 + 0.5) / SWATCHES as f64;
-                    let [r, g, b] = scale.color(v);
-                    rerun::Color::from_rgb(r, g, b)
-                })
-                .collect();
-            let mut labels = vec![String::new(); SWATCHES];
-            labels[0] = format!("{} {:.1} {}", scale.title, scale.min, scale.unit);
-            labels[SWATCHES / 2] = format!("{:.1} {}", 0.5 * (scale.min + scale.max), scale.unit);
-            labels[SWATCHES - 1] = format!("{:.1} {}", scale.max, scale.unit);
-            let boxes =
-                rerun::Boxes3D::from_centers_and_half_sizes(centers, vec![[h * 0.8, h * 0.8, h * 0.5]; SWATCHES])
-                    .with_colors(colors)
-                    .with_labels(labels)
-                    .with_fill_mode(rerun::FillMode::Solid);
-            log(&entity, &boxes)?;
-        }
+        Message::Legend { entity, scale, origin, length } => log(&entity, &legend_boxes(&scale, origin, length))?,
         Message::Document { entity, markdown } => {
             log(&entity, &rerun::TextDocument::new(markdown).with_media_type(rerun::MediaType::markdown()))?;
         }
