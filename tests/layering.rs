@@ -145,7 +145,8 @@ fn lengths_in(text: &str) -> Vec<(usize, String)> {
         }
         let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
         let close = format!("{}}}", " ".repeat(indent));
-        if let Some(k) = lines[i + 1..].iter().position(|l| l.starts_with(&close) && !l[indent..].starts_with("} else")) {
+        if let Some(k) = lines[i + 1..].iter().position(|l| l.starts_with(&close) && !l[indent..].starts_with("} else"))
+        {
             out.push((k + 2, name));
         }
     }
