@@ -17,7 +17,6 @@ mod common;
 
 use common::median;
 use dina::mesh::load::{load_mesh_with, ObjReader, DEFAULT_WELD_TOLERANCE};
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -72,28 +71,6 @@ fn itf_load(bin: &str, anchor: &Path, source: &Path, extra: &[&str]) -> f64 {
         .expect("a loading time in dina itf's output")
 }
 
-/// `mesh` with every triangle cut into 4 at its edges' midpoints, `levels` times.
-fn subdivided(mut mesh: dina::mesh::Mesh, levels: usize) -> dina::mesh::Mesh {
-    for _ in 0..levels {
-        let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
-        let mut triangles = Vec::with_capacity(mesh.triangles.len() * 4);
-        for t in 0..mesh.triangles.len() {
-            let [a, b, c] = mesh.triangles[t];
-            let mut m = |u: u32, v: u32| {
-                *mid.entry((u.min(v), u.max(v))).or_insert_with(|| {
-                    let p = nalgebra::center(&mesh.vertices[u as usize], &mesh.vertices[v as usize]);
-                    mesh.vertices.push(p);
-                    mesh.vertices.len() as u32 - 1
-                })
-            };
-            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
-            triangles.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
-        }
-        mesh.triangles = triangles;
-    }
-    mesh
-}
-
 fn main() {
     let Some(data) = common::shared_data() else { return };
     let ycb = data.join("objects/ycb");
@@ -128,7 +105,7 @@ fn main() {
     }
     let big = std::env::temp_dir().join("dina-bench-banana-4.2M.obj");
     if !big.is_file() {
-        let mesh = subdivided(load_mesh_with(&banana, 0.0, ObjReader::Fast).expect("banana").mesh, 4);
+        let mesh = common::subdivided(load_mesh_with(&banana, 0.0, ObjReader::Fast).expect("banana").mesh, 4);
         let mut text = String::with_capacity(mesh.vertices.len() * 36 + mesh.triangles.len() * 26);
         for p in &mesh.vertices {
             writeln!(text, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z).unwrap();

@@ -108,3 +108,26 @@ pub fn paper_bench_pairs(root: &std::path::Path) -> Vec<(PathBuf, PathBuf)> {
         .step_by(4)
         .collect()
 }
+
+/// `mesh` with every triangle cut into 4 at its edges' midpoints, `levels` times.
+pub fn subdivided(mut mesh: dina::mesh::Mesh, levels: usize) -> dina::mesh::Mesh {
+    for _ in 0..levels {
+        let mut mid: std::collections::HashMap<(u32, u32), u32> =
+            std::collections::HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
+        let mut triangles = Vec::with_capacity(mesh.triangles.len() * 4);
+        for t in 0..mesh.triangles.len() {
+            let [a, b, c] = mesh.triangles[t];
+            let mut m = |u: u32, v: u32| {
+                *mid.entry((u.min(v), u.max(v))).or_insert_with(|| {
+                    let p = nalgebra::center(&mesh.vertices[u as usize], &mesh.vertices[v as usize]);
+                    mesh.vertices.push(p);
+                    mesh.vertices.len() as u32 - 1
+                })
+            };
+            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
+            triangles.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+        }
+        mesh.triangles = triangles;
+    }
+    mesh
+}
