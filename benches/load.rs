@@ -1,10 +1,11 @@
-//! Benchmark: loading meshes (issue: the main job at the speed of its optimiser). Target on this
+//! Benchmark: loading meshes. Target on this
 //! 2-core machine: the two 520 kB YCB OBJ files of the held-out rigid analogy (power drill and
 //! banana) loaded in under 15 ms, as `dina itf` times its loading.
 //!
 //! `cargo bench --bench load` prints, medians of 15:
 //! - in this process, `load_mesh` of each file with dina's own OBJ reader and with tobj alone
 //!   (the weld and the checks after them the same), interleaved;
+//! - the banana written as an ASCII PLY and a binary STL, each loaded and checked;
 //! - with `DINA_BASELINE_BIN=/path/to/older/dina`, the loading time `dina itf` prints for the two
 //!   files, this binary and the older one interleaved (7 runs each), so both are measured side by
 //!   side in one run on this machine of varying speed;
@@ -16,7 +17,7 @@
 mod common;
 
 use common::median;
-use dina::mesh::load::{load_mesh_with, ObjReader, DEFAULT_WELD_TOLERANCE};
+use dina::mesh::load::{load_mesh_with, MeshReader, DEFAULT_WELD_TOLERANCE};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,7 +40,7 @@ fn cpu_ms() -> f64 {
 fn in_process(files: &[PathBuf], runs: usize) -> [(Vec<f64>, Vec<f64>); 2] {
     let mut times: [(Vec<f64>, Vec<f64>); 2] = Default::default();
     for _ in 0..runs {
-        for (reader, (wall, cpu)) in [ObjReader::Fast, ObjReader::General].into_iter().zip(&mut times) {
+        for (reader, (wall, cpu)) in [MeshReader::Fast, MeshReader::General].into_iter().zip(&mut times) {
             let (t, c) = (Instant::now(), cpu_ms());
             for f in files {
                 load_mesh_with(f, DEFAULT_WELD_TOLERANCE, reader).expect("mesh");
@@ -71,6 +72,52 @@ fn itf_load(bin: &str, anchor: &Path, source: &Path, extra: &[&str]) -> f64 {
         .expect("a loading time in dina itf's output")
 }
 
+/// The banana as an ASCII PLY and a binary STL (written to the temporary folder), and the time
+/// (ms, wall and CPU, medians of 15) to load and check each with dina's readers and with the
+/// general ones (the same for STL).
+fn other_formats(banana: &Path) {
+    let mesh = load_mesh_with(banana, DEFAULT_WELD_TOLERANCE, MeshReader::Fast).expect("banana").mesh;
+    let dir = std::env::temp_dir();
+    let ply = dir.join("dina-bench-banana.ply");
+    std::fs::write(&ply, dina::mesh::write::ply_text(&mesh, "the YCB banana")).expect("write PLY");
+    // Binary STL: an 80-byte header, the triangle count, then per triangle a normal, its three
+    // corners (f32) and two attribute bytes.
+    let mut stl = vec![0u8; 80];
+    stl.extend((mesh.triangles.len() as u32).to_le_bytes());
+    for t in &mesh.triangles {
+        stl.extend([0f32; 3].iter().flat_map(|x| x.to_le_bytes()));
+        for &v in t {
+            let p = mesh.vertices[v as usize];
+            stl.extend([p.x, p.y, p.z].iter().flat_map(|&x| (x as f32).to_le_bytes()));
+        }
+        stl.extend([0u8; 2]);
+    }
+    let stl_path = dir.join("dina-bench-banana.stl");
+    std::fs::write(&stl_path, stl).expect("write STL");
+    for (name, path) in [("ASCII PLY", &ply), ("binary STL", &stl_path)] {
+        let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) as f64 / 1e3;
+        let mut times: [(Vec<f64>, Vec<f64>); 2] = Default::default();
+        for run in 0..17 {
+            for (reader, (wall, cpu)) in [MeshReader::Fast, MeshReader::General].into_iter().zip(&mut times) {
+                let (t, c) = (Instant::now(), cpu_ms());
+                load_mesh_with(path, DEFAULT_WELD_TOLERANCE, reader).expect("mesh");
+                if run >= 2 {
+                    cpu.push(cpu_ms() - c);
+                    wall.push(ms(t));
+                }
+            }
+        }
+        let [(fast, fast_cpu), (general, general_cpu)] = times;
+        println!(
+            "in process, the banana as {name} ({size:.0} kB): dina's readers {:.1} ms ({:.1} ms of CPU), the general ones (ply-rs, stl_io) {:.1} ms ({:.1} ms of CPU) (medians of 15, interleaved)",
+            median(fast),
+            median(fast_cpu),
+            median(general),
+            median(general_cpu)
+        );
+    }
+}
+
 fn main() {
     let Some(data) = common::shared_data() else { return };
     let ycb = data.join("objects/ycb");
@@ -85,6 +132,7 @@ fn main() {
         median(general),
         median(general_cpu)
     );
+    other_formats(&banana);
     let new = env!("CARGO_BIN_EXE_dina").to_string();
     let baseline = std::env::var("DINA_BASELINE_BIN").ok().filter(|b| Path::new(b).is_file());
     let (mut new_ms, mut old_ms) = (Vec::new(), Vec::new());
@@ -105,7 +153,7 @@ fn main() {
     }
     let big = std::env::temp_dir().join("dina-bench-banana-4.2M.obj");
     if !big.is_file() {
-        let mesh = common::subdivided(load_mesh_with(&banana, 0.0, ObjReader::Fast).expect("banana").mesh, 4);
+        let mesh = common::subdivided(load_mesh_with(&banana, 0.0, MeshReader::Fast).expect("banana").mesh, 4);
         let mut text = String::with_capacity(mesh.vertices.len() * 36 + mesh.triangles.len() * 26);
         for p in &mesh.vertices {
             writeln!(text, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z).unwrap();
@@ -117,10 +165,10 @@ fn main() {
     }
     let size = std::fs::metadata(&big).map(|m| m.len()).unwrap_or(0) as f64 / 1e6;
     let t = Instant::now();
-    let loaded = load_mesh_with(&big, DEFAULT_WELD_TOLERANCE, ObjReader::Fast).expect("big");
+    let loaded = load_mesh_with(&big, DEFAULT_WELD_TOLERANCE, MeshReader::Fast).expect("big");
     let fast = ms(t);
     let t = Instant::now();
-    load_mesh_with(&big, DEFAULT_WELD_TOLERANCE, ObjReader::General).expect("big");
+    load_mesh_with(&big, DEFAULT_WELD_TOLERANCE, MeshReader::General).expect("big");
     let general = ms(t);
     print!(
         "banana subdivided ({} triangles, {size:.0} MB OBJ), in process: dina's reader {:.2} s, tobj {:.2} s",

@@ -4,13 +4,13 @@
 
 mod common;
 
-use dina::mesh::load::{load_mesh_with, ObjReader, DEFAULT_WELD_TOLERANCE};
+use dina::mesh::load::{load_mesh_with, MeshReader, DEFAULT_WELD_TOLERANCE};
 use std::path::Path;
 
 /// Both readers on `path`: the same mesh and warnings, or the same error.
 fn both(path: &Path, tolerance: f64) -> Result<dina::mesh::load::LoadedMesh, String> {
-    let fast = load_mesh_with(path, tolerance, ObjReader::Fast);
-    let general = load_mesh_with(path, tolerance, ObjReader::General);
+    let fast = load_mesh_with(path, tolerance, MeshReader::Fast);
+    let general = load_mesh_with(path, tolerance, MeshReader::General);
     match (fast, general) {
         (Ok(f), Ok(g)) => {
             assert_eq!(f.mesh, g.mesh, "{}", path.display());

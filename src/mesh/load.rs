@@ -1,8 +1,10 @@
-//! Reading OBJ (dina's own reader of the common records, tobj for the rest), PLY (ply-rs-bw),
+//! Reading OBJ (dina's own reader of the common records, tobj for the rest), PLY (the same
+//! for vertex-and-face files, ply-rs-bw for the rest),
 //! STL (stl_io) and glTF 2.0 (gltf: `.gltf`, `.glb`) files into a checked [`Mesh`].
 
 mod gltf_mesh;
 mod obj;
+mod ply;
 
 use super::validate::{self, MeshProblem, MeshWarning};
 use super::Mesh;
@@ -75,7 +77,7 @@ pub const DEFAULT_WELD_TOLERANCE: f64 = 1e-6;
 /// Reads and checks a mesh file as written: no welding, no cleaning, vertex order kept (for
 /// files whose vertex indices other data refers to, like a skinned hand's weights).
 pub fn load_raw(path: &Path) -> Result<Mesh, MeshError> {
-    read_checked(path, read_obj_in_order).map(|(mesh, _)| mesh)
+    read_checked(path, read_obj_in_order, MeshReader::Fast).map(|(mesh, _)| mesh)
 }
 
 /// The other files a mesh file is read from (a `.gltf`'s buffer files, named by relative URIs),
@@ -87,11 +89,12 @@ pub fn companion_files(path: &Path) -> Vec<PathBuf> {
     }
 }
 
-/// Reads a mesh file (OBJ through `read_obj`) and checks its indices and coordinates; with what
-/// the reader dropped.
+/// Reads a mesh file (OBJ through `read_obj`, PLY through `ply`'s reader) and checks its indices
+/// and coordinates; with what the reader dropped.
 fn read_checked(
     path: &Path,
     read_obj: fn(&Path) -> Result<RawMesh, MeshError>,
+    ply: MeshReader,
 ) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => MeshError::NotFound { path: path.into() },
@@ -123,7 +126,7 @@ fn read_checked(
     }
     let RawMesh { vertices, faces, warnings } = match ext.as_str() {
         "obj" => read_obj(path)?,
-        "ply" => read_ply(path)?,
+        "ply" => read_ply(path, ply)?,
         "stl" => read_stl(path)?,
         "gltf" | "glb" => gltf_mesh::read_gltf(path)?,
         _ => return Err(MeshError::UnknownFormat { path: path.into(), ext }),
@@ -278,26 +281,27 @@ impl ShortFaces {
 /// Loads, checks and cleans a mesh file: vertices closer than `weld_tolerance` merged, collapsed
 /// and zero-area faces dropped (with a warning).
 pub fn load_mesh(path: &Path, weld_tolerance: f64) -> Result<LoadedMesh, MeshError> {
-    load_mesh_with(path, weld_tolerance, ObjReader::Fast)
+    load_mesh_with(path, weld_tolerance, MeshReader::Fast)
 }
 
-/// The OBJ reader of [`load_mesh_with`]. Both give the same mesh and the same errors.
+/// The OBJ and PLY readers of [`load_mesh_with`]. Both give the same mesh and the same errors.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ObjReader {
-    /// dina's own reader of the records scans and exporters write, handing any other file to
-    /// tobj ([`load_mesh`] uses it).
+pub enum MeshReader {
+    /// dina's own readers of the OBJ records and the PLY files scans and exporters write,
+    /// handing any other file to tobj or ply-rs ([`load_mesh`] uses them).
     Fast,
-    /// tobj for every file: the general reader, for comparing the two in tests and benchmarks.
+    /// tobj and ply-rs for every file: the general readers, for comparing in tests and
+    /// benchmarks.
     General,
 }
 
-/// [`load_mesh`] with the OBJ reader `reader`.
-pub fn load_mesh_with(path: &Path, weld_tolerance: f64, reader: ObjReader) -> Result<LoadedMesh, MeshError> {
-    let read = match reader {
-        ObjReader::Fast => read_obj_fast,
-        ObjReader::General => read_obj,
+/// [`load_mesh`] with the readers `reader`.
+pub fn load_mesh_with(path: &Path, weld_tolerance: f64, reader: MeshReader) -> Result<LoadedMesh, MeshError> {
+    let read_obj = match reader {
+        MeshReader::Fast => read_obj_fast,
+        MeshReader::General => read_obj,
     };
-    let (raw, mut read) = read_checked(path, read)?;
+    let (raw, mut read) = read_checked(path, read_obj, reader)?;
     let mut loaded = cleaned(path, raw, weld_tolerance)?;
     read.append(&mut loaded.warnings);
     loaded.warnings = read;
@@ -432,10 +436,19 @@ fn read_obj_text(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
     Ok(RawMesh { vertices, faces, warnings: short.warning().into_iter().collect() })
 }
 
-fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
-    use ply_rs_bw::{parser::Parser, ply::DefaultElement, ply::Property};
+fn read_ply(path: &Path, reader: MeshReader) -> Result<RawMesh, MeshError> {
     let bytes = std::fs::read(path).map_err(|source| MeshError::Unreadable { path: path.into(), source })?;
-    let mut reader = std::io::Cursor::new(crate::text::strip_bom_bytes(&bytes));
+    let bytes = crate::text::strip_bom_bytes(&bytes);
+    match ply::parse(bytes).filter(|_| reader == MeshReader::Fast) {
+        Some(read) => Ok(read.into()),
+        None => read_ply_rs(path, bytes),
+    }
+}
+
+/// A PLY file's bytes read by ply-rs: every file it reads, and its errors.
+fn read_ply_rs(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+    use ply_rs_bw::{parser::Parser, ply::DefaultElement, ply::Property};
+    let mut reader = std::io::Cursor::new(bytes);
     let ply = Parser::<DefaultElement>::new().read_ply(&mut reader).map_err(|e| parse_error(path, "PLY", e))?;
     let scalar = |p: &Property| -> Option<f64> {
         Some(match *p {
@@ -523,4 +536,69 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     let vertices = stl.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
     let faces = stl.faces.iter().map(|f| f.vertices.map(|i| i as u64)).collect();
     Ok((vertices, faces).into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `mesh` as a binary PLY with more properties than it needs: a normal's x and a colour per
+    /// vertex, a flag per face.
+    fn binary_ply(mesh: &Mesh, little: bool) -> Vec<u8> {
+        let order = if little { "binary_little_endian" } else { "binary_big_endian" };
+        let mut b = format!(
+            "ply\nformat {order} 1.0\ncomment test\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty uchar red\nelement face {}\nproperty uchar flags\nproperty list uchar int vertex_indices\nend_header\n",
+            mesh.vertices.len(),
+            mesh.triangles.len()
+        )
+        .into_bytes();
+        let f32s = |x: f64| if little { (x as f32).to_le_bytes() } else { (x as f32).to_be_bytes() };
+        for p in &mesh.vertices {
+            for x in [p.x, p.y, p.z, 0.5] {
+                b.extend(f32s(x));
+            }
+            b.push(200);
+        }
+        let i32s = |x: u32| if little { (x as i32).to_le_bytes() } else { (x as i32).to_be_bytes() };
+        for t in &mesh.triangles {
+            b.extend([1, 3]);
+            for &v in t {
+                b.extend(i32s(v));
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn dinas_ply_reader_gives_what_ply_rs_gives_and_gives_up_where_it_fails() {
+        let path = Path::new("test.ply");
+        let mut files: Vec<Vec<u8>> = Vec::new();
+        for name in crate::builtin::NAMES {
+            let mesh = crate::builtin::by_name(name).unwrap();
+            files.push(crate::mesh::write::ply_text(&mesh, name).into_bytes());
+            files.push(binary_ply(&mesh, true));
+            files.push(binary_ply(&mesh, false));
+        }
+        let mut cases = 0;
+        for file in &files {
+            let fast = ply::parse(file).expect("a file of the common kind");
+            let general = read_ply_rs(path, file).expect("ply-rs reads it");
+            assert_eq!((fast.0, fast.1), (general.vertices, general.faces));
+            // Damaged copies: cut short, a byte changed in the header or the body.
+            let n = file.len();
+            for k in [n / 3, n / 2, n - 1, n - 7] {
+                let mut cut = file[..k].to_vec();
+                let mut changed = file.clone();
+                changed[k] = if changed[k] == b'1' { b'x' } else { b'1' };
+                for damaged in [std::mem::take(&mut cut), changed] {
+                    cases += 1;
+                    if let Some((v, f)) = ply::parse(&damaged) {
+                        let general = read_ply_rs(path, &damaged).expect("ply-rs reads what dina's reader reads");
+                        assert_eq!((v, f), (general.vertices, general.faces));
+                    }
+                }
+            }
+        }
+        assert!(cases > 20);
+    }
 }
