@@ -136,7 +136,8 @@ pub fn sample_points(
 /// p_i) x u, w = u x v) gives alpha = angle(n_j, v), phi = angle(n_i, p_j - p_i) and theta, the
 /// angle of n_j in the (w, u) plane from u (0 to 360 degrees); 5 bins each, normalised by the
 /// number of other points. The angles are binned by their cosines against the bins' edges (the
-/// same bins as acos would give, without it).
+/// same bins as acos would give, without it). The definition; [`pfh`] computes the same bins
+/// faster.
 pub fn point_pfh(points: &[IbsPoint], i: usize) -> Vec<f64> {
     let mut h = vec![0.0; PFH_BINS];
     let (p1, n1) = (points[i].position, points[i].normal);
@@ -190,13 +191,114 @@ fn theta_bin(s: f64, c: f64, edges: &[f64; 4]) -> usize {
     }
 }
 
+/// The points' positions and normals coordinate by coordinate, for [`pfh_counts`].
+struct Columns {
+    p: [Vec<f64>; 3],
+    n: [Vec<f64>; 3],
+}
+
+impl Columns {
+    fn new(points: &[IbsPoint]) -> Self {
+        let column = |f: &dyn Fn(&IbsPoint) -> f64| points.iter().map(f).collect::<Vec<f64>>();
+        Self {
+            p: [column(&|q| q.position.x), column(&|q| q.position.y), column(&|q| q.position.z)],
+            n: [column(&|q| q.normal.x), column(&|q| q.normal.y), column(&|q| q.normal.z)],
+        }
+    }
+}
+
+/// [`point_pfh`]'s bins of point `i` against every point (`bins[j]`, [`PFH_BINS`] where the
+/// pair counts for nothing), then their counts. The same operations in the same order as
+/// [`point_pfh`]'s nalgebra calls (a dot product is (x + y) + z, a normalisation divides by the
+/// norm), so the same bins bit for bit; written without branches over columns, so that the
+/// compiler runs four pairs at once (a 1000-point PFH is a million pairs per descriptor).
+// Negated comparisons: a NaN takes the branch point_pfh's `if` would give it.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+#[inline(always)]
+fn pfh_counts_in(c: &Columns, i: usize, bins: &mut [u8], counts: &mut [u32; PFH_BINS + 1]) {
+    let width = std::f64::consts::PI / 5.0;
+    let edges = [width.cos(), (2.0 * width).cos(), (3.0 * width).cos(), (4.0 * width).cos()];
+    let bin = |cos: f64| edges.iter().map(|&e| (cos < e) as usize).sum::<usize>();
+    let [px, py, pz] = &c.p;
+    let [nx, ny, nz] = &c.n;
+    let (p1x, p1y, p1z) = (px[i], py[i], pz[i]);
+    let (n1x, n1y, n1z) = (nx[i], ny[i], nz[i]);
+    let n = bins.len();
+    let (px, py, pz, nx, ny, nz) = (&px[..n], &py[..n], &pz[..n], &nx[..n], &ny[..n], &nz[..n]);
+    for j in 0..n {
+        let (dx, dy, dz) = (px[j] - p1x, py[j] - p1y, pz[j] - p1z);
+        // v = d x n1, normalised; w = n1 x v.
+        let (cx, cy, cz) = (dy * n1z - dz * n1y, dz * n1x - dx * n1z, dx * n1y - dy * n1x);
+        let norm = (cx * cx + cy * cy + cz * cz).sqrt();
+        let (vx, vy, vz) = (cx / norm, cy / norm, cz / norm);
+        let len = (dx * dx + dy * dy + dz * dz).sqrt();
+        let (wx, wy, wz) = (n1y * vz - n1z * vy, n1z * vx - n1x * vz, n1x * vy - n1y * vx);
+        let (n2x, n2y, n2z) = (nx[j], ny[j], nz[j]);
+        let (wn, un) = (wx * n2x + wy * n2y + wz * n2z, n1x * n2x + n1y * n2y + n1z * n2z);
+        let phi = bin((n1x * dx + n1y * dy + n1z * dz) / len);
+        let alpha = bin(n2x * vx + n2y * vy + n2z * vz);
+        // theta_bin(-wn, un) without its branches.
+        let (s, cu) = (-wn, un);
+        let r = (s * s + cu * cu).sqrt();
+        let (e1, e3) = (edges[1] * r, edges[3] * r);
+        let up = 2 - (cu > e3) as usize - (cu > e1) as usize;
+        let down = 2 + !(cu < e3) as usize + !(cu < e1) as usize;
+        let theta = if s >= 0.0 { up } else { down };
+        let counted = j != i && !(norm <= 1e-300) && !(wn == 0.0 && un == 0.0);
+        bins[j] = if counted { (alpha * 25 + theta * 5 + phi) as u8 } else { PFH_BINS as u8 };
+    }
+    counts.fill(0);
+    for &b in bins.iter() {
+        counts[b as usize] += 1;
+    }
+}
+
+/// [`pfh_counts_in`] compiled for AVX2 (the same operations: Rust contracts no multiply-add).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pfh_counts_avx2(c: &Columns, i: usize, bins: &mut [u8], counts: &mut [u32; PFH_BINS + 1]) {
+    pfh_counts_in(c, i, bins, counts)
+}
+
+/// Whether this CPU runs the AVX2 build of the PFH (asked once; `DINA_NO_AVX2` forces the
+/// portable one, as for the nearest-triangle search).
+#[cfg(target_arch = "x86_64")]
+fn wide_vectors() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| std::env::var_os("DINA_NO_AVX2").is_none() && is_x86_feature_detected!("avx2"))
+}
+
+/// Point `i`'s PFH from the columns of all the points: [`point_pfh`]'s histogram, bit for bit.
+fn pfh_of(c: &Columns, i: usize, bins: &mut [u8]) -> Vec<f64> {
+    let mut counts = [0u32; PFH_BINS + 1];
+    #[cfg(target_arch = "x86_64")]
+    if wide_vectors() {
+        // SAFETY: the CPU has AVX2 (checked at run time).
+        unsafe { pfh_counts_avx2(c, i, bins, &mut counts) };
+    } else {
+        pfh_counts_in(c, i, bins, &mut counts);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    pfh_counts_in(c, i, bins, &mut counts);
+    // Counts are whole numbers: as f64 they equal point_pfh's sums of 1.0.
+    let mut h: Vec<f64> = counts[..PFH_BINS].iter().map(|&k| k as f64).collect();
+    if bins.len() > 1 {
+        h.iter_mut().for_each(|x| *x /= (bins.len() - 1) as f64);
+    }
+    h
+}
+
 /// The mean and the standard deviation of every point's PFH (250 numbers).
 pub fn pfh(points: &[IbsPoint]) -> Vec<f64> {
     use rayon::prelude::*;
     if points.len() < 2 {
         return vec![0.0; 2 * PFH_BINS];
     }
-    let all: Vec<Vec<f64>> = (0..points.len()).into_par_iter().map(|i| point_pfh(points, i)).collect();
+    let columns = Columns::new(points);
+    let all: Vec<Vec<f64>> = (0..points.len())
+        .into_par_iter()
+        .map_init(|| vec![0u8; points.len()], |bins, i| pfh_of(&columns, i, bins))
+        .collect();
     let n = all.len() as f64;
     let mean: Vec<f64> = (0..PFH_BINS).map(|b| all.iter().map(|h| h[b]).sum::<f64>() / n).collect();
     let sd: Vec<f64> =
@@ -234,52 +336,71 @@ fn histogram(fractions: impl Iterator<Item = f64>) -> Vec<f64> {
 /// them); b2 the closed components, counting those with at most [`SMALL_HOLE_EDGES`] boundary
 /// edges as closed (the reference code's rule for small holes).
 pub fn betti_numbers(triangles: &[[u32; 3]]) -> [usize; 3] {
-    use std::collections::HashMap;
-    let mut parent: HashMap<u32, u32> = HashMap::new();
-    fn find(parent: &mut HashMap<u32, u32>, v: u32) -> u32 {
+    // Dense arrays over the vertex indices and a sorted edge list: an IBS of 10^4 samples has
+    // 10^5 edges, which a hash map per edge and vertex made the descriptor's costliest part.
+    let n = triangles.iter().flatten().map(|&v| v as usize + 1).max().unwrap_or(0);
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(parent: &mut [u32], v: u32) -> u32 {
         let mut r = v;
-        while let Some(&p) = parent.get(&r).filter(|&&p| p != r) {
-            r = p;
+        while parent[r as usize] != r {
+            r = parent[r as usize];
         }
         let mut x = v;
         while x != r {
-            let next = parent[&x];
-            parent.insert(x, r);
+            let next = parent[x as usize];
+            parent[x as usize] = r;
             x = next;
         }
         r
     }
-    let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
+    let mut used = vec![false; n];
+    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(3 * triangles.len());
     for t in triangles {
         for v in t {
-            parent.entry(*v).or_insert(*v);
+            used[*v as usize] = true;
         }
         for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            edges.push((a.min(b), a.max(b)));
             let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
             if ra != rb {
-                parent.insert(ra.max(rb), ra.min(rb));
+                parent[ra.max(rb) as usize] = ra.min(rb);
             }
         }
     }
-    let vertices: Vec<u32> = parent.keys().copied().collect();
-    let mut boundary: HashMap<u32, usize> = HashMap::new();
-    for v in &vertices {
-        let r = find(&mut parent, *v);
-        boundary.entry(r).or_default();
-    }
-    for (&(a, _), &uses) in &edges {
-        if uses == 1 {
-            let r = find(&mut parent, a);
-            *boundary.entry(r).or_default() += 1;
+    edges.sort_unstable();
+    // Open (boundary) edges per component root; usize::MAX marks a vertex that is no root.
+    let mut open = vec![usize::MAX; n];
+    let mut vertices = 0usize;
+    for v in 0..n as u32 {
+        if used[v as usize] {
+            vertices += 1;
+            let r = find(&mut parent, v);
+            if open[r as usize] == usize::MAX {
+                open[r as usize] = 0;
+            }
         }
     }
-    let b0 = boundary.len();
-    let closed = boundary.values().filter(|&&open| open == 0).count();
-    let chi = vertices.len() as i64 - edges.len() as i64 + triangles.len() as i64;
+    let mut distinct = 0usize;
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j] == edges[i] {
+            j += 1;
+        }
+        distinct += 1;
+        if j - i == 1 {
+            let r = find(&mut parent, edges[i].0);
+            open[r as usize] += 1;
+        }
+        i = j;
+    }
+    let components: Vec<usize> = open.into_iter().filter(|&o| o != usize::MAX).collect();
+    let b0 = components.len();
+    let closed = components.iter().filter(|&&o| o == 0).count();
+    let chi = vertices as i64 - distinct as i64 + triangles.len() as i64;
     let b1 = (b0 as i64 + closed as i64 - chi).max(0) as usize;
     // Shells with a few open edges count as closed too (the reference code's small holes).
-    let b2 = boundary.values().filter(|&&open| open <= SMALL_HOLE_EDGES).count();
+    let b2 = components.iter().filter(|&&o| o <= SMALL_HOLE_EDGES).count();
     [b0, b1, b2]
 }
 
@@ -334,6 +455,58 @@ mod tests {
         Point3::new(x, y, z)
     }
 
+    /// The Betti numbers as first written (hash maps per vertex and edge): the reference the
+    /// dense version is checked against.
+    fn betti_by_hash_maps(triangles: &[[u32; 3]]) -> [usize; 3] {
+        use std::collections::HashMap;
+        let mut parent: HashMap<u32, u32> = HashMap::new();
+        fn find(parent: &mut HashMap<u32, u32>, v: u32) -> u32 {
+            let mut r = v;
+            while let Some(&p) = parent.get(&r).filter(|&&p| p != r) {
+                r = p;
+            }
+            let mut x = v;
+            while x != r {
+                let next = parent[&x];
+                parent.insert(x, r);
+                x = next;
+            }
+            r
+        }
+        let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
+        for t in triangles {
+            for v in t {
+                parent.entry(*v).or_insert(*v);
+            }
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra != rb {
+                    parent.insert(ra.max(rb), ra.min(rb));
+                }
+            }
+        }
+        let vertices: Vec<u32> = parent.keys().copied().collect();
+        let mut boundary: HashMap<u32, usize> = HashMap::new();
+        for v in &vertices {
+            let r = find(&mut parent, *v);
+            boundary.entry(r).or_default();
+        }
+        for (&(a, _), &uses) in &edges {
+            if uses == 1 {
+                let r = find(&mut parent, a);
+                *boundary.entry(r).or_default() += 1;
+            }
+        }
+        let b0 = boundary.len();
+        let closed = boundary.values().filter(|&&open| open == 0).count();
+        let chi = vertices.len() as i64 - edges.len() as i64 + triangles.len() as i64;
+        let b1 = (b0 as i64 + closed as i64 - chi).max(0) as usize;
+        // Shells with a few open edges count as closed too (the reference code's small holes).
+        let b2 = boundary.values().filter(|&&open| open <= SMALL_HOLE_EDGES).count();
+        [b0, b1, b2]
+    }
+
     #[test]
     fn betti_numbers_of_known_complexes() {
         // A tetrahedron's surface: one closed shell.
@@ -359,6 +532,63 @@ mod tests {
             })
             .collect();
         assert_eq!(betti_numbers(&torus), [1, 2, 1]);
+    }
+
+    #[test]
+    fn betti_numbers_equal_those_of_hash_maps() {
+        // A real IBS (two spheres' samples), and random triangle soups over sparse vertex
+        // indices (isolated indices, repeated triangles, edges used three times).
+        let (a, b) = scene(0.065, &nalgebra::Isometry3::identity());
+        let ibs = compute_ibs(&a, &b).unwrap();
+        assert_eq!(betti_numbers(&ibs.triangles), betti_by_hash_maps(&ibs.triangles));
+        let mut rng = crate::sampling::rng(7, 3);
+        for round in 0..200 {
+            let (vertices, count) = (rng.random_range(3..60u32), rng.random_range(0..120usize));
+            let triangles: Vec<[u32; 3]> = (0..count)
+                .map(|_| [0; 3].map(|_| rng.random_range(0..vertices) * 3 + round % 3))
+                .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+                .collect();
+            assert_eq!(betti_numbers(&triangles), betti_by_hash_maps(&triangles), "{triangles:?}");
+        }
+        assert_eq!(betti_numbers(&[]), [0, 0, 0]);
+    }
+
+    #[test]
+    fn the_columns_pfh_equals_point_pfh_bit_for_bit() {
+        // Points drawn on a real IBS (two spheres), with a repeated point and one on another's
+        // normal line (pairs point_pfh skips), and random unit normals at random places.
+        let (a, b) = scene(0.065, &nalgebra::Isometry3::identity());
+        let ibs = compute_ibs(&a, &b).unwrap();
+        let w = triangle_weights(&ibs, &a, &b, 0.2);
+        let mut rng = crate::sampling::rng(4, 2);
+        let mut points = sample_points(&ibs, &a, &w, 300, &mut rng);
+        points.push(points[0]);
+        points.push(IbsPoint { position: points[1].position + points[1].normal * 0.01, ..points[1] });
+        for _ in 0..200 {
+            let mut v = || rng.random::<f64>() - 0.5;
+            let normal = Vector3::new(v(), v(), v()).normalize();
+            points.push(IbsPoint { position: p(v(), v(), v()), normal, site: p(0.0, 0.0, 0.0) });
+        }
+        let columns = Columns::new(&points);
+        let mut bins = vec![0u8; points.len()];
+        for i in 0..points.len() {
+            let fast = pfh_of(&columns, i, &mut bins);
+            let plain = point_pfh(&points, i);
+            assert!(fast.iter().zip(&plain).all(|(x, y)| x.to_bits() == y.to_bits()), "point {i}");
+            #[cfg(target_arch = "x86_64")]
+            if is_x86_feature_detected!("avx2") {
+                let mut counts = [0u32; PFH_BINS + 1];
+                // SAFETY: the CPU has AVX2.
+                unsafe { pfh_counts_avx2(&columns, i, &mut bins, &mut counts) };
+                let mut portable = [0u32; PFH_BINS + 1];
+                pfh_counts_in(&columns, i, &mut bins, &mut portable);
+                assert_eq!(counts, portable, "point {i}");
+            }
+        }
+        let all: Vec<Vec<f64>> = (0..points.len()).map(|i| point_pfh(&points, i)).collect();
+        let n = all.len() as f64;
+        let mean: Vec<f64> = (0..PFH_BINS).map(|b| all.iter().map(|h| h[b]).sum::<f64>() / n).collect();
+        assert_eq!(pfh(&points)[..PFH_BINS], mean[..]);
     }
 
     /// One IBS triangle in the plane z = 0 bisecting the samples (0, 0, -h) and (0, 0, h).
