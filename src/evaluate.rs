@@ -57,7 +57,9 @@ impl std::str::FromStr for ScoreLevel {
     }
 }
 
-/// What the scores compare against, computed once per demo.
+/// What the scores compare against, computed once per demo (and kept beside its interface,
+/// [`DemoReference::kept`]: it depends on the demo alone).
+#[derive(Clone, Debug, PartialEq)]
 pub struct DemoReference {
     contact: Vec<bool>,
     /// The demo's own penetration volume V (cm^3): the anchor and source overlapping.
@@ -115,6 +117,128 @@ impl DemoReference {
                 zhao_descriptor(&demo.ibs, &demo.anchor_samples.points, &demo.source_samples.points, up, seed)
             }),
         }
+    }
+}
+
+/// The code a stored [`DemoReference`] depends on beyond its interface's (whose key covers the
+/// meshes, the sampling, the IBS and the distance queries): a stored reference is used only by a
+/// build of this same scoring code.
+const REFERENCE_CODE: &[&[u8]] =
+    &[include_bytes!("evaluate.rs"), include_bytes!("metrics/mod.rs"), include_bytes!("metrics/zhao.rs")];
+
+const REFERENCE_MAGIC: &[u8] = b"dina score reference 1\n";
+
+impl DemoReference {
+    /// The key of the reference of the demo whose interface has key `interface`: that key, the
+    /// scoring code, and what else the reference depends on (the up axis, Zhao's seed).
+    pub fn key(interface: &[u8; 32], up: &Vector3<f64>, zhao_seed: Option<u64>) -> [u8; 32] {
+        use sha2::{Digest, Sha256};
+        let mut h = Sha256::new();
+        h.update(REFERENCE_MAGIC);
+        h.update(interface);
+        for code in REFERENCE_CODE {
+            h.update((code.len() as u64).to_le_bytes());
+            h.update(code);
+        }
+        for c in up.iter() {
+            h.update(c.to_bits().to_le_bytes());
+        }
+        h.update([zhao_seed.is_some() as u8]);
+        h.update(zhao_seed.unwrap_or(0).to_le_bytes());
+        h.finalize().into()
+    }
+
+    /// [`Self::new`], from `store` when it holds this reference (in memory, or a file that
+    /// verifies), else computed and kept there: the demo's contact, penetration and descriptors
+    /// cost more than a rigid analogy's scores, and are the same for every target.
+    pub fn kept(
+        store: &crate::interface::cache::DerivedStore,
+        anchor: &SurfaceDistance,
+        source: &Mesh,
+        demo: &Interaction,
+        up: &Vector3<f64>,
+        zhao_seed: Option<u64>,
+    ) -> Self {
+        let key = Self::key(store.interface_key(), up, zhao_seed);
+        let bytes = store.get_or_compute(
+            &key,
+            |b| Self::decode(&key, b).is_some(),
+            || Self::new(anchor, source, demo, up, zhao_seed).encode(&key),
+        );
+        Self::decode(&key, &bytes).unwrap_or_else(|| Self::new(anchor, source, demo, up, zhao_seed))
+    }
+
+    /// The reference as bytes: a header, `key`, its values (f64 as their bits: read back bit
+    /// for bit), and the SHA-256 of all that.
+    pub fn encode(&self, key: &[u8; 32]) -> Vec<u8> {
+        let mut b = REFERENCE_MAGIC.to_vec();
+        b.extend_from_slice(key);
+        let floats = |b: &mut Vec<u8>, v: &[f64]| {
+            b.extend_from_slice(&(v.len() as u64).to_le_bytes());
+            v.iter().for_each(|x| b.extend_from_slice(&x.to_bits().to_le_bytes()));
+        };
+        b.extend_from_slice(&(self.contact.len() as u64).to_le_bytes());
+        b.extend(self.contact.iter().map(|&c| c as u8));
+        floats(&mut b, &[self.penetration_cm3]);
+        floats(&mut b, &self.descriptor[0]);
+        floats(&mut b, &self.descriptor[1]);
+        b.push(self.zhao.is_some() as u8);
+        if let Some(z) = &self.zhao {
+            floats(&mut b, &z.pfh);
+            floats(&mut b, &z.direction);
+            floats(&mut b, &z.distance);
+            z.betti.iter().for_each(|x| b.extend_from_slice(&(*x as u64).to_le_bytes()));
+        }
+        let sum: [u8; 32] = <sha2::Sha256 as sha2::Digest>::digest(&b).into();
+        b.extend_from_slice(&sum);
+        b
+    }
+
+    /// The reference [`Self::encode`] wrote under `key`; `None` for anything else (another key,
+    /// a file cut short or changed).
+    pub fn decode(key: &[u8; 32], bytes: &[u8]) -> Option<Self> {
+        let (body, sum) = bytes.split_at_checked(bytes.len().checked_sub(32)?)?;
+        if <[u8; 32]>::from(<sha2::Sha256 as sha2::Digest>::digest(body)) != *sum {
+            return None;
+        }
+        let mut r = Reader(body.strip_prefix(REFERENCE_MAGIC)?.strip_prefix(key.as_slice())?);
+        let n = usize::try_from(r.word()?).ok()?;
+        let contact: Vec<bool> = r.take(n)?.iter().map(|&c| c != 0).collect();
+        let penetration_cm3 = *r.floats()?.first()?;
+        let descriptor = [r.floats()?, r.floats()?];
+        let zhao = match r.take(1)?[0] {
+            0 => None,
+            _ => Some(crate::metrics::zhao::Descriptor {
+                pfh: r.floats()?,
+                direction: r.floats()?,
+                distance: r.floats()?,
+                betti: [r.word()? as usize, r.word()? as usize, r.word()? as usize],
+            }),
+        };
+        r.0.is_empty().then_some(Self { contact, penetration_cm3, descriptor, zhao })
+    }
+}
+
+/// Bytes read from the front.
+struct Reader<'a>(&'a [u8]);
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let (head, tail) = self.0.split_at_checked(n)?;
+        self.0 = tail;
+        Some(head)
+    }
+
+    fn word(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+
+    fn floats(&mut self) -> Option<Vec<f64>> {
+        let n = usize::try_from(self.word()?).ok()?;
+        let bytes = self.take(n.checked_mul(8)?)?;
+        Some(
+            bytes.chunks_exact(8).map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().expect("8 bytes")))).collect(),
+        )
     }
 }
 
@@ -197,18 +321,25 @@ pub struct Scorer<'a> {
 impl<'a> Scorer<'a> {
     /// `placement` is the anchor's world placement in the demo (its +z the up axis); `with_ibs`
     /// adds the IBS differences.
-    pub fn new(setup: &'a AnalogySetup, placement: &Matrix4<f64>, seed: u64, with_ibs: bool) -> Self {
+    /// `store`, when given, keeps the demo's reference beside its interface
+    /// ([`DemoReference::kept`]).
+    pub fn new(
+        setup: &'a AnalogySetup,
+        placement: &Matrix4<f64>,
+        seed: u64,
+        with_ibs: bool,
+        store: Option<&crate::interface::cache::DerivedStore>,
+    ) -> Self {
         let n = setup.demo.anchor_samples.points.len().max(1);
         let up = placement.fixed_view::<3, 3>(0, 0) * Vector3::z();
+        let (anchor, source, demo, zhao) =
+            (&setup.anchor_surface, &setup.source, &setup.demo, with_ibs.then_some(seed));
         Self {
             setup,
-            reference: DemoReference::new(
-                &setup.anchor_surface,
-                &setup.source,
-                &setup.demo,
-                &up,
-                with_ibs.then_some(seed),
-            ),
+            reference: match store {
+                Some(store) => DemoReference::kept(store, anchor, source, demo, &up, zhao),
+                None => DemoReference::new(anchor, source, demo, &up, zhao),
+            },
             target_samples: if with_ibs {
                 crate::sampling::sample_surface(
                     &setup.target,
@@ -255,5 +386,98 @@ impl<'a> Scorer<'a> {
             .collect();
         let mesh = Mesh::new(vertices, hand.model.rest.triangles.clone());
         self.score(&mesh, &samples, &pose.rigid)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
+    use crate::interface::cache::InterfaceCache;
+    use crate::pipeline::{Analogy, Options};
+
+    #[test]
+    fn a_reference_reads_back_as_written_and_nothing_else_does() {
+        let reference = DemoReference {
+            contact: vec![true, false, false, true],
+            penetration_cm3: 0.125,
+            descriptor: [vec![0.5, 0.25, f64::MIN_POSITIVE], vec![1.0 / 3.0]],
+            zhao: Some(crate::metrics::zhao::Descriptor {
+                pfh: vec![0.1; 250],
+                direction: vec![0.2, -0.0],
+                distance: vec![],
+                betti: [1, 2, 3],
+            }),
+        };
+        let (key, other) = ([7u8; 32], [8u8; 32]);
+        let bytes = reference.encode(&key);
+        assert_eq!(DemoReference::decode(&key, &bytes), Some(reference.clone()));
+        let without = DemoReference { zhao: None, ..reference.clone() };
+        assert_eq!(DemoReference::decode(&key, &without.encode(&key)), Some(without));
+        assert_eq!(DemoReference::decode(&other, &bytes), None, "another key");
+        assert_eq!(DemoReference::decode(&key, &bytes[..bytes.len() - 1]), None, "cut short");
+        for at in [0, 40, bytes.len() / 2, bytes.len() - 1] {
+            let mut flipped = bytes.clone();
+            flipped[at] ^= 1;
+            assert_eq!(DemoReference::decode(&key, &flipped), None, "byte {at} changed");
+        }
+    }
+
+    /// The built-in demo's reference kept in a cache folder, read back by a later cache, and
+    /// computed afresh: the same reference, and the same scores bit for bit, RINA's kind and
+    /// DINA's kind of result alike.
+    #[test]
+    fn kept_references_score_as_fresh_ones() {
+        let folder = std::env::temp_dir().join(format!("dina-reference-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        let demo = Demo::parse(BUILTIN_DEMO, std::path::Path::new("builtin:demo")).unwrap();
+        let turn = crate::geometry::Matrix4::new_rotation(Vector3::new(0.0, 0.0, 0.3));
+        let target = Object { mesh: MeshSource::Builtin("slim_can".into()), transform: turn };
+        let prepare = || {
+            let cache = InterfaceCache::new(2).with_folder(folder.clone());
+            (Analogy::prepare(&demo, &target, &Options::default(), &cache).unwrap(), cache)
+        };
+        let (first, _cache) = prepare();
+        let placement = first.demo.anchor.transform();
+        let fresh = Scorer::new(&first.setup, placement, first.demo.interface.seed, true, None);
+        let kept = first.scorer(ScoreLevel::All).unwrap();
+        let files = || {
+            std::fs::read_dir(&folder)
+                .unwrap()
+                .filter(|f| f.as_ref().unwrap().path().extension().is_some_and(|x| x == "ref"))
+                .count()
+        };
+        assert_eq!(files(), 1, "the reference is kept in the folder");
+        let (second, _cache) = prepare();
+        let read = second.scorer(ScoreLevel::All).unwrap();
+        assert_eq!(fresh.reference, kept.reference);
+        assert_eq!(fresh.reference, read.reference);
+        let pose = RigidPose::identity_about(first.setup.frame.source);
+        let hand = first.hand.as_ref().unwrap();
+        let hand_pose = HandPose { rigid: pose, articulation: hand.demo_articulation.clone() };
+        let (rigid, deformed) = (fresh.rigid(&pose), fresh.deformed(hand, &hand_pose));
+        assert!(rigid.ibs_zhao.is_some() && deformed.ibs_difference.is_some());
+        assert_eq!(read.rigid(&pose), rigid);
+        assert_eq!(read.deformed(second.hand.as_ref().unwrap(), &hand_pose), deformed);
+        // A file that does not verify is computed again (and replaced): the same reference.
+        let file = std::fs::read_dir(&folder)
+            .unwrap()
+            .map(|f| f.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "ref"))
+            .unwrap();
+        let mut bytes = std::fs::read(&file).unwrap();
+        let middle = bytes.len() / 2;
+        bytes[middle] ^= 1;
+        std::fs::write(&file, &bytes).unwrap();
+        let (third, _cache) = prepare();
+        assert_eq!(third.scorer(ScoreLevel::All).unwrap().reference, fresh.reference);
+        bytes[middle] ^= 1;
+        assert_eq!(std::fs::read(&file).unwrap(), bytes, "replaced by the whole file");
+        // The fast level keeps its own reference (without Zhao's descriptor).
+        let fast = third.scorer(ScoreLevel::Fast).unwrap();
+        assert_eq!(fast.reference.zhao, None);
+        assert_eq!(fast.reference.contact, fresh.reference.contact);
+        assert_eq!(files(), 2);
+        let _ = std::fs::remove_dir_all(&folder);
     }
 }

@@ -32,6 +32,69 @@ pub struct InterfaceCache {
     refused: Mutex<Vec<String>>,
     /// Set (by a user's Ctrl-C) to stop an interface being computed.
     stop: Option<crate::cancel::Cancel>,
+    /// Values derived from a demo alone, kept beside its interfaces ([`DerivedStore`]).
+    derived: DerivedMemory,
+}
+
+type DerivedSlot = Arc<OnceLock<Arc<[u8]>>>;
+/// Derived values by key, shared by an [`InterfaceCache`] and its [`DerivedStore`]s.
+type DerivedMemory = Arc<Mutex<Vec<([u8; 32], DerivedSlot)>>>;
+
+/// Where values computed from a demo alone (the scores' reference: the demo's contact,
+/// penetration and descriptors) are kept beside its interface: in memory as long as the
+/// [`InterfaceCache`] it came from, and as files in its folder when it has one, each under a key
+/// its user makes from [`Self::interface_key`] and whatever else the value depends on. The
+/// store keeps bytes: encoding them, and checking them when read back, is its user's.
+#[derive(Clone)]
+pub struct DerivedStore {
+    interface: [u8; 32],
+    folder: Option<PathBuf>,
+    memory: DerivedMemory,
+    capacity: usize,
+}
+
+impl DerivedStore {
+    /// The content hash of the interface this store belongs to ([`content_hash`]).
+    pub fn interface_key(&self) -> &[u8; 32] {
+        &self.interface
+    }
+
+    /// The bytes kept under `key`: from memory, else from the folder when `accept` takes the
+    /// file's bytes, else `compute()`'s (computed once however many threads ask), kept in both.
+    pub fn get_or_compute(
+        &self,
+        key: &[u8; 32],
+        accept: impl Fn(&[u8]) -> bool,
+        compute: impl FnOnce() -> Vec<u8>,
+    ) -> Arc<[u8]> {
+        let slot = {
+            let mut memory = self.memory.lock().unwrap_or_else(|e| e.into_inner());
+            match memory.iter().find(|(k, _)| k == key) {
+                Some((_, slot)) => slot.clone(),
+                None => {
+                    if memory.len() >= self.capacity {
+                        memory.remove(0);
+                    }
+                    let slot = DerivedSlot::default();
+                    memory.push((*key, slot.clone()));
+                    slot
+                }
+            }
+        };
+        slot.get_or_init(|| {
+            let file = self.folder.as_ref().map(|f| f.join(format!("{}.ref", hex(key))));
+            if let Some(bytes) = file.as_ref().and_then(|f| std::fs::read(f).ok()).filter(|b| accept(b)) {
+                return bytes.into();
+            }
+            let bytes = compute();
+            if let Some(folder) = &self.folder {
+                // Best effort: without the file the next process computes it again.
+                let _ = write_whole(folder, &format!("{}.ref", hex(key)), &bytes, "ref");
+            }
+            bytes.into()
+        })
+        .clone()
+    }
 }
 
 impl Default for InterfaceCache {
@@ -118,6 +181,18 @@ impl InterfaceCache {
             folder_error: Mutex::new(None),
             refused: Mutex::new(Vec::new()),
             stop: None,
+            derived: Arc::default(),
+        }
+    }
+
+    /// The store of values derived from the demo whose interface has key `interface` (as
+    /// [`Self::get_keyed`] gives it), sharing this cache's memory and folder.
+    pub fn derived(&self, interface: [u8; 32]) -> DerivedStore {
+        DerivedStore {
+            interface,
+            folder: self.folder.clone(),
+            memory: self.derived.clone(),
+            capacity: 4 * self.capacity,
         }
     }
 
@@ -155,7 +230,7 @@ impl InterfaceCache {
     }
 
     fn file(folder: &Path, key: &[u8; 32]) -> PathBuf {
-        folder.join(format!("{}.itf", key.iter().map(|b| format!("{b:02x}")).collect::<String>()))
+        folder.join(format!("{}.itf", hex(key)))
     }
 
     fn load_or_compute(
@@ -203,6 +278,16 @@ impl InterfaceCache {
         source: &Mesh,
         settings: &InterfaceSettings,
     ) -> Result<Arc<Interaction>, IbsError> {
+        self.get_keyed(anchor, source, settings).map(|(it, _)| it)
+    }
+
+    /// [`Self::get`], with the interaction's key ([`content_hash`]: the meshes are hashed once).
+    pub fn get_keyed(
+        &self,
+        anchor: &Mesh,
+        source: &Mesh,
+        settings: &InterfaceSettings,
+    ) -> Result<(Arc<Interaction>, [u8; 32]), IbsError> {
         let key = content_hash(anchor, source, settings);
         let slot = {
             let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
@@ -219,7 +304,9 @@ impl InterfaceCache {
             }
         };
         // Isolated: the IBS is computed in parallel, and asked for from rayon's workers.
-        slot.get_or_init(|| crate::parallel::isolated(|| self.load_or_compute(&key, anchor, source, settings))).clone()
+        slot.get_or_init(|| crate::parallel::isolated(|| self.load_or_compute(&key, anchor, source, settings)))
+            .clone()
+            .map(|it| (it, key))
     }
 
     /// How many interactions are kept.
@@ -243,23 +330,33 @@ fn read(file: &Path, key: &[u8; 32]) -> Result<Option<Interaction>, String> {
     }
 }
 
-/// Writes the file whole or not at all (a temporary file of this process and call, in the same
-/// folder, renamed over it: processes sharing the folder each see an old file or a whole new
-/// one), then keeps the folder to its newest [`FOLDER_CAPACITY`] files.
+/// A key in hexadecimal (the files' names).
+fn hex(key: &[u8; 32]) -> String {
+    key.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 fn store(folder: &Path, key: &[u8; 32], it: &Interaction) -> std::io::Result<()> {
+    write_whole(folder, &format!("{}.itf", hex(key)), &stored::encode(key, it), "itf")
+}
+
+/// Writes `name` in `folder` whole or not at all (a temporary file of this process and call, in
+/// the same folder, renamed over it: processes sharing the folder each see an old file or a
+/// whole new one), then keeps the folder to its newest [`FOLDER_CAPACITY`] files ending in
+/// `extension`.
+fn write_whole(folder: &Path, name: &str, bytes: &[u8], extension: &str) -> std::io::Result<()> {
     static CALLS: AtomicUsize = AtomicUsize::new(0);
     std::fs::create_dir_all(folder)?;
-    let path = InterfaceCache::file(folder, key);
+    let path = folder.join(name);
     let call = CALLS.fetch_add(1, Ordering::Relaxed);
     let tmp = path.with_extension(format!("tmp{}-{call}", std::process::id()));
-    let written = std::fs::write(&tmp, stored::encode(key, it)).and_then(|_| std::fs::rename(&tmp, &path));
+    let written = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, &path));
     if let Err(e) = written {
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
     let mut files: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(folder)?
         .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x == "itf"))
+        .filter(|e| e.path().extension().is_some_and(|x| x == extension))
         .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
         .collect();
     if files.len() > FOLDER_CAPACITY {

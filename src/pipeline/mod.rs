@@ -87,6 +87,9 @@ pub struct Analogy {
     /// Loader warnings of the demo's objects and of the target, for the caller to show.
     pub warnings: Vec<String>,
     pub timings: Timings,
+    /// Where the scores' reference of the demo is kept, beside its interface in the cache the
+    /// analogy was prepared with (`None`: computed by every scorer).
+    pub store: Option<crate::interface::cache::DerivedStore>,
 }
 
 /// RINA's result, DINA's (a deforming variant on a hand), and their scores.
@@ -225,7 +228,7 @@ impl Analogy {
         let t0 = Instant::now();
         let mut demo = demo.clone();
         options.variant.apply(&mut demo).map_err(|e| PipelineError::Input(format!("{}: {e}", demo.path.display())))?;
-        let interaction = cache.get(&anchor.mesh, &source, &interface_settings(&demo))?;
+        let (interaction, key) = cache.get_keyed(&anchor.mesh, &source, &interface_settings(&demo))?;
         if interaction.itf.is_empty() {
             return Err(PipelineError::Input(format!(
                 "{}: the demo's ITF is empty: no anchor sample shares a Voronoi face with the source (are the objects far apart, or one inside the other?)",
@@ -253,6 +256,7 @@ impl Analogy {
             options: options.clone(),
             warnings,
             timings: Timings { itf: ms(t0.elapsed()), ..Timings::default() },
+            store: Some(cache.derived(key)),
         })
     }
 
@@ -417,7 +421,13 @@ impl Analogy {
     /// The scorer of this analogy's results (the demo's reference computed once).
     pub fn scorer(&self, level: ScoreLevel) -> Option<Scorer<'_>> {
         (level != ScoreLevel::None).then(|| {
-            Scorer::new(&self.setup, self.demo.anchor.transform(), self.demo.interface.seed, level == ScoreLevel::All)
+            Scorer::new(
+                &self.setup,
+                self.demo.anchor.transform(),
+                self.demo.interface.seed,
+                level == ScoreLevel::All,
+                self.store.as_ref(),
+            )
         })
     }
 
