@@ -288,11 +288,16 @@ pub fn score(
             }
             let (a, o) = (moved_back(moved, anchor_samples), moved_back(moved, target_samples));
             let Ok(ibs) = compute_ibs(&a, &o) else { return (None, None) };
-            let ours = ibs_difference(&reference.descriptor, &ibs_descriptor(&ibs, &a, up, IBS_CLIP));
-            let zhao = reference.zhao.as_ref().map(|demo| {
-                let result = zhao_descriptor(&ibs, &a, &o, up, zhao_seed);
-                crate::metrics::zhao::difference(demo, &result, ZHAO_TOPOLOGY)
-            });
+            // Our descriptor (a sequential pass over the IBS) beside Zhao's.
+            let (ours, zhao) = rayon::join(
+                || ibs_difference(&reference.descriptor, &ibs_descriptor(&ibs, &a, up, IBS_CLIP)),
+                || {
+                    reference.zhao.as_ref().map(|demo| {
+                        let result = zhao_descriptor(&ibs, &a, &o, up, zhao_seed);
+                        crate::metrics::zhao::difference(demo, &result, ZHAO_TOPOLOGY)
+                    })
+                },
+            );
             (Some(ours), zhao)
         },
     );

@@ -74,8 +74,11 @@ fn oriented(ibs: &Ibs, t: usize, site: &Point3<f64>) -> Option<(Vector3<f64>, f6
 /// `other` are the samples the IBS was built from (its `pairs` index them), `diagonal` the
 /// scene's bounding-box diagonal.
 pub fn triangle_weights(ibs: &Ibs, central: &[Point3<f64>], other: &[Point3<f64>], diagonal: f64) -> Vec<f64> {
+    use rayon::prelude::*;
     let threshold = 0.5 * diagonal;
+    // Each triangle on its own (collected in order: the same weights on any thread count).
     (0..ibs.triangles.len())
+        .into_par_iter()
         .map(|t| {
             let [c, o] = ibs.pairs[t];
             let Some((n, area, centroid)) = oriented(ibs, t, &central[c as usize]) else { return 0.0 };
@@ -411,21 +414,24 @@ pub fn descriptor(
     central: &[Point3<f64>],
     other: &[Point3<f64>],
     up: &Vector3<f64>,
-    rng: &mut impl Rng,
+    rng: &mut (impl Rng + Send),
 ) -> Descriptor {
     let bounds = |s: &[Point3<f64>]| crate::geometry::bounding_box(s);
     let both: Vec<Point3<f64>> = central.iter().chain(other).copied().collect();
     let diagonal = bounds(&both).map(|(lo, hi)| (hi - lo).norm()).unwrap_or(1.0);
-    // The scene is the two objects: its diagonal sets both the weights' and the distances' scale.
-    let weights = triangle_weights(ibs, central, other, diagonal);
-    let many = sample_points(ibs, central, &weights, HISTOGRAM_POINTS, rng);
-    let few = sample_points(ibs, central, &weights, PFH_POINTS, rng);
-    Descriptor {
-        pfh: pfh(&few),
-        direction: direction_histogram(&many, up),
-        distance: distance_histogram(&many, diagonal / 8.0),
-        betti: betti_numbers(&ibs.triangles),
-    }
+    // The Betti numbers (a sequential pass over the edges) beside the rest.
+    let ((pfh, direction, distance), betti) = rayon::join(
+        || {
+            // The scene is the two objects: its diagonal sets both the weights' and the
+            // distances' scale.
+            let weights = triangle_weights(ibs, central, other, diagonal);
+            let many = sample_points(ibs, central, &weights, HISTOGRAM_POINTS, rng);
+            let few = sample_points(ibs, central, &weights, PFH_POINTS, rng);
+            (pfh(&few), direction_histogram(&many, up), distance_histogram(&many, diagonal / 8.0))
+        },
+        || betti_numbers(&ibs.triangles),
+    );
+    Descriptor { pfh, direction, distance, betti }
 }
 
 /// Half the L1 distance of two histograms (0 to 1 for histograms summing to 1).
