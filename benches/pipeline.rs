@@ -1,6 +1,8 @@
 //! Benchmark: a whole `dina run` as a user runs it, recording off (issue: one analogy pipeline).
 //! Targets on this 2-core machine: the built-in demo's whole run (RINA, DINA, scores) at most
-//! 0.6 s; a rigid run at most 0.5 s as a whole process.
+//! 0.6 s, and at most 1.25 times the same run with `--score none` (scores that cost little); a
+//! rigid run at most 0.5 s as a whole process, the YCB marker in the mug against the banana
+//! under 0.4 s.
 //!
 //! `cargo bench --bench pipeline`. Each case runs the `dina` binary as a process, seeds 0-6,
 //! wall-clock time of the whole process: with the demo's interface from the interface cache
@@ -41,22 +43,27 @@ fn main() {
         println!("DINA_BASELINE_BIN not set (or not a file): this binary only");
     }
     let s = |x: &str| x.to_string();
-    let mut cases: Vec<(&str, Vec<String>, f64)> =
-        vec![("built-in demo, whole run (RINA + DINA + scores)", vec![s("run")], 600.0)];
+    let mut cases: Vec<(&str, Vec<String>, f64)> = vec![
+        ("built-in demo, whole run (RINA + DINA + scores)", vec![s("run")], 600.0),
+        ("built-in demo, --score none", vec![s("run"), s("--score"), s("none")], 600.0),
+    ];
     let ycb = root.join("../shared/data/objects/ycb");
     if ycb.is_dir() {
         for (name, demo, target) in [
             ("rigid: YCB mug on rack -> YCB mug", "tests/demos/ycb_mug_on_rack.toml", "025_mug"),
             ("rigid: YCB marker in mug -> YCB banana", "tests/demos/ycb_marker_in_mug.toml", "011_banana"),
         ] {
+            let goal = if target == "011_banana" { 400.0 } else { 500.0 };
             let target = ycb.join(format!("{target}.obj")).display().to_string();
             let args =
                 vec![s("run"), s(demo), s("--target"), target, s("--target-transform"), s(BENCH_TARGET_TRANSFORM)];
-            cases.push((name, args, 500.0));
+            cases.push((name, args, goal));
         }
     } else {
         println!("../shared/data absent: rigid benchmarks skipped");
     }
+    // Medians of each case (this build, the baseline), for the ratio of scores on to off.
+    let mut medians: Vec<(f64, Option<f64>)> = Vec::new();
     for (name, args, goal) in &cases {
         let mut cold_args = args.clone();
         cold_args.push(s("--no-cache"));
@@ -83,5 +90,12 @@ fn main() {
             print!("; baseline {:.0} ms (max {:.0})", median(old_ms.clone()), max(&old_ms));
         }
         println!(", 7 seeds");
+        medians.push((median(new_ms), (!old_ms.is_empty()).then(|| median(old_ms))));
     }
+    let (on, off) = (medians[0], medians[1]);
+    print!("built-in demo, scores on / off: {:.2}x [target <= 1.25x]", on.0 / off.0);
+    if let (Some(a), Some(b)) = (on.1, off.1) {
+        print!("; baseline {:.2}x", a / b);
+    }
+    println!();
 }
