@@ -64,8 +64,8 @@ impl DerivedStore {
     pub fn get_or_compute(
         &self,
         key: &[u8; 32],
-        accept: impl Fn(&[u8]) -> bool,
-        compute: impl FnOnce() -> Vec<u8>,
+        accept: impl Fn(&[u8]) -> bool + Sync,
+        compute: impl FnOnce() -> Vec<u8> + Send,
     ) -> Arc<[u8]> {
         let slot = {
             let mut memory = self.memory.lock().unwrap_or_else(|e| e.into_inner());
@@ -81,17 +81,21 @@ impl DerivedStore {
                 }
             }
         };
+        // Isolated, as the interfaces are: `compute` runs in parallel, and is asked for from
+        // rayon's workers.
         slot.get_or_init(|| {
-            let file = self.folder.as_ref().map(|f| f.join(format!("{}.ref", hex(key))));
-            if let Some(bytes) = file.as_ref().and_then(|f| std::fs::read(f).ok()).filter(|b| accept(b)) {
-                return bytes.into();
-            }
-            let bytes = compute();
-            if let Some(folder) = &self.folder {
-                // Best effort: without the file the next process computes it again.
-                let _ = write_whole(folder, &format!("{}.ref", hex(key)), &bytes, "ref");
-            }
-            bytes.into()
+            crate::parallel::isolated(|| {
+                let file = self.folder.as_ref().map(|f| f.join(format!("{}.ref", hex(key))));
+                if let Some(bytes) = file.as_ref().and_then(|f| std::fs::read(f).ok()).filter(|b| accept(b)) {
+                    return bytes.into();
+                }
+                let bytes = compute();
+                if let Some(folder) = &self.folder {
+                    // Best effort: without the file the next process computes it again.
+                    let _ = write_whole(folder, &format!("{}.ref", hex(key)), &bytes, "ref");
+                }
+                bytes.into()
+            })
         })
         .clone()
     }
