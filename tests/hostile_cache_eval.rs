@@ -55,6 +55,11 @@ fn cache_files(cache: &Path) -> Vec<PathBuf> {
     std::fs::read_dir(cache).unwrap().map(|e| e.unwrap().path()).collect()
 }
 
+/// The interface files of a cache folder (beside them: the scores' references, `.ref`).
+fn interface_files(cache: &Path) -> Vec<PathBuf> {
+    cache_files(cache).into_iter().filter(|p| p.extension().is_some_and(|x| x == "itf")).collect()
+}
+
 /// A cache entry with one byte flipped, cut short, from the format before the checksum, or not
 /// an interface at all: each is warned about (naming the file), computed again and replaced,
 /// and the result is that of a run without the cache.
@@ -75,7 +80,7 @@ fn a_damaged_cache_entry_is_computed_again_with_a_warning() {
     let (first, _) = run("first.json", &[]);
     let (fresh, _) = run("fresh.json", &["--no-cache"]);
     assert_eq!(first, fresh, "a first run's entry is the computed one");
-    let files = cache_files(&cache);
+    let files = interface_files(&cache);
     assert_eq!(files.len(), 1, "{files:?}");
     let entry = &files[0];
     let whole = std::fs::read(entry).unwrap();
@@ -101,7 +106,11 @@ fn a_damaged_cache_entry_is_computed_again_with_a_warning() {
         assert!(err.contains("computed again") && !err.contains("from the interface cache"), "{damage}: {err}");
         assert_eq!(result, fresh, "{damage}: the same pose and losses as without the cache");
         assert_eq!(std::fs::read(entry).unwrap(), whole, "{damage}: the entry is replaced by a whole one");
-        assert_eq!(cache_files(&cache), vec![entry.clone()], "{damage}: no temporary file left");
+        assert_eq!(interface_files(&cache), vec![entry.clone()], "{damage}");
+        assert!(
+            cache_files(&cache).iter().all(|f| f.extension().is_some_and(|x| x == "itf" || x == "ref")),
+            "{damage}: no temporary file left"
+        );
     }
 }
 
