@@ -18,36 +18,42 @@ const LAYERS: &[&[&str]] = &[
     &["pipeline", "eval", "recorder", "export", "plots"],
 ];
 
-/// Every `crate::NAME` a library module's code (before its `#[cfg(test)]` part) names, by module.
-fn uses(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
-    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let mut stack = vec![src.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).unwrap() {
+/// Every `.rs` file under `dir`, in no particular order.
+fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let (mut out, mut stack) = (Vec::new(), vec![dir.to_path_buf()]);
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
                 stack.push(path);
-                continue;
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
             }
-            let rel = path.strip_prefix(src).unwrap();
-            let top =
-                rel.components().next().unwrap().as_os_str().to_string_lossy().trim_end_matches(".rs").to_string();
-            if path.extension().is_none_or(|e| e != "rs") || ["lib", "main", "cli"].contains(&top.as_str()) {
-                continue;
-            }
-            let text = std::fs::read_to_string(&path).unwrap();
-            let code = text.split("#[cfg(test)]").next().unwrap_or("");
-            let code: String =
-                code.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
-            let set = out.entry(top.clone()).or_default();
-            for (i, _) in code.match_indices("crate::") {
-                let name: String = code[i + 7..]
-                    .chars()
-                    .take_while(|c| c.is_ascii_lowercase() || *c == '_' || c.is_ascii_digit())
-                    .collect();
-                if name != top && !name.is_empty() {
-                    set.insert(name);
-                }
+        }
+    }
+    out
+}
+
+/// Every `crate::NAME` a library module's code (before its `#[cfg(test)]` part) names, by module.
+fn uses(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for path in rust_files(src) {
+        let rel = path.strip_prefix(src).unwrap();
+        let top = rel.components().next().unwrap().as_os_str().to_string_lossy().trim_end_matches(".rs").to_string();
+        if ["lib", "main", "cli"].contains(&top.as_str()) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let code = text.split("#[cfg(test)]").next().unwrap_or("");
+        let code: String = code.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+        let set = out.entry(top.clone()).or_default();
+        for (i, _) in code.match_indices("crate::") {
+            let name: String = code[i + 7..]
+                .chars()
+                .take_while(|c| c.is_ascii_lowercase() || *c == '_' || c.is_ascii_digit())
+                .collect();
+            if name != top && !name.is_empty() {
+                set.insert(name);
             }
         }
     }
@@ -113,17 +119,9 @@ fn the_check_sees_a_use_against_the_layering() {
 /// closing brace at the same indentation, as rustfmt lays them out), longest first.
 fn function_lengths(dir: &Path) -> Vec<(usize, String)> {
     let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for entry in std::fs::read_dir(&d).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if path.extension().is_some_and(|e| e == "rs") {
-                let text = std::fs::read_to_string(&path).unwrap();
-                out.extend(lengths_in(&text).into_iter().map(|(n, name)| (n, format!("{}: {name}", path.display()))));
-            }
-        }
+    for path in rust_files(dir) {
+        let text = std::fs::read_to_string(&path).unwrap();
+        out.extend(lengths_in(&text).into_iter().map(|(n, name)| (n, format!("{}: {name}", path.display()))));
     }
     out.sort_unstable_by(|a, b| b.cmp(a));
     out
