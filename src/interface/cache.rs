@@ -116,6 +116,7 @@ const CODE: &[&[u8]] = &[
     include_bytes!("mod.rs"),
     include_bytes!("ibs.rs"),
     include_bytes!("itf.rs"),
+    include_bytes!("near.rs"),
     include_bytes!("shell.rs"),
     include_bytes!("stored.rs"),
     include_bytes!("cache.rs"),
