@@ -67,6 +67,9 @@ fn not_a_run(contents: &RecordingContents, r: &str) -> anyhow::Error {
         Some(Damage::CutShort(Some(cut))) => anyhow!(
             "{r}: the recording is incomplete: it ends mid-message ({cut}) before its replay plan; it was cut short"
         ),
+        Some(Damage::CutShort(None)) => anyhow!(
+            "{r}: the recording is incomplete: it ends before the recording was closed, without its replay plan; it was cut short or its run was killed"
+        ),
         Some(Damage::Corrupt(e)) => anyhow!(
             "{r}: the recording is damaged: it is full length (it ends as a closed recording does) but a message in it cannot be read ({e}), before its replay plan; its bytes are not the ones dina wrote: record the run again"
         ),
