@@ -48,9 +48,8 @@ fn main() {
     let (rack, ring) = default_scene();
     bench("built-in ring on peg, 5000 + 5000", &rack, &ring);
     let demo = common::root().join("tests/demos/ycb_mug_on_rack.toml");
-    match dina::demo::Demo::load(&demo).and_then(|d| {
-        let invalid =
-            |e: &dyn std::fmt::Display| dina::demo::DemoError::Invalid { path: demo.clone(), message: e.to_string() };
+    match dina::demo::Demo::load(&demo).map_err(|e| e.to_string()).and_then(|d| {
+        let invalid = |e: &dyn std::fmt::Display| format!("{}: {e}", demo.display());
         let anchor = d.anchor.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| invalid(&e))?.0;
         Ok((anchor, d.source.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| invalid(&e))?.0))
     }) {

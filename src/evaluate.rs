@@ -45,14 +45,19 @@ pub enum ScoreLevel {
     All,
 }
 
+/// A score level that is none of none, fast and all.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}': the score levels are none, fast and all")]
+pub struct UnknownScoreLevel(pub String);
+
 impl std::str::FromStr for ScoreLevel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownScoreLevel;
+    fn from_str(s: &str) -> Result<Self, UnknownScoreLevel> {
         match s {
             "none" => Ok(Self::None),
             "fast" => Ok(Self::Fast),
             "all" => Ok(Self::All),
-            _ => Err(format!("'{s}': the score levels are none, fast and all")),
+            _ => Err(UnknownScoreLevel(s.into())),
         }
     }
 }

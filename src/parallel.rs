@@ -13,12 +13,17 @@ pub fn cores() -> usize {
     std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1)
 }
 
+/// A thread count of 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("must be at least 1")]
+pub struct NoThreads;
+
 /// The worker threads to start when `requested` are asked for on `cores` cores: at most one a
 /// core. More only slow the work down (thousands of them make no progress at all), and results
 /// never depend on the count. `Err` for 0.
-pub fn useful_threads(requested: usize, cores: usize) -> Result<usize, String> {
+pub fn useful_threads(requested: usize, cores: usize) -> Result<usize, NoThreads> {
     match requested {
-        0 => Err("must be at least 1".into()),
+        0 => Err(NoThreads),
         n => Ok(n.min(cores.max(1))),
     }
 }
@@ -91,7 +96,7 @@ mod tests {
         assert_eq!(useful_threads(100_000, 2), Ok(2));
         assert_eq!(useful_threads(1, 8), Ok(1));
         assert_eq!(useful_threads(3, 0), Ok(1));
-        assert!(useful_threads(0, 4).unwrap_err().contains("at least 1"));
+        assert!(useful_threads(0, 4).unwrap_err().to_string().contains("at least 1"));
     }
 
     #[test]

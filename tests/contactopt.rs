@@ -75,8 +75,13 @@ fn c_rina_c_keeps_the_hand_on_the_target_and_ignores_the_thread_count() {
     let (one, two) = (run(1), run(2));
     let d = one.dina.as_ref().expect("C_RINA_C ran");
     assert_eq!(d.pose, two.dina.as_ref().unwrap().pose);
-    assert_eq!(d.starts.len(), 8, "ContactOpt's 8 restarts");
-    assert!(d.terms.total < d.start_terms.total, "{:?} -> {:?}", d.start_terms, d.terms);
+    // ContactOpt's own losses fall; the result's terms are DINA's objective at its two ends.
+    let c = d.contactopt.as_ref().expect("ContactOpt's losses kept");
+    assert_eq!(c.restart_totals.len(), 8, "ContactOpt's 8 restarts");
+    assert!(c.end.total < c.start.total, "{:?} -> {:?}", c.start, c.end);
+    let objective = a.dina_objective(a.hand.as_ref().unwrap());
+    let at = |p| objective.evaluate(p, &mut dina::objective::articulated::ArticulatedHints::new(&objective)).terms;
+    assert_eq!(d.terms, at(&d.pose));
     let scorer = a.scorer(ScoreLevel::Fast).unwrap();
     let f1 = scorer.deformed(a.hand.as_ref().unwrap(), &d.pose).f1.unwrap();
     let rina = one.rina_scores.unwrap().f1.unwrap();

@@ -29,7 +29,7 @@ fn the_ranking_is_by_score_and_a_failed_demo_comes_last() {
         run_library(&demos, &target, &Options::default(), &InterfaceCache::new(4), &dina::optimise::Silent, &|_| {});
     assert_eq!(library.ranking.len(), 3);
     assert_eq!(*library.ranking.last().unwrap(), 0, "the broken demo is last");
-    let e = library.entries[0].result.as_ref().err().expect("the broken demo failed");
+    let e = library.entries[0].result.as_ref().err().expect("the broken demo failed").to_string();
     assert!(e.contains("broken.toml") && e.contains("source"), "{e}");
     let scores: Vec<f64> = library.ranking[..2].iter().map(|&k| library.entries[k].score.unwrap()).collect();
     assert!(scores[0] <= scores[1], "{scores:?}");

@@ -129,10 +129,10 @@ fn files_that_are_not_mano_models_say_so() {
         ("dict.pkl", b"\x80\x02}q\x00X\x01\x00\x00\x00fq\x01K\x01s.", "no 'v_template'"),
     ];
     for (name, bytes, expected) in cases {
-        let e = mano::load_mano(&write(name, bytes)).unwrap_err();
+        let e = mano::load_mano(&write(name, bytes)).unwrap_err().to_string();
         assert!(e.contains(expected), "{name}: {e}");
     }
-    assert!(mano::load_mano(Path::new("/nonexistent/MANO_RIGHT.pkl")).unwrap_err().contains("cannot read"));
+    assert!(mano::load_mano(Path::new("/nonexistent/MANO_RIGHT.pkl")).unwrap_err().to_string().contains("cannot read"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -92,7 +92,7 @@ impl Follower for Watch {
     fn results(&mut self, _: &Analogy, _: &dina::pipeline::Outcome, _: Option<i64>) {
         self.results = true;
     }
-    fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), String> {
+    fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), dina::pipeline::run::FollowerError> {
         self.ended_ok = Some(end.is_ok());
         Ok(())
     }

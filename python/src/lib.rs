@@ -10,7 +10,7 @@ use dina::demo::{Anchor, Demo, MeshSource, Object};
 use dina::geometry::{Matrix4, Point3};
 use dina::interface::cache::{default_folder, InterfaceCache};
 use dina::mesh::Mesh;
-use dina::pipeline::run::{Finished, Follower, Progress, RunContext};
+use dina::pipeline::run::{Follower, Progress, RunContext, RunOutput};
 use dina::pipeline::{Analogy, Options};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -225,14 +225,12 @@ fn run<'py>(
     threads: Option<usize>,
 ) -> PyResult<RunResult<'py>> {
     let t0 = Instant::now();
-    let mut d = demo.demo.clone();
-    if let Some(p) = preset {
-        let p: dina::demo::preset::Preset = p.parse().map_err(|e| error(format!("preset: {e}")))?;
-        dina::demo::preset::apply(p, &mut d);
-    }
-    if let Some(s) = seed {
-        d.interface.seed = s;
-    }
+    let preset = match preset {
+        Some(p) => Some(p.parse::<dina::demo::preset::Preset>().map_err(|e| error(format!("preset: {e}")))?),
+        None => None,
+    };
+    let d =
+        dina::demo::AsRun { preset, seed, ..Default::default() }.apply(&demo.demo).map_err(|e| error(e.to_string()))?;
     let variant = dina::pipeline::variant(variant).map_err(|e| error(format!("variant: {e}")))?;
     let score = score.parse().map_err(|e| error(format!("score: {e}")))?;
     let transform = transform("target_transform", target_transform)?;
@@ -262,8 +260,8 @@ fn run<'py>(
     let options = Options { variant, score, ..Options::default() };
     // With `threads`, the preparation and the optimisers run on a pool of their own; the calling
     // thread (outside it) follows the optimisers, as the CLI's main thread does.
-    let work = |pool: Option<&rayon::ThreadPool>| -> Result<_, String> {
-        let prepare = || Analogy::prepare(&d, &target, &options, cache()).map_err(|e| e.to_string());
+    let work = |pool: Option<&rayon::ThreadPool>| -> PyResult<_> {
+        let prepare = || Analogy::prepare(&d, &target, &options, cache()).map_err(error);
         let analogy = match pool {
             Some(p) => p.install(prepare)?,
             None => prepare()?,
@@ -274,7 +272,7 @@ fn run<'py>(
                 let mut progress = Progress::new(&analogy);
                 let mut followers: [&mut dyn Follower; 1] = [&mut progress];
                 dina::pipeline::run::run(&analogy, &mut followers, &dina::cancel::Cancel::new(), context)
-                    .map_err(|e| e.to_string())?
+                    .map_err(error)?
             }
             Some(file) => recorded(&analogy, &target, &target_name, file, pool, t0)?,
         };
@@ -294,10 +292,10 @@ fn run<'py>(
             &rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
-                .map_err(|e| format!("threads: cannot start {n} threads ({e})"))?,
+                .map_err(|e| error(format!("threads: cannot start {n} threads ({e})")))?,
         )),
     });
-    let (report, final_mesh, rina_mesh, target_mesh, mut warnings) = result.map_err(error)?;
+    let (report, final_mesh, rina_mesh, target_mesh, mut warnings) = result?;
     if let Some((asked, n)) = threads.filter(|(asked, n)| n < asked) {
         warnings.push(format!("threads = {asked} is more than the {cores} cores here: ran {n}"));
     }
@@ -322,12 +320,11 @@ fn recorded(
     file: &Path,
     pool: Option<&rayon::ThreadPool>,
     started: Instant,
-) -> Result<Finished, String> {
+) -> PyResult<RunOutput> {
     use dina::recorder::session::{self, Session};
     let sinks = [dina::recorder::Sink::File(file.to_path_buf())];
     let session = Session { target, target_name, sinks: &sinks, record: Default::default(), pool };
-    let (finished, _) =
-        session::run(analogy, &session, &dina::cancel::Cancel::new(), started).map_err(|e| e.to_string())?;
+    let (finished, _) = session::run(analogy, &session, &dina::cancel::Cancel::new(), started).map_err(error)?;
     Ok(finished)
 }
 
@@ -340,8 +337,8 @@ fn recorded(
     _: &Path,
     _: Option<&rayon::ThreadPool>,
     _: Instant,
-) -> Result<Finished, String> {
-    Err("record: this build of the dina package has no recorder".into())
+) -> PyResult<RunOutput> {
+    Err(error("record: this build of the dina package has no recorder"))
 }
 
 #[pymodule]

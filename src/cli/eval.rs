@@ -6,7 +6,7 @@ use super::interrupted;
 use anyhow::{anyhow, bail};
 use clap::{Args, Subcommand};
 use dina::demo::MeshSource;
-use dina::eval::{Counts, EvalError, Evaluation, Finished, Plan, Progress, Settings, Stage, Table};
+use dina::eval::{Counts, EvalError, EvalOutput, Evaluation, Plan, Progress, Settings, Stage, Table};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -169,7 +169,7 @@ fn record_pairs(plan: &Plan, evaluation: &Evaluation, out: &Path, pairs: &[usize
 }
 
 /// The jobs that failed, counted by error, and the command's error; `Ok` when none did.
-fn report_failures(finished: &Finished) -> anyhow::Result<()> {
+fn report_failures(finished: &EvalOutput) -> anyhow::Result<()> {
     let failed = finished.failed();
     if failed.is_empty() {
         return Ok(());

@@ -98,7 +98,7 @@ impl Bundle {
                     HandSource::Skinned(path) => {
                         // A skinned-hand/1 JSON names its mesh relative to itself: store both
                         // (an UmeTrack model holds its mesh).
-                        if let Some(mesh_path) = crate::hand::file::named_mesh(path).map_err(err)? {
+                        if let Some(mesh_path) = crate::hand::file::named_mesh(path).map_err(|e| err(e.to_string()))? {
                             store(&mut files, format!("hand_mesh.{}", extension(&mesh_path)), &mesh_path)?;
                         }
                         HandSource::Skinned(store(&mut files, "hand.json".into(), path)?)

@@ -19,7 +19,7 @@ use crate::geometry::{Matrix4, Point3};
 use crate::hand::keypoints::KeypointOrder;
 use crate::hand::Side;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A parsed `keypoints/1` file: the points in metres, rearranged into the `mano` order.
 #[derive(Clone, Debug)]
@@ -53,6 +53,51 @@ struct RawObject {
     transform: Option<Vec<Vec<f64>>>,
 }
 
+/// Why a keypoints file could not be used. Wrapped errors' texts are part of the messages, so they are not also
+/// their `source()`: the command line prints an error's sources after it.
+#[derive(Debug, thiserror::Error)]
+pub enum KeypointsError {
+    #[error("{}: cannot read the keypoints file ({error}); check the path", .path.display())]
+    Unreadable { path: PathBuf, error: std::io::Error },
+    #[error("{}: {problem}", .path.display())]
+    Invalid { path: PathBuf, problem: KeypointsProblem },
+}
+
+/// What is wrong in a keypoints file.
+#[derive(Debug, thiserror::Error)]
+pub enum KeypointsProblem {
+    #[error("the keypoints hold NaN or Infinity; each keypoint is 3 finite numbers (a joint the capture lost must be filled in)")]
+    NotFinite,
+    #[error("not a keypoints/1 file: {0} (the format is in docs/hands.md)")]
+    NotKeypoints(serde_json::Error),
+    #[error("format is '{0}'; dina reads 'keypoints/1'")]
+    Format(String),
+    #[error("order '{0}': use \"mano\" or \"openpose\"")]
+    Order(String),
+    #[error("units '{0}': use \"metres\" or \"millimetres\"")]
+    Units(String),
+    #[error("{0} keypoints; a hand has 21 (the wrist, 3 joints and a tip per digit)")]
+    Count(usize),
+    /// `name` is the keypoint's in the file's order.
+    #[error("keypoint {index} ({name}) is {point:?}; each keypoint is 3 finite numbers")]
+    Point { index: usize, name: String, point: Vec<f64> },
+    #[error("every keypoint is at the same place")]
+    AllAtOnePlace,
+    /// The span, metres.
+    #[error("the keypoints span {0:e} m from the wrist: no hand does (a hand spans about 0.2 m, 200 in millimetres); check the coordinates and \"units\"")]
+    Span(f64),
+    #[error("the keypoints lie {magnitude:e} m from the origin and span only {span:e} m: at that distance floating point cannot keep the hand's shape; give them near the object")]
+    FarFromOrigin { magnitude: f64, span: f64 },
+    #[error("side {0}")]
+    Side(crate::hand::UnknownSide),
+    #[error("object.transform: 4 rows of 4 numbers (row-major)")]
+    ObjectShape,
+    #[error("object.transform: {0}")]
+    ObjectTransform(crate::geometry::transform::TransformError),
+    #[error("object.mesh: {0}")]
+    ObjectMesh(super::UnknownBuiltin),
+}
+
 /// A hand span above this (metres, wrist to the furthest keypoint) is not a hand in metres.
 const LARGEST_HAND: f64 = 0.5;
 /// One below this is not a hand in millimetres.
@@ -63,45 +108,39 @@ const SMALLEST_HAND_MM: f64 = 20.0;
 const SPAN_LIMITS: (f64, f64) = (1e-5, 1e3);
 
 impl Keypoints {
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = crate::text::read_text(path)
-            .map_err(|e| format!("{}: cannot read the keypoints file ({e}); check the path", path.display()))?;
+    pub fn load(path: &Path) -> Result<Self, KeypointsError> {
+        let text =
+            crate::text::read_text(path).map_err(|error| KeypointsError::Unreadable { path: path.into(), error })?;
         Self::parse(&text, path)
     }
 
-    pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
-        let fail = |m: String| format!("{}: {m}", path.display());
+    pub fn parse(text: &str, path: &Path) -> Result<Self, KeypointsError> {
+        let fail = |problem| KeypointsError::Invalid { path: path.into(), problem };
         let raw: Raw = serde_json::from_str(crate::text::strip_bom(text)).map_err(|e| {
             // Python's json writes NaN and Infinity, which JSON (and so serde) does not know.
             if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
-                fail("the keypoints hold NaN or Infinity; each keypoint is 3 finite numbers (a joint the capture lost must be filled in)".into())
+                fail(KeypointsProblem::NotFinite)
             } else {
-                fail(format!("not a keypoints/1 file: {e} (the format is in docs/hands.md)"))
+                fail(KeypointsProblem::NotKeypoints(e))
             }
         })?;
         if raw.format != "keypoints/1" {
-            return Err(fail(format!("format is '{}'; dina reads 'keypoints/1'", raw.format)));
+            return Err(fail(KeypointsProblem::Format(raw.format)));
         }
-        let order = KeypointOrder::parse(&raw.order)
-            .ok_or_else(|| fail(format!("order '{}': use \"mano\" or \"openpose\"", raw.order)))?;
+        let order = KeypointOrder::parse(&raw.order).ok_or_else(|| fail(KeypointsProblem::Order(raw.order.clone())))?;
         let scale = match raw.units.as_str() {
             "metres" | "meters" | "m" => 1.0,
             "millimetres" | "millimeters" | "mm" => 1e-3,
-            other => return Err(fail(format!("units '{other}': use \"metres\" or \"millimetres\""))),
+            other => return Err(fail(KeypointsProblem::Units(other.into()))),
         };
         if raw.keypoints.len() != 21 {
-            return Err(fail(format!(
-                "{} keypoints; a hand has 21 (the wrist, 3 joints and a tip per digit)",
-                raw.keypoints.len()
-            )));
+            return Err(fail(KeypointsProblem::Count(raw.keypoints.len())));
         }
         let mut points = [Point3::origin(); 21];
         for (i, p) in raw.keypoints.iter().enumerate() {
             if p.len() != 3 || p.iter().any(|x| !x.is_finite()) {
-                return Err(fail(format!(
-                    "keypoint {i} ({}) is {p:?}; each keypoint is 3 finite numbers",
-                    order.names()[i]
-                )));
+                let name = order.names()[i].clone();
+                return Err(fail(KeypointsProblem::Point { index: i, name, point: p.clone() }));
             }
             points[i] = Point3::new(p[0], p[1], p[2]) * scale;
         }
@@ -120,21 +159,18 @@ impl Keypoints {
             ));
         }
         if span == 0.0 {
-            return Err(fail("every keypoint is at the same place".into()));
+            return Err(fail(KeypointsProblem::AllAtOnePlace));
         }
         if !(SPAN_LIMITS.0..=SPAN_LIMITS.1).contains(&span) {
-            return Err(fail(format!(
-                "the keypoints span {span:e} m from the wrist: no hand does (a hand spans about 0.2 m, 200 in millimetres); check the coordinates and \"units\""
-            )));
+            return Err(fail(KeypointsProblem::Span(span)));
         }
         // As for meshes: far from the origin against its size, f64 no longer keeps the shape.
         let magnitude = mano_order.iter().map(|p| p.coords.abs().max()).fold(0.0, f64::max);
         if span < 1e-9 * magnitude {
-            return Err(fail(format!(
-                "the keypoints lie {magnitude:e} m from the origin and span only {span:e} m: at that distance floating point cannot keep the hand's shape; give them near the object"
-            )));
+            return Err(fail(KeypointsProblem::FarFromOrigin { magnitude, span }));
         }
-        let side = raw.side.as_deref().map(str::parse::<Side>).transpose().map_err(|e| fail(format!("side {e}")))?;
+        let side =
+            raw.side.as_deref().map(str::parse::<Side>).transpose().map_err(|e| fail(KeypointsProblem::Side(e)))?;
         let base = path.parent().unwrap_or(Path::new("."));
         let object = match raw.object {
             None => None,
@@ -144,15 +180,15 @@ impl Keypoints {
                     Some(rows) => {
                         let flat: Vec<f64> = rows.iter().flatten().copied().collect();
                         if rows.len() != 4 || rows.iter().any(|r| r.len() != 4) {
-                            return Err(fail("object.transform: 4 rows of 4 numbers (row-major)".into()));
+                            return Err(fail(KeypointsProblem::ObjectShape));
                         }
                         let m = Matrix4::from_row_slice(&flat);
                         crate::geometry::transform::validate_affine(&m)
-                            .map_err(|e| fail(format!("object.transform: {e}")))?;
+                            .map_err(|e| fail(KeypointsProblem::ObjectTransform(e)))?;
                         m
                     }
                 };
-                let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| fail(format!("object.mesh: {e}")))?;
+                let mesh = MeshSource::parse(&o.mesh, base).map_err(|e| fail(KeypointsProblem::ObjectMesh(e)))?;
                 Some((mesh, m))
             }
         };
@@ -188,11 +224,11 @@ mod tests {
         // OpenPose's thumb tip (index 4) is the mano order's 16.
         assert!((k.mano_order[16].x - 0.04).abs() < 1e-12);
         assert!(k.warnings.is_empty());
-        let e = Keypoints::parse(&doc("mano", "metres", 20, 1.0), p).unwrap_err();
+        let e = Keypoints::parse(&doc("mano", "metres", 20, 1.0), p).unwrap_err().to_string();
         assert!(e.contains("/k/grasp.json") && e.contains("20 keypoints"), "{e}");
-        let e = Keypoints::parse(&doc("coco", "metres", 21, 1.0), p).unwrap_err();
+        let e = Keypoints::parse(&doc("coco", "metres", 21, 1.0), p).unwrap_err().to_string();
         assert!(e.contains("order 'coco'"), "{e}");
-        let e = Keypoints::parse(&doc("mano", "metres", 21, 1.0).replace("0.002", "NaN"), p).unwrap_err();
+        let e = Keypoints::parse(&doc("mano", "metres", 21, 1.0).replace("0.002", "NaN"), p).unwrap_err().to_string();
         assert!(e.contains("NaN") && e.contains("finite"), "{e}");
         let text = doc("mano", "metres", 21, 1.0).replacen("0.002", "null", 1);
         assert!(Keypoints::parse(&text, p).is_err());
@@ -203,12 +239,12 @@ mod tests {
         assert!(k.warnings.is_empty() && (k.mano_order[1].x - 0.01).abs() < 1e-12);
         // No hand spans 1e300 m (its fit would be NaN) or a nanometre.
         for scale in [1e300, 1e8, 1e-7] {
-            let e = Keypoints::parse(&doc("mano", "metres", 21, scale), p).unwrap_err();
+            let e = Keypoints::parse(&doc("mano", "metres", 21, scale), p).unwrap_err().to_string();
             assert!(e.contains("/k/grasp.json") && e.contains("no hand does") && e.contains("units"), "{e}");
         }
         let pts: Vec<[f64; 3]> = (0..21).map(|i| [1e12 + i as f64 * 0.01, 0.002 * (i % 3) as f64, 0.0]).collect();
         let far = serde_json::json!({"format": "keypoints/1", "order": "mano", "units": "m", "keypoints": pts});
-        let e = Keypoints::parse(&far.to_string(), p).unwrap_err();
+        let e = Keypoints::parse(&far.to_string(), p).unwrap_err().to_string();
         assert!(e.contains("floating point"), "{e}");
         // A byte-order mark at the start is not an error.
         let k = Keypoints::parse(&format!("\u{feff}{}", doc("mano", "metres", 21, 1.0)), p).unwrap();

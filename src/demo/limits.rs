@@ -37,26 +37,67 @@ pub const MAX_WEIGHT: f64 = 1e6;
 /// Learning rates of angles, radians per step: a half turn.
 pub const MAX_ANGLE_RATE: f64 = std::f64::consts::PI;
 
+/// A method setting outside its range. Every message starts with the setting it names
+/// ([`LimitError::setting`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LimitError {
+    #[error("{setting} = {value}: must be at least {lo}")]
+    TooSmall { setting: &'static str, value: usize, lo: usize },
+    #[error("{setting} = {value}: at most {hi} (dina's bound for it)")]
+    TooLarge { setting: &'static str, value: usize, hi: usize },
+    /// A real setting: not finite, or outside `lo..=hi` (`lo` excluded when `open`). The value
+    /// is shown as Rust's `Debug` writes it: 1e308 as written, not its 309 digits.
+    #[error("{setting} = {value:?}: must be a number {} {lo} to {hi}", if *.open { "above" } else { "from" })]
+    OutOfRange { setting: &'static str, value: f64, lo: f64, open: bool, hi: f64 },
+    #[error("interface.samples = {samples}: {problem}")]
+    Samples { samples: usize, problem: String },
+    #[error("objective.itf and objective.pen are both 0: there is nothing to optimise")]
+    NothingToOptimise,
+    /// `rina.patience` or `dina.patience`.
+    #[error("{0} = 0: must be at least 1 (0 would stop after one iteration)")]
+    NoPatience(&'static str),
+    #[error("rina.prune_ratio = {0}: 0 (no pruning) or at least 1 (below 1 the best restart prunes itself)")]
+    PruneRatio(f64),
+    /// `largest` is the setting that needs the most of the memory.
+    #[error("{largest}: these settings need about {:.0} GB of memory, over dina's bound of {:.0} GB; lower {largest}", *.needed as f64 / 1e9, MAX_MEMORY as f64 / 1e9)]
+    Memory { largest: &'static str, needed: u64 },
+}
+
+impl LimitError {
+    /// The setting the message starts with, `table.key` (the first of two for
+    /// [`LimitError::NothingToOptimise`]).
+    pub fn setting(&self) -> &str {
+        match self {
+            Self::TooSmall { setting, .. } | Self::TooLarge { setting, .. } | Self::OutOfRange { setting, .. } => {
+                setting
+            }
+            Self::Samples { .. } => "interface.samples",
+            Self::NothingToOptimise => "objective.itf",
+            Self::NoPatience(setting) => setting,
+            Self::PruneRatio(_) => "rina.prune_ratio",
+            Self::Memory { largest, .. } => largest,
+        }
+    }
+}
+
 /// A whole-number setting: `name = value` within `lo..=hi`.
-fn count(name: &str, value: usize, lo: usize, hi: usize) -> Result<(), String> {
+fn count(setting: &'static str, value: usize, lo: usize, hi: usize) -> Result<(), LimitError> {
     if value < lo {
-        Err(format!("{name} = {value}: must be at least {lo}"))
+        Err(LimitError::TooSmall { setting, value, lo })
     } else if value > hi {
-        Err(format!("{name} = {value}: at most {hi} (dina's bound for it)"))
+        Err(LimitError::TooLarge { setting, value, hi })
     } else {
         Ok(())
     }
 }
 
 /// A real setting: finite and within `lo..=hi` (`lo` excluded when `open`).
-fn real(name: &str, value: f64, lo: f64, open: bool, hi: f64) -> Result<(), String> {
+fn real(setting: &'static str, value: f64, lo: f64, open: bool, hi: f64) -> Result<(), LimitError> {
     let above = if open { value > lo } else { value >= lo };
     if value.is_finite() && above && value <= hi {
         return Ok(());
     }
-    let from = if open { format!("above {lo}") } else { format!("from {lo}") };
-    // Debug: 1e308 as written, not its 309 digits.
-    Err(format!("{name} = {value:?}: must be a number {from} to {hi}"))
+    Err(LimitError::OutOfRange { setting, value, lo, open, hi })
 }
 
 /// What is wrong with an IBS of `n` samples per object, if anything: fewer than
@@ -73,10 +114,10 @@ pub fn samples_problem(n: usize) -> Option<String> {
 }
 
 /// Every method setting of `demo` within its range; the error names the first one outside.
-pub fn check(demo: &Demo) -> Result<(), String> {
+pub fn check(demo: &Demo) -> Result<(), LimitError> {
     let samples = demo.interface.samples;
     if let Some(problem) = samples_problem(samples) {
-        return Err(format!("interface.samples = {samples}: {problem}"));
+        return Err(LimitError::Samples { samples, problem });
     }
     let o = &demo.objective;
     count("objective.pen_anchor_points", o.pen_anchor_points, 0, MAX_CAP)?;
@@ -90,13 +131,13 @@ pub fn check(demo: &Demo) -> Result<(), String> {
     real("objective.pen", w.pen, 0.0, false, MAX_WEIGHT)?;
     real("objective.lambda", w.lambda, 0.0, false, MAX_WEIGHT)?;
     if w.itf == 0.0 && w.pen == 0.0 {
-        return Err("objective.itf and objective.pen are both 0: there is nothing to optimise".into());
+        return Err(LimitError::NothingToOptimise);
     }
     let r = &demo.rina;
     count("rina.restarts", r.restarts, 1, MAX_RESTARTS)?;
     count("rina.iterations", r.iterations, 1, MAX_ITERATIONS)?;
     if r.patience == 0 {
-        return Err("rina.patience = 0: must be at least 1 (0 would stop after one iteration)".into());
+        return Err(LimitError::NoPatience("rina.patience"));
     }
     count("rina.patience", r.patience, 1, MAX_CAP)?;
     count("rina.screen", r.screen, 0, MAX_SCREEN)?;
@@ -112,10 +153,7 @@ pub fn check(demo: &Demo) -> Result<(), String> {
     real("rina.prune_ratio", r.prune_ratio, 0.0, false, MAX_WEIGHT)?;
     if r.prune_ratio > 0.0 && r.prune_ratio < 1.0 {
         // Every restart, the best included, is above ratio x best: all would stop at once.
-        return Err(format!(
-            "rina.prune_ratio = {}: 0 (no pruning) or at least 1 (below 1 the best restart prunes itself)",
-            r.prune_ratio
-        ));
+        return Err(LimitError::PruneRatio(r.prune_ratio));
     }
     real("rina.merge_translation", r.merge_translation, 0.0, false, MAX_LENGTH)?;
     real("rina.merge_rotation_deg", r.merge_rotation_deg, 0.0, false, 180.0)?;
@@ -124,7 +162,7 @@ pub fn check(demo: &Demo) -> Result<(), String> {
     count("dina.iterations", d.iterations, 1, MAX_ITERATIONS)?;
     count("dina.starts", d.starts, 1, MAX_RESTARTS)?;
     if d.patience == 0 {
-        return Err("dina.patience = 0: must be at least 1 (0 would stop after one iteration)".into());
+        return Err(LimitError::NoPatience("dina.patience"));
     }
     count("dina.patience", d.patience, 1, MAX_CAP)?;
     real("dina.lr_rotation", d.lr_rotation, 0.0, true, MAX_ANGLE_RATE)?;
@@ -135,17 +173,13 @@ pub fn check(demo: &Demo) -> Result<(), String> {
     real("dina.regulariser", d.regulariser, 0.0, false, MAX_WEIGHT)?;
     let (needed, largest) = memory_needed(demo);
     if needed > MAX_MEMORY {
-        return Err(format!(
-            "{largest}: these settings need about {:.0} GB of memory, over dina's bound of {:.0} GB; lower {largest}",
-            needed as f64 / 1e9,
-            MAX_MEMORY as f64 / 1e9
-        ));
+        return Err(LimitError::Memory { largest, needed });
     }
     Ok(())
 }
 
 /// The one-step variant's L1 weight (`one_step@W`).
-pub fn check_l1_weight(w: f64) -> Result<(), String> {
+pub fn check_l1_weight(w: f64) -> Result<(), LimitError> {
     real("the L1 weight", w, 0.0, false, MAX_WEIGHT)
 }
 
@@ -194,7 +228,7 @@ mod tests {
         let refused = |edit: &dyn Fn(&mut Demo), says: &[&str]| {
             let mut d = demo();
             edit(&mut d);
-            let e = check(&d).unwrap_err();
+            let e = check(&d).unwrap_err().to_string();
             for s in says {
                 assert!(e.contains(s), "{e} should say {s}");
             }
@@ -238,7 +272,7 @@ mod tests {
         big.objective.pen_target_samples = MAX_PEN_TARGET_SAMPLES;
         let (needed, largest) = memory_needed(&big);
         assert!(needed > MAX_MEMORY && largest == "rina.restarts", "{needed} {largest}");
-        let e = check(&big).unwrap_err();
+        let e = check(&big).unwrap_err().to_string();
         assert!(e.contains("rina.restarts") && e.contains("GB of memory") && e.contains("bound"), "{e}");
         big.interface.samples = usize::MAX;
         big.rina.restarts = usize::MAX;

@@ -39,8 +39,19 @@ pub enum AnchorError {
     Mesh(#[from] MeshError),
     #[error(transparent)]
     Hand(#[from] HandError),
-    #[error("{0}")]
-    Pose(String),
+    #[error(transparent)]
+    Pose(#[from] PoseError),
+}
+
+/// A demo's joint angle that the hand model does not take.
+#[derive(Debug, thiserror::Error)]
+pub enum PoseError {
+    /// `known` lists the model's joint angles.
+    #[error("anchor.pose.{name}: no such joint angle; the hand has {}", .known.join(", "))]
+    UnknownJoint { name: String, known: Vec<String> },
+    /// The limits are in degrees, as the demo gives the angle.
+    #[error("anchor.pose.{name} = {degrees} degrees is outside its limits [{lower:.0}, {upper:.0}]")]
+    OutsideLimits { name: String, degrees: f64, lower: f64, upper: f64 },
 }
 
 impl HandAnchor {
@@ -50,8 +61,8 @@ impl HandAnchor {
             HandSource::Builtin => (crate::hand::builtin::builtin_hand(), Vec::new()),
             HandSource::Skinned(path) => load_skinned_hand(path).map(|l| (l.model, l.warnings))?,
             HandSource::Mano { path, betas, components, space } => {
-                let m =
-                    crate::hand::mano::load_mano(path).map_err(|message| HandError { path: path.clone(), message })?;
+                let m = crate::hand::mano::load_mano(path)
+                    .map_err(|e| HandError { path: path.clone(), message: e.to_string() })?;
                 let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 (crate::hand::mano::hand_model_in(&m, betas, *space, *components, name), Vec::new())
             }
@@ -73,21 +84,22 @@ impl HandAnchor {
     }
 
     /// The demo's articulation on `model`'s pose space (radians), checked against its limits.
-    pub fn articulation(&self, model: &HandModel) -> Result<Vec<f64>, String> {
+    pub fn articulation(&self, model: &HandModel) -> Result<Vec<f64>, PoseError> {
         let mut theta = model.rest_articulation();
         for (name, degrees) in &self.pose_degrees {
-            let k = model.dof_index(name).ok_or_else(|| {
-                let names: Vec<&str> = model.dofs.iter().map(|d| d.name.as_str()).collect();
-                format!("anchor.pose.{name}: no such joint angle; the hand has {}", names.join(", "))
+            let k = model.dof_index(name).ok_or_else(|| PoseError::UnknownJoint {
+                name: name.clone(),
+                known: model.dofs.iter().map(|d| d.name.clone()).collect(),
             })?;
             let d = &model.dofs[k];
             let r = if d.angular { degrees.to_radians() } else { *degrees };
             if !(d.lower - 1e-9..=d.upper + 1e-9).contains(&r) {
-                return Err(format!(
-                    "anchor.pose.{name} = {degrees} degrees is outside its limits [{:.0}, {:.0}]",
-                    d.lower.to_degrees(),
-                    d.upper.to_degrees()
-                ));
+                return Err(PoseError::OutsideLimits {
+                    name: name.clone(),
+                    degrees: *degrees,
+                    lower: d.lower.to_degrees(),
+                    upper: d.upper.to_degrees(),
+                });
             }
             theta[k] = r.clamp(d.lower, d.upper);
         }
@@ -98,7 +110,7 @@ impl HandAnchor {
     pub fn placement(&self) -> Placement {
         let (rotation, translation) = rigid_parts(&self.transform, 1e-6)
             .unwrap_or_else(|| (nalgebra::Rotation3::identity(), self.transform.fixed_view::<3, 1>(0, 3).into_owned()));
-        Placement { rotation: rotation.into_inner(), translation }
+        Placement::new(rotation.into_inner(), translation)
     }
 }
 
@@ -138,7 +150,7 @@ impl Anchor {
             }
             Anchor::Hand(h) => {
                 let (model, warnings) = h.model()?;
-                let articulation = h.articulation(&model).map_err(AnchorError::Pose)?;
+                let articulation = h.articulation(&model)?;
                 let placement = h.placement();
                 let mesh = crate::hand::kinematics::posed_mesh(&model, &placement, &articulation);
                 Ok(LoadedAnchor {

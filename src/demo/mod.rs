@@ -32,6 +32,7 @@
 //! iterations = 400
 //! ```
 
+mod as_run;
 pub mod bundle;
 pub mod keypoints;
 pub mod limits;
@@ -42,7 +43,8 @@ pub mod parse;
 pub mod preset;
 pub mod write;
 
-pub use load::{AnchorError, DemoHand, LoadedAnchor};
+pub use as_run::{AsRun, AsRunError};
+pub use load::{AnchorError, DemoHand, LoadedAnchor, PoseError};
 pub use write::hand_demo_toml;
 
 use crate::geometry::Matrix4;
@@ -54,9 +56,14 @@ use std::path::{Path, PathBuf};
 pub enum DemoError {
     #[error("{}: cannot read the demo file ({source}); check the path", .path.display())]
     Unreadable { path: PathBuf, source: std::io::Error },
-    #[error("{}: {message}", .path.display())]
-    Invalid { path: PathBuf, message: String },
+    #[error("{}: {problem}", .path.display())]
+    Invalid { path: PathBuf, problem: parse::DemoProblem },
 }
+
+/// A `builtin:NAME` that names no built-in object.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("no built-in object 'builtin:{}'; the built-ins are {}", .0, crate::builtin::NAMES.map(|n| format!("builtin:{n}")).join(", "))]
+pub struct UnknownBuiltin(pub String);
 
 /// Where a mesh comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -76,13 +83,10 @@ pub enum MeshSource {
 
 impl MeshSource {
     /// `builtin:NAME`, or a path taken relative to `base`.
-    pub fn parse(text: &str, base: &Path) -> Result<Self, String> {
+    pub fn parse(text: &str, base: &Path) -> Result<Self, UnknownBuiltin> {
         match text.strip_prefix("builtin:") {
             Some(b) if crate::builtin::NAMES.contains(&b) => Ok(MeshSource::Builtin(b.into())),
-            Some(b) => Err(format!(
-                "no built-in object 'builtin:{b}'; the built-ins are {}",
-                crate::builtin::NAMES.map(|n| format!("builtin:{n}")).join(", ")
-            )),
+            Some(b) => Err(UnknownBuiltin(b.into())),
             None => Ok(MeshSource::File(base.join(text))),
         }
     }
@@ -189,8 +193,13 @@ pub const BUILTIN_RIGID_DEMO: &str = include_str!("../../tests/demos/builtin_mug
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<Demo, String> {
-        Demo::parse(text, Path::new("/demos/x.toml")).map_err(|e| e.to_string())
+    fn parse(text: &str) -> Result<Demo, DemoError> {
+        Demo::parse(text, Path::new("/demos/x.toml"))
+    }
+
+    /// The message `text` is refused with.
+    fn refused(text: &str) -> String {
+        parse(text).unwrap_err().to_string()
     }
 
     #[test]
@@ -215,40 +224,38 @@ mod tests {
 
     #[test]
     fn errors_name_the_file_and_field() {
-        let e = parse("[anchor]\nmesh = \"a.obj\"\ncolour = 3\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        let e = refused("[anchor]\nmesh = \"a.obj\"\ncolour = 3\n[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("/demos/x.toml") && e.contains("colour"), "{e}");
         let e =
-            parse("[anchor]\nmesh = \"a.obj\"\ntransform = [[1,0,0],[0,1,0],[0,0,1]]\n[source]\nmesh = \"b.obj\"\n")
-                .unwrap_err();
+            refused("[anchor]\nmesh = \"a.obj\"\ntransform = [[1,0,0],[0,1,0],[0,0,1]]\n[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("anchor.transform") && e.contains("4 rows of 4"), "{e}");
-        let e = parse("[anchor]\nmesh = \"builtin:teapot\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        let e = refused("[anchor]\nmesh = \"builtin:teapot\"\n[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("anchor.mesh") && e.contains("builtin:mug"), "{e}");
-        let e = parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nrestarts = 0\n").unwrap_err();
+        let e = refused("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nrestarts = 0\n");
         assert!(e.contains("rina.restarts"), "{e}");
-        let e =
-            parse("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nlr_rotaton = 0.1\n").unwrap_err();
+        let e = refused("[anchor]\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n[rina]\nlr_rotaton = 0.1\n");
         assert!(e.contains("lr_rotaton"), "{e}");
-        let e = parse("[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        let e = refused("[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("anchor"), "{e}");
-        let e = parse("[anchor]\nhand = \"MANO_RIGHT.pkl\"\npca_components = 50\n[source]\nmesh = \"b.obj\"\n")
-            .unwrap_err();
+        let e = refused("[anchor]\nhand = \"MANO_RIGHT.pkl\"\npca_components = 50\n[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("anchor.pca_components"), "{e}");
-        let e = parse("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n").unwrap_err();
+        let e = refused("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n");
         assert!(e.contains("not both"), "{e}");
-        let e = parse(
+        let both = parse("[anchor]\nhand = \"builtin\"\nmesh = \"a.obj\"\n[source]\nmesh = \"b.obj\"\n");
+        assert!(matches!(both, Err(DemoError::Invalid { problem: parse::DemoProblem::MeshAndHand, .. })));
+        let e = refused(
             "[anchor]\nhand = \"builtin\"\ntransform = [[2,0,0,0],[0,2,0,0],[0,0,2,0],[0,0,0,1]]\n[source]\nmesh = \"b.obj\"\n",
-        )
-        .unwrap_err();
+        );
         assert!(e.contains("anchor.transform") && e.contains("rigid"), "{e}");
         let d =
             parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex1_flx = 3\n[source]\nmesh = \"b.obj\"\n").unwrap();
         let Anchor::Hand(h) = &d.anchor else { panic!() };
-        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err().to_string();
         assert!(e.contains("anchor.pose.index1_flx") && e.contains("index1_flex"), "{e}");
         let d = parse("[anchor]\nhand = \"builtin\"\n[anchor.pose]\nindex2_flex = 170\n[source]\nmesh = \"b.obj\"\n")
             .unwrap();
         let Anchor::Hand(h) = &d.anchor else { panic!() };
-        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err();
+        let e = h.articulation(&crate::hand::builtin::builtin_hand()).unwrap_err().to_string();
         assert!(e.contains("outside its limits"), "{e}");
     }
 }

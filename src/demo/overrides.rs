@@ -3,8 +3,40 @@
 //! (`dina.starts=3`, `objective.max_itf_points=2000`). The eval variants `NAME@KEY=VALUE,...`
 //! use them to compare settings on one benchmark. Checked as the demo file's own fields are.
 
+use super::limits::LimitError;
 use super::Demo;
 use serde::{de::DeserializeOwned, Serialize};
+
+/// Why a `SECTION.FIELD=VALUE` setting was refused. Wrapped errors' texts are part of the messages, so they are not also
+/// their `source()`: the command line prints an error's sources after it.
+#[derive(Debug, thiserror::Error)]
+pub enum OverrideError {
+    #[error("'{0}': a setting is SECTION.FIELD=VALUE, e.g. dina.starts=3")]
+    NoEquals(String),
+    #[error("'{0}': name the section and the field, e.g. dina.starts")]
+    NoField(String),
+    #[error("'{text}': the value '{value}' is not a TOML value (a number, true/false or a quoted string)")]
+    NotToml { text: String, value: String },
+    #[error("'{section}.{field}': no section '{section}'; the sections are interface, objective, rina, dina")]
+    NoSection { section: String, field: String },
+    #[error("'{name}': no such setting; [{section}] has {}", .known.join(", "))]
+    NoSetting { name: String, section: String, known: Vec<String> },
+    /// The section's settings could not be written as TOML to set the field.
+    #[error("{name}: {error}")]
+    Section { name: String, error: toml::ser::Error },
+    /// A value of the wrong type for the setting; `message` is TOML's.
+    #[error("{name} = {value}: {message}")]
+    Value { name: String, value: toml::Value, message: String },
+    /// The demo's settings with this one set are outside their range, the message naming this
+    /// setting.
+    #[error(transparent)]
+    Limit(LimitError),
+    /// As [`OverrideError::Limit`] for another setting than `key`, which the message adds.
+    #[error("{key} = {value}: {error}")]
+    LimitOf { key: String, value: toml::Value, error: LimitError },
+    #[error("{section}.{field} is given twice; give each setting once")]
+    Twice { section: String, field: String },
+}
 
 /// One `SECTION.FIELD=VALUE` setting.
 #[derive(Clone, Debug, PartialEq)]
@@ -16,20 +48,13 @@ pub struct Override {
 
 impl Override {
     /// Parses `SECTION.FIELD=VALUE` and checks it against the defaults of that section.
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let (key, value) = text
-            .split_once('=')
-            .ok_or_else(|| format!("'{text}': a setting is SECTION.FIELD=VALUE, e.g. dina.starts=3"))?;
-        let (section, field) = key
-            .trim()
-            .split_once('.')
-            .ok_or_else(|| format!("'{key}': name the section and the field, e.g. dina.starts"))?;
+    pub fn parse(text: &str) -> Result<Self, OverrideError> {
+        let (key, value) = text.split_once('=').ok_or_else(|| OverrideError::NoEquals(text.into()))?;
+        let (section, field) = key.trim().split_once('.').ok_or_else(|| OverrideError::NoField(key.into()))?;
         let value = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
             .ok()
             .and_then(|mut t| t.remove("v"))
-            .ok_or_else(|| {
-                format!("'{text}': the value '{value}' is not a TOML value (a number, true/false or a quoted string)")
-            })?;
+            .ok_or_else(|| OverrideError::NotToml { text: text.into(), value: value.into() })?;
         let o = Self { section: section.into(), field: field.into(), value };
         // Checked once against the defaults, so a typo fails before any run.
         o.apply(&mut builtin())?;
@@ -37,41 +62,41 @@ impl Override {
     }
 
     /// Sets the field on `demo`, then checks the demo's settings as its file would be.
-    pub fn apply(&self, demo: &mut Demo) -> Result<(), String> {
+    pub fn apply(&self, demo: &mut Demo) -> Result<(), OverrideError> {
         match self.section.as_str() {
             "interface" => demo.interface = self.set(&demo.interface)?,
             "objective" => demo.objective = self.set(&demo.objective)?,
             "rina" => demo.rina = self.set(&demo.rina)?,
             "dina" => demo.dina = self.set(&demo.dina)?,
-            s => {
-                return Err(format!(
-                    "'{s}.{}': no section '{s}'; the sections are interface, objective, rina, dina",
-                    self.field
-                ))
-            }
+            s => return Err(OverrideError::NoSection { section: s.into(), field: self.field.clone() }),
         }
         // The check names this setting when it is the one outside its range; else says which.
         let key = format!("{}.{}", self.section, self.field);
-        demo.check().map_err(|e| if e.starts_with(&key) { e } else { format!("{key} = {}: {e}", self.value) })
+        demo.check().map_err(|error| {
+            if error.setting().starts_with(&key) {
+                OverrideError::Limit(error)
+            } else {
+                OverrideError::LimitOf { key, value: self.value.clone(), error }
+            }
+        })
     }
 
     /// The section with this field set, through its TOML form (so the field's name and type are
     /// checked by the same code that reads demo files).
-    fn set<T: Serialize + DeserializeOwned>(&self, section: &T) -> Result<T, String> {
+    fn set<T: Serialize + DeserializeOwned>(&self, section: &T) -> Result<T, OverrideError> {
         let name = format!("{}.{}", self.section, self.field);
-        let mut table = toml::Table::try_from(section).map_err(|e| format!("{name}: {e}"))?;
+        let mut table =
+            toml::Table::try_from(section).map_err(|error| OverrideError::Section { name: name.clone(), error })?;
         if !table.contains_key(&self.field) {
-            let known: Vec<&String> = table.keys().collect();
-            return Err(format!(
-                "'{name}': no such setting; [{}] has {}",
-                self.section,
-                known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
-            ));
+            let known = table.keys().cloned().collect();
+            return Err(OverrideError::NoSetting { name, section: self.section.clone(), known });
         }
         table.insert(self.field.clone(), self.value.clone());
-        toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| format!("{name} = {}: {}", self.value, e.message()))
+        toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| OverrideError::Value {
+            name,
+            value: self.value.clone(),
+            message: e.message().into(),
+        })
     }
 }
 
@@ -82,12 +107,12 @@ fn builtin() -> Demo {
 
 /// Parses a comma-separated list of settings; a setting given twice is refused (which one was
 /// meant?).
-pub fn parse_list(text: &str) -> Result<Vec<Override>, String> {
+pub fn parse_list(text: &str) -> Result<Vec<Override>, OverrideError> {
     let list: Vec<Override> =
         text.split(',').filter(|s| !s.trim().is_empty()).map(Override::parse).collect::<Result<_, _>>()?;
     for (i, o) in list.iter().enumerate() {
         if list[..i].iter().any(|p| (&p.section, &p.field) == (&o.section, &o.field)) {
-            return Err(format!("{}.{} is given twice; give each setting once", o.section, o.field));
+            return Err(OverrideError::Twice { section: o.section.clone(), field: o.field.clone() });
         }
     }
     Ok(list)
@@ -120,7 +145,7 @@ mod tests {
             ("starts=1", "name the section"),
             ("dina.starts", "SECTION.FIELD=VALUE"),
         ] {
-            let e = Override::parse(text).unwrap_err();
+            let e = Override::parse(text).unwrap_err().to_string();
             assert!(e.contains(says), "{text}: {e}");
         }
     }

@@ -21,13 +21,18 @@ pub enum Preset {
     Paper,
 }
 
+/// A preset name that is neither ours nor paper.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}': the presets are ours and paper")]
+pub struct UnknownPreset(pub String);
+
 impl std::str::FromStr for Preset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownPreset;
+    fn from_str(s: &str) -> Result<Self, UnknownPreset> {
         match s {
             "ours" => Ok(Self::Ours),
             "paper" => Ok(Self::Paper),
-            _ => Err(format!("'{s}': the presets are ours and paper")),
+            _ => Err(UnknownPreset(s.into())),
         }
     }
 }
@@ -48,12 +53,22 @@ pub const PAPER_KEYS: [&str; 11] = [
     "rina.merge_itf_rms",
 ];
 
+/// A setting the paper preset decides, given beside it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: the paper preset sets it ({beside}); remove one of them")]
+pub struct PresetClash {
+    /// The setting, `table.key`.
+    pub key: &'static str,
+    /// Where the preset came from.
+    pub beside: String,
+}
+
 /// Refuses a setting that `preset` decides, given beside it (`given` says whether `table.key`
 /// is set there): one of the two would override the other unseen. `beside` names where the
 /// preset came from.
-pub fn check_clash(preset: Preset, given: impl Fn(&str) -> bool, beside: &str) -> Result<(), String> {
-    match PAPER_KEYS.iter().find(|k| preset == Preset::Paper && given(k)) {
-        Some(key) => Err(format!("{key}: the paper preset sets it ({beside}); remove one of them")),
+pub fn check_clash(preset: Preset, given: impl Fn(&str) -> bool, beside: &str) -> Result<(), PresetClash> {
+    match PAPER_KEYS.iter().copied().find(|k| preset == Preset::Paper && given(k)) {
+        Some(key) => Err(PresetClash { key, beside: beside.into() }),
         None => Ok(()),
     }
 }

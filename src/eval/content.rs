@@ -21,17 +21,36 @@ fn field(h: &mut Sha256, bytes: &[u8]) {
     h.update(bytes);
 }
 
+/// Why an input's content could not be hashed. Errors' texts are in the messages, so they are
+/// not also their `source()` (the command line prints sources after an error).
+#[derive(Debug, thiserror::Error)]
+pub enum DigestError {
+    /// The demo's files could not be packed; the message is the replay plan's, in words
+    /// that speak of no recording.
+    #[error("{0}")]
+    Pack(String),
+    #[error("{0}")]
+    Settings(serde_json::Error),
+    #[error("{}: cannot read ({error})", .path.display())]
+    Unreadable { path: PathBuf, error: std::io::Error },
+    #[error("{name}: a mesh in memory has no file to evaluate")]
+    InMemory { name: String },
+    #[error("{}: cannot read its buffer file {} ({error})", .path.display(), .file.display())]
+    Companion { path: PathBuf, file: PathBuf, error: std::io::Error },
+}
+
 /// The demo's settings and the bytes of every file it names (meshes, hand model and its mesh),
 /// read as a recording's replay plan packs them; not where the demo file lies.
-pub fn demo_digest(demo: &Demo) -> Result<Digest, String> {
+pub fn demo_digest(demo: &Demo) -> Result<Digest, DigestError> {
     // The replay plan's own step lists a demo's files; its target is the demo's source (any
     // object would do, it is left out of the hash).
     // Its messages speak of recordings, which an evaluation does not make.
-    let mut plan = Bundle::pack(demo, &demo.source, "", crate::mesh::load::DEFAULT_WELD_TOLERANCE)
-        .map_err(|e| e.to_string().replace("cannot read it to store in the recording", "cannot read it"))?;
+    let mut plan = Bundle::pack(demo, &demo.source, "", crate::mesh::load::DEFAULT_WELD_TOLERANCE).map_err(|e| {
+        DigestError::Pack(e.to_string().replace("cannot read it to store in the recording", "cannot read it"))
+    })?;
     plan.demo.path = PathBuf::new();
     let mut h = Sha256::new();
-    field(&mut h, serde_json::to_string(&plan.demo).map_err(|e| e.to_string())?.as_bytes());
+    field(&mut h, serde_json::to_string(&plan.demo).map_err(DigestError::Settings)?.as_bytes());
     for (name, data) in &plan.files {
         if !name.starts_with("target.") {
             field(&mut h, name.as_bytes());
@@ -42,26 +61,29 @@ pub fn demo_digest(demo: &Demo) -> Result<Digest, String> {
 }
 
 /// A target's content: a built-in's name, or a file's bytes.
-pub fn target_digest(target: &MeshSource) -> Result<Digest, String> {
+pub fn target_digest(target: &MeshSource) -> Result<Digest, DigestError> {
     let mut h = Sha256::new();
     match target {
         MeshSource::Builtin(name) => field(&mut h, format!("builtin:{name}").as_bytes()),
         MeshSource::File(path) => {
-            let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read ({e})", path.display()))?;
+            let bytes = std::fs::read(path).map_err(|error| DigestError::Unreadable { path: path.clone(), error })?;
             field(&mut h, b"file");
             field(&mut h, &bytes);
             companions(&mut h, path)?;
         }
-        MeshSource::Memory { name, .. } => return Err(format!("{name}: a mesh in memory has no file to evaluate")),
+        MeshSource::Memory { name, .. } => return Err(DigestError::InMemory { name: name.clone() }),
     }
     Ok(h.finalize().into())
 }
 
 /// The bytes of the files a mesh file is read from besides itself (a `.gltf`'s buffers).
-fn companions(h: &mut Sha256, path: &std::path::Path) -> Result<(), String> {
+fn companions(h: &mut Sha256, path: &std::path::Path) -> Result<(), DigestError> {
     for file in crate::mesh::load::companion_files(path) {
-        let bytes = std::fs::read(&file)
-            .map_err(|e| format!("{}: cannot read its buffer file {} ({e})", path.display(), file.display()))?;
+        let bytes = std::fs::read(&file).map_err(|error| DigestError::Companion {
+            path: path.to_path_buf(),
+            file: file.clone(),
+            error,
+        })?;
         field(h, &bytes);
     }
     Ok(())
@@ -140,7 +162,7 @@ mod tests {
         other.rina.restarts += 1;
         assert_ne!(a, demo_digest(&other).unwrap(), "a setting changed");
         std::fs::remove_file(root.join("d/peg.obj")).unwrap();
-        let err = demo_digest(&other).unwrap_err();
+        let err = demo_digest(&other).unwrap_err().to_string();
         assert!(err.contains("peg.obj"), "{err}");
         let _ = std::fs::remove_dir_all(&root);
     }
@@ -159,7 +181,7 @@ mod tests {
         std::fs::write(dir.join("t.bin"), [1u8; 4]).unwrap();
         assert_ne!(a, target_digest(&target).unwrap());
         std::fs::remove_file(dir.join("t.bin")).unwrap();
-        assert!(target_digest(&target).unwrap_err().contains("t.bin"));
+        assert!(target_digest(&target).unwrap_err().to_string().contains("t.bin"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -3,13 +3,38 @@
 //! with jobs to run, read once for all their seeds and variants.
 
 use super::chain;
-use super::content::{self, Digest};
+use super::content::{self, Digest, DigestError};
 use super::manifest::{LibraryEntry, PairEntry};
 use crate::demo::{Demo, LoadedAnchor, MeshSource, Object};
 use crate::geometry::Matrix4;
 use crate::mesh::load::DEFAULT_WELD_TOLERANCE;
 use crate::mesh::Mesh;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why an entry of a manifest cannot run. Wrapped errors' texts are in the messages, so they
+/// are not also their `source()` (the command line prints sources after an error).
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error(transparent)]
+    Demo(#[from] crate::demo::DemoError),
+    #[error(transparent)]
+    DemoDigest(#[from] DigestError),
+    #[error("target: {0}")]
+    Target(crate::demo::UnknownBuiltin),
+    #[error("target: {0}")]
+    TargetDigest(DigestError),
+    #[error(transparent)]
+    DemoFiles(#[from] crate::pipeline::library::DemoFilesError),
+    #[error("no demo left (all were of the target itself?)")]
+    NoDemoLeft,
+    /// `chain` is the error and its sources, as the command line prints them.
+    #[error("{}: anchor: {chain}", .demo.display())]
+    Anchor { demo: PathBuf, chain: String },
+    #[error("{}: source: {chain}", .demo.display())]
+    Source { demo: PathBuf, chain: String },
+    #[error("target: {0}")]
+    TargetMesh(String),
+}
 
 /// A pair's inputs, read and hashed before any job runs.
 pub(super) struct PairInputs {
@@ -21,11 +46,11 @@ pub(super) struct PairInputs {
 
 /// The pair's demo and target exist and parse (the demo's settings; its files and the target
 /// read whole, to hash them).
-pub(super) fn check_pair(base: &Path, e: &PairEntry) -> Result<PairInputs, String> {
-    let demo = Demo::load(&base.join(&e.demo)).map_err(|e| e.to_string())?;
+pub(super) fn check_pair(base: &Path, e: &PairEntry) -> Result<PairInputs, InputError> {
+    let demo = Demo::load(&base.join(&e.demo))?;
     let demo_digest = content::demo_digest(&demo)?;
-    let target = MeshSource::parse(&e.target, base).map_err(|m| format!("target: {m}"))?;
-    let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;
+    let target = MeshSource::parse(&e.target, base).map_err(InputError::Target)?;
+    let target_digest = content::target_digest(&target).map_err(InputError::TargetDigest)?;
     Ok(PairInputs { demo, demo_digest, target, target_digest })
 }
 
@@ -37,18 +62,18 @@ pub(super) struct LibraryInputs {
     pub target_digest: Digest,
 }
 
-pub(super) fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInputs, String> {
+pub(super) fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInputs, InputError> {
     let mut files = Vec::new();
     for d in &l.demos {
         let spec = base.join(d);
         files.extend(crate::pipeline::library::demo_files(&spec.display().to_string())?);
     }
-    let target = MeshSource::parse(&l.target, base).map_err(|m| format!("target: {m}"))?;
-    let target_digest = content::target_digest(&target).map_err(|m| format!("target: {m}"))?;
+    let target = MeshSource::parse(&l.target, base).map_err(InputError::Target)?;
+    let target_digest = content::target_digest(&target).map_err(InputError::TargetDigest)?;
     let same_file = |a: &Path, b: &Path| a.canonicalize().ok().is_some_and(|a| b.canonicalize().ok() == Some(a));
     let (mut demos, mut digests) = (Vec::new(), Vec::new());
     for f in files {
-        let demo = Demo::load(&f).map_err(|e| e.to_string())?;
+        let demo = Demo::load(&f)?;
         let own = match (&demo.source.mesh, &target) {
             (MeshSource::File(a), MeshSource::File(b)) => same_file(a, b),
             (a, b) => a == b,
@@ -60,7 +85,7 @@ pub(super) fn check_library(base: &Path, l: &LibraryEntry) -> Result<LibraryInpu
         demos.push(demo);
     }
     if demos.is_empty() {
-        return Err("no demo left (all were of the target itself?)".into());
+        return Err(InputError::NoDemoLeft);
     }
     Ok(LibraryInputs { demos, digests, target, target_digest })
 }
@@ -72,20 +97,20 @@ pub(super) struct PairFiles {
     pub target: Mesh,
 }
 
-pub(super) fn read_pair(p: &PairInputs) -> Result<PairFiles, String> {
+pub(super) fn read_pair(p: &PairInputs) -> Result<PairFiles, InputError> {
     let demo = &p.demo;
     let anchor = demo
         .anchor
         .load(DEFAULT_WELD_TOLERANCE)
-        .map_err(|e| format!("{}: anchor: {}", demo.path.display(), chain(&e)))?;
+        .map_err(|e| InputError::Anchor { demo: demo.path.clone(), chain: chain(&e) })?;
     let source = demo
         .source
         .mesh(DEFAULT_WELD_TOLERANCE)
-        .map_err(|e| format!("{}: source: {}", demo.path.display(), chain(&e)))?
+        .map_err(|e| InputError::Source { demo: demo.path.clone(), chain: chain(&e) })?
         .0;
     let target = Object { mesh: p.target.clone(), transform: Matrix4::identity() }
         .mesh(DEFAULT_WELD_TOLERANCE)
-        .map_err(|e| format!("target: {}", chain(&e)))?
+        .map_err(|e| InputError::TargetMesh(chain(&e)))?
         .0;
     Ok(PairFiles { anchor, source, target })
 }

@@ -74,6 +74,20 @@ pub(super) struct PairContext<'a> {
     pub out: Option<&'a Path>,
 }
 
+/// Why a job gave no result; the text goes into its record.
+#[derive(Debug, thiserror::Error)]
+enum JobError {
+    #[error(transparent)]
+    Variant(#[from] crate::pipeline::variant::VariantError),
+    /// An error and its sources, as the command line prints them.
+    #[error("{0}")]
+    Failed(String),
+    #[error("no scores")]
+    NoScores,
+    #[error("every demo failed")]
+    EveryDemoFailed,
+}
+
 /// Runs one pair job: the demo with the job's seed on the target in the seed's pose.
 pub(super) fn run_pair(job: &PairJob, c: &PairContext) -> Record {
     let t0 = std::time::Instant::now();
@@ -81,25 +95,24 @@ pub(super) fn run_pair(job: &PairJob, c: &PairContext) -> Record {
     let (p, inputs, f) = (&c.plan.pairs[k], c.inputs, c.files);
     // Named by the key too: another manifest's job of the same index never overwrites it.
     let mesh_name = format!("meshes/pair-{k}-seed-{seed}-{v}-{}.obj", &job.key[..12]);
-    let outcome = (|| -> Result<Scores, String> {
-        let mut demo = inputs.demo.clone();
+    let outcome = (|| -> Result<Scores, JobError> {
         // The seed draws the target's pose, the demo's samples and RINA's restarts.
-        demo.interface.seed = seed;
+        let demo = inputs.demo.seeded(seed);
         let target = f.target.transformed(&content::target_pose(&inputs.target_digest, p.scale, seed));
         let options = Options { variant: variant(v)?, ..Options::default() };
         let analogy = Analogy::from_loaded(&demo, f.anchor.clone(), f.source.clone(), target, &options, c.cache)
-            .map_err(|e| chain(&e))?;
+            .map_err(|e| JobError::Failed(chain(&e)))?;
         let outcome = analogy.run(&crate::optimise::Silent);
         if let Some(out) = c.out {
             let comment = format!("dina eval: pair {k} ({} on {}), seed {seed}, variant {v}", p.demo, p.target);
             crate::mesh::write::write_mesh(&out.join(&mesh_name), &analogy.final_mesh(&outcome), &comment)
-                .map_err(|e| chain(&e))?;
+                .map_err(|e| JobError::Failed(chain(&e)))?;
         }
-        outcome.final_scores().copied().ok_or_else(|| "no scores".to_string())
+        outcome.final_scores().copied().ok_or(JobError::NoScores)
     })();
     let (scores, error) = match outcome {
         Ok(s) => (Some(s), None),
-        Err(e) => (None, Some(e)),
+        Err(e) => (None, Some(e.to_string())),
     };
     let mesh = (c.out.is_some() && scores.is_some()).then_some(mesh_name);
     let size_ratio = {
@@ -153,19 +166,13 @@ fn library_job(
     inputs: &LibraryInputs,
     seed: u64,
     cache: &InterfaceCache,
-) -> Result<(Option<Scores>, Vec<Ranked>, String), String> {
-    let demos: Vec<Demo> = inputs
-        .demos
-        .iter()
-        .map(|d| {
-            let mut demo = d.clone();
-            demo.interface.seed = seed;
-            demo
-        })
-        .collect();
+) -> Result<(Option<Scores>, Vec<Ranked>, String), JobError> {
+    let demos: Vec<Demo> = inputs.demos.iter().map(|d| d.seeded(seed)).collect();
     let transform = content::target_pose(&inputs.target_digest, l.scale, seed);
-    let target =
-        Object { mesh: inputs.target.clone(), transform }.mesh(DEFAULT_WELD_TOLERANCE).map_err(|e| chain(&e))?.0;
+    let target = Object { mesh: inputs.target.clone(), transform }
+        .mesh(DEFAULT_WELD_TOLERANCE)
+        .map_err(|e| JobError::Failed(chain(&e)))?
+        .0;
     let library = crate::pipeline::library::run_library(
         &demos,
         &target,
@@ -190,7 +197,7 @@ fn library_job(
             }
         })
         .collect();
-    let winner = library.winner().ok_or_else(|| "every demo failed".to_string())?;
+    let winner = library.winner().ok_or(JobError::EveryDemoFailed)?;
     let scores = winner.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied());
     Ok((scores, ranking, winner.path.display().to_string()))
 }

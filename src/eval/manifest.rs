@@ -99,8 +99,8 @@ impl Plan {
             .map_err(|e| problem(format!("cannot read the manifest: {}", super::chain(&e))))?;
         let manifest: Manifest = toml::from_str(&text).map_err(|e| problem(e.to_string().trim_end().to_string()))?;
         let variants = manifest.variants.clone().unwrap_or_else(default_variants);
-        check_counts(&manifest, &variants).map_err(problem)?;
-        check_entries(&manifest, &variants).map_err(problem)?;
+        check_counts(&manifest, &variants).map_err(|e| problem(e.to_string()))?;
+        check_entries(&manifest, &variants).map_err(|e| problem(e.to_string()))?;
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let Manifest { seeds, pair, library, .. } = manifest;
         Ok(Plan { path: path.to_path_buf(), base, seeds, variants, pairs: pair, libraries: library })
@@ -117,8 +117,36 @@ fn default_variants() -> Vec<String> {
         .collect()
 }
 
+/// What is wrong with a manifest's lists (the manifest is [`EvalError::Input`]'s file).
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestProblem {
+    /// `what` are the items counted.
+    #[error("{n} {what}; at most {max} (split the evaluation into several manifests)")]
+    TooMany { n: usize, what: &'static str, max: usize },
+    #[error("{jobs} jobs (pairs x seeds x variants, and libraries x seeds); at most {} (split the evaluation into several manifests)", MAX_JOBS)]
+    TooManyJobs { jobs: usize },
+    #[error(transparent)]
+    Variant(#[from] crate::pipeline::variant::VariantError),
+    #[error("no [[pair]] or [[library]] entries")]
+    NothingToRun,
+    #[error("seeds = []: give at least one seed (or leave seeds out for [0])")]
+    NoSeeds,
+    #[error("variants = []: give at least one variant (or leave variants out for all)")]
+    NoVariants,
+    #[error("seed {0} is listed twice; each seed runs once")]
+    SeedTwice(String),
+    #[error("variant '{0}' is listed twice; each variant runs once")]
+    VariantTwice(String),
+    #[error("pair {pair}: scale = {scale}; it must be a positive number")]
+    PairScale { pair: usize, scale: f64 },
+    #[error("pairs {first} and {second} are the same (demo, target and scale); each pair runs once")]
+    SamePairs { first: usize, second: usize },
+    #[error("library {library}: scale = {scale}; it must be a positive number")]
+    LibraryScale { library: usize, scale: f64 },
+}
+
 /// Each count within its bound, the variants known, and something to run.
-fn check_counts(manifest: &Manifest, names: &[String]) -> Result<(), String> {
+fn check_counts(manifest: &Manifest, names: &[String]) -> Result<(), ManifestProblem> {
     for (what, n, max) in [
         ("[[pair]] entries", manifest.pair.len(), MAX_PAIRS),
         ("[[library]] entries", manifest.library.len(), MAX_LIBRARIES),
@@ -126,59 +154,57 @@ fn check_counts(manifest: &Manifest, names: &[String]) -> Result<(), String> {
         ("variants", manifest.variants.as_ref().map_or(0, |v| v.len()), MAX_VARIANTS),
     ] {
         if n > max {
-            return Err(format!("{n} {what}; at most {max} (split the evaluation into several manifests)"));
+            return Err(ManifestProblem::TooMany { n, what, max });
         }
     }
     let jobs_asked = (manifest.pair.len().saturating_mul(names.len()).saturating_add(manifest.library.len()))
         .saturating_mul(manifest.seeds.len());
     if jobs_asked > MAX_JOBS {
-        return Err(format!(
-            "{jobs_asked} jobs (pairs x seeds x variants, and libraries x seeds); at most {MAX_JOBS} (split the evaluation into several manifests)"
-        ));
+        return Err(ManifestProblem::TooManyJobs { jobs: jobs_asked });
     }
     for n in names {
         variant(n)?;
     }
     if manifest.pair.is_empty() && manifest.library.is_empty() {
-        return Err("no [[pair]] or [[library]] entries".into());
+        return Err(ManifestProblem::NothingToRun);
     }
     if manifest.seeds.is_empty() {
-        return Err("seeds = []: give at least one seed (or leave seeds out for [0])".into());
+        return Err(ManifestProblem::NoSeeds);
     }
     if names.is_empty() && !manifest.pair.is_empty() {
-        return Err("variants = []: give at least one variant (or leave variants out for all)".into());
+        return Err(ManifestProblem::NoVariants);
     }
     Ok(())
 }
 
 /// No seed, variant or pair twice, and every scale a positive number.
-fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), String> {
+fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestProblem> {
     let duplicate = |items: Vec<String>| {
         let mut seen = std::collections::BTreeSet::new();
         items.into_iter().find(|i| !seen.insert(i.clone()))
     };
     if let Some(s) = duplicate(manifest.seeds.iter().map(|s| s.to_string()).collect()) {
-        return Err(format!("seed {s} is listed twice; each seed runs once"));
+        return Err(ManifestProblem::SeedTwice(s));
     }
     if let Some(v) = duplicate(names.to_vec()) {
-        return Err(format!("variant '{v}' is listed twice; each variant runs once"));
+        return Err(ManifestProblem::VariantTwice(v));
     }
     for (k, p) in manifest.pair.iter().enumerate() {
         if let Some(s) = p.scale {
             if !(s > 0.0 && s.is_finite()) {
-                return Err(format!("pair {k}: scale = {s}; it must be a positive number"));
+                return Err(ManifestProblem::PairScale { pair: k, scale: s });
             }
         }
         if let Some(j) =
             manifest.pair[..k].iter().position(|q| q.demo == p.demo && q.target == p.target && q.scale == p.scale)
         {
-            return Err(format!("pairs {j} and {k} are the same (demo, target and scale); each pair runs once"));
+            return Err(ManifestProblem::SamePairs { first: j, second: k });
         }
     }
     for (j, l) in manifest.library.iter().enumerate() {
         if let Some(s) = l.scale {
             if !(s > 0.0 && s.is_finite()) {
-                return Err(format!("library {j}: scale = {s}; it must be a positive number"));
+                return Err(ManifestProblem::LibraryScale { library: j, scale: s });
             }
         }
     }

@@ -37,7 +37,7 @@ pub use table::{Row, Table};
 use crate::cancel::Cancel;
 use crate::demo::{Demo, Object};
 use crate::interface::cache::InterfaceCache;
-use inputs::{LibraryInputs, PairFiles, PairInputs};
+use inputs::{InputError, LibraryInputs, PairFiles, PairInputs};
 use jobs::{LibraryJob, PairJob};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -169,7 +169,7 @@ pub struct Evaluation<'a> {
 
 /// A finished evaluation: the manifest's records (of this shard) and the table written.
 #[derive(Debug)]
-pub struct Finished {
+pub struct EvalOutput {
     pub out: PathBuf,
     pub results: PathBuf,
     pub records: Vec<Record>,
@@ -179,7 +179,7 @@ pub struct Finished {
     pub interrupted: bool,
 }
 
-impl Finished {
+impl EvalOutput {
     /// The records of the jobs that failed (no scores).
     pub fn failed(&self) -> Vec<&Record> {
         self.records.iter().filter(|r| r.scores.is_none()).collect()
@@ -195,7 +195,7 @@ pub fn run(
     settings: &Settings,
     cancel: &Cancel,
     progress: &dyn Progress,
-) -> Result<Finished, EvalError> {
+) -> Result<EvalOutput, EvalError> {
     let evaluation = Evaluation::prepare(plan, out, settings, progress)?;
     evaluation.run_jobs(cancel, progress)?;
     let finished = evaluation.finish(cancel, progress)?;
@@ -275,8 +275,7 @@ impl<'a> Evaluation<'a> {
     /// `seed`, to run it again elsewhere (a recording); `None` for no such pair.
     pub fn pair_run(&self, k: usize, seed: u64) -> Option<(Demo, Object)> {
         let (p, inputs) = (self.plan.pairs.get(k)?, self.pairs.get(k)?);
-        let mut demo = inputs.demo.clone();
-        demo.interface.seed = seed;
+        let demo = inputs.demo.seeded(seed);
         let transform = content::target_pose(&inputs.target_digest, p.scale, seed);
         Some((demo, Object { mesh: inputs.target.clone(), transform }))
     }
@@ -334,7 +333,7 @@ impl<'a> Evaluation<'a> {
 
     /// The table of this manifest's jobs (of this shard) alone, each at its place in the
     /// manifest now; the records of other jobs stay in `results.jsonl`, with a note.
-    pub fn finish(self, cancel: &Cancel, progress: &dyn Progress) -> Result<Finished, EvalError> {
+    pub fn finish(self, cancel: &Cancel, progress: &dyn Progress) -> Result<EvalOutput, EvalError> {
         let (mut stored, _) = read_records(&self.results);
         let mut records: Vec<Record> = Vec::new();
         for (key, place) in &self.table_jobs {
@@ -352,7 +351,7 @@ impl<'a> Evaluation<'a> {
         }
         let source = self.plan.path.display().to_string();
         let table = table::write_tables(&self.out, &records, Some(&self.plan.variants), &source)?;
-        Ok(Finished {
+        Ok(EvalOutput {
             out: self.out,
             results: self.results,
             records,
@@ -375,9 +374,9 @@ fn check_inputs(
 ) -> (Vec<Option<PairInputs>>, Vec<Option<LibraryInputs>>, Vec<Bad>) {
     progress.start(Stage::Inputs, plan.pairs.len() + plan.libraries.len());
     let step = || progress.step(Stage::Inputs);
-    let checked: Vec<Result<PairInputs, String>> =
+    let checked: Vec<Result<PairInputs, InputError>> =
         plan.pairs.par_iter().map(|p| (inputs::check_pair(&plan.base, p), step()).0).collect();
-    let checked_libraries: Vec<Result<LibraryInputs, String>> =
+    let checked_libraries: Vec<Result<LibraryInputs, InputError>> =
         plan.libraries.iter().map(|l| (inputs::check_library(&plan.base, l), step()).0).collect();
     progress.end(Stage::Inputs);
     let mut bad: Vec<Bad> = Vec::new();
@@ -408,7 +407,7 @@ fn read_meshes(
     let mut needed: Vec<usize> = pair_jobs.iter().map(|j| j.pair).collect();
     needed.dedup();
     progress.start(Stage::Meshes, needed.len());
-    let loaded: Vec<(usize, Result<PairFiles, String>)> = needed
+    let loaded: Vec<(usize, Result<PairFiles, InputError>)> = needed
         .par_iter()
         .filter_map(|&k| Some((k, (inputs::read_pair(pairs[k].as_ref()?), progress.step(Stage::Meshes)).0)))
         .collect();

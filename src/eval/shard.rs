@@ -32,16 +32,32 @@ impl Shard {
     }
 }
 
+/// Why the shard could not be told from `--shard` and the environment.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardError {
+    #[error("--shard slurm: SLURM_ARRAY_TASK_ID is not set; run it inside a SLURM array job (sbatch --array=0-N), see docs/cluster.md")]
+    NoArrayJob,
+    /// The flag's value.
+    #[error("--shard {0}: give K/N (0 <= K < N, e.g. 0/4) or slurm")]
+    BadFlag(String),
+    /// A SLURM variable that does not hold a number.
+    #[error("{name}={value}: not a number")]
+    NotANumber { name: &'static str, value: String },
+    #[error("SLURM_ARRAY_TASK_ID is set but {0} is not; is this a SLURM array job?")]
+    Missing(&'static str),
+    #[error("SLURM array task {id} (min {min}, step {step}, count {count}) is not one of the array's tasks; submit a plain range such as --array=0-{}", (*.count).max(1) - 1)]
+    NotATask { id: i64, min: i64, step: i64, count: i64 },
+}
+
 /// The shard from `--shard` and the environment (`env` reads a variable).
-pub fn shard(flag: Option<&str>, env: &dyn Fn(&str) -> Option<String>) -> Result<Shard, String> {
+pub fn shard(flag: Option<&str>, env: &dyn Fn(&str) -> Option<String>) -> Result<Shard, ShardError> {
     match flag {
-        Some("slurm") => slurm(env)?.ok_or_else(|| {
-            "--shard slurm: SLURM_ARRAY_TASK_ID is not set; run it inside a SLURM array job (sbatch --array=0-N), see docs/cluster.md".to_string()
-        }),
+        Some("slurm") => slurm(env)?.ok_or(ShardError::NoArrayJob),
         Some(s) => {
-            let bad = || format!("--shard {s}: give K/N (0 <= K < N, e.g. 0/4) or slurm");
+            let bad = || ShardError::BadFlag(s.into());
             let (k, n) = s.split_once('/').ok_or_else(bad)?;
-            let (index, count): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+            let (index, count): (usize, usize) =
+                (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
             if count == 0 || index >= count {
                 return Err(bad());
             }
@@ -53,25 +69,22 @@ pub fn shard(flag: Option<&str>, env: &dyn Fn(&str) -> Option<String>) -> Result
 
 /// The array task's shard: tasks numbered from SLURM_ARRAY_TASK_MIN by SLURM_ARRAY_TASK_STEP
 /// (`--array=1-8:1` and `--array=0-7` both give shards 0..8 of 8). `None` outside an array job.
-fn slurm(env: &dyn Fn(&str) -> Option<String>) -> Result<Option<Shard>, String> {
+fn slurm(env: &dyn Fn(&str) -> Option<String>) -> Result<Option<Shard>, ShardError> {
     let Some(id) = env("SLURM_ARRAY_TASK_ID") else { return Ok(None) };
-    let number = |name: &str, default: Option<i64>| -> Result<i64, String> {
+    let number = |name: &'static str, default: Option<i64>| -> Result<i64, ShardError> {
         match env(name) {
-            Some(v) => v.trim().parse().map_err(|_| format!("{name}={v}: not a number")),
-            None => default
-                .ok_or_else(|| format!("SLURM_ARRAY_TASK_ID is set but {name} is not; is this a SLURM array job?")),
+            Some(v) => v.trim().parse().map_err(|_| ShardError::NotANumber { name, value: v }),
+            None => default.ok_or(ShardError::Missing(name)),
         }
     };
-    let id: i64 = id.trim().parse().map_err(|_| format!("SLURM_ARRAY_TASK_ID={id}: not a number"))?;
+    let id: i64 =
+        id.trim().parse().map_err(|_| ShardError::NotANumber { name: "SLURM_ARRAY_TASK_ID", value: id.clone() })?;
     let count = number("SLURM_ARRAY_TASK_COUNT", None)?;
     let min = number("SLURM_ARRAY_TASK_MIN", Some(0))?;
     let step = number("SLURM_ARRAY_TASK_STEP", Some(1))?.max(1);
     let index = (id - min) / step;
     if count < 1 || index < 0 || index >= count || (id - min) % step != 0 {
-        return Err(format!(
-            "SLURM array task {id} (min {min}, step {step}, count {count}) is not one of the array's tasks; submit a plain range such as --array=0-{}",
-            count.max(1) - 1
-        ));
+        return Err(ShardError::NotATask { id, min, step, count });
     }
     Ok(Some(Shard { index: index as usize, count: count as usize, slurm_task: Some(id) }))
 }
@@ -92,7 +105,7 @@ mod tests {
         for bad in ["4/4", "1/0", "x/2", "3"] {
             assert!(shard(Some(bad), &none).is_err(), "{bad}");
         }
-        assert!(shard(Some("slurm"), &none).unwrap_err().contains("SLURM_ARRAY_TASK_ID"));
+        assert!(shard(Some("slurm"), &none).unwrap_err().to_string().contains("SLURM_ARRAY_TASK_ID"));
         // --array=1-8 numbers its tasks from 1.
         let one_based =
             env(&[("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "8"), ("SLURM_ARRAY_TASK_MIN", "1")]);
@@ -110,6 +123,6 @@ mod tests {
         let outside = env(&[("SLURM_ARRAY_TASK_ID", "5"), ("SLURM_ARRAY_TASK_COUNT", "4")]);
         assert!(shard(None, &outside).is_err());
         let no_count = env(&[("SLURM_ARRAY_TASK_ID", "0")]);
-        assert!(shard(None, &no_count).unwrap_err().contains("SLURM_ARRAY_TASK_COUNT"));
+        assert!(shard(None, &no_count).unwrap_err().to_string().contains("SLURM_ARRAY_TASK_COUNT"));
     }
 }

@@ -1,27 +1,48 @@
-//! Rigid poses of the anchor, T(p) = R (p - c) + t, rotating about a fixed pivot c (the source
-//! centroid in the demo), so rotation and translation steps do not fight each other.
+//! Rigid maps, T(p) = R (p - c) + t: a rotation R about a pivot c, then a translation t; one
+//! type, [`Rigid`], for all of them. The anchor's poses ([`RigidPose`]) rotate about a fixed
+//! pivot (the source centroid in the demo), so rotation and translation steps do not fight each
+//! other.
 //!
 //! Rotations are updated on the left, R <- exp([delta]) R, with delta in world axes: no Euler
 //! angles, no singularity, and an optimiser's state stays meaningful from one step to the next.
 
-use nalgebra::{Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 
+/// A rigid map T(p) = R (p - c) + t. `R` is how the rotation is held: a unit quaternion in the
+/// optimisers' poses ([`RigidPose`]: it stays a rotation under their updates), a 3x3 matrix in
+/// a placement read from a file ([`Placement`]: the file's rotation kept as written).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RigidPose {
-    pub rotation: UnitQuaternion<f64>,
+pub struct Rigid<R> {
+    pub rotation: R,
     pub translation: Vector3<f64>,
     pub pivot: Point3<f64>,
+}
+
+/// The anchor's pose as RINA and DINA optimise it.
+pub type RigidPose = Rigid<UnitQuaternion<f64>>;
+
+/// A rigid map x -> R x + t with R a matrix (the demo's placement of the hand model; pivot at
+/// the origin).
+pub type Placement = Rigid<Matrix3<f64>>;
+
+impl<R: Copy + std::ops::Mul<Vector3<f64>, Output = Vector3<f64>>> Rigid<R> {
+    /// T(p) = R (p - c) + t.
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation * (p - self.pivot) + self.translation)
+    }
+}
+
+impl Placement {
+    /// x -> `rotation` x + `translation`.
+    pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Self {
+        Self { rotation, translation, pivot: Point3::origin() }
+    }
 }
 
 impl RigidPose {
     pub fn identity_about(pivot: Point3<f64>) -> Self {
         Self { rotation: UnitQuaternion::identity(), translation: pivot.coords, pivot }
-    }
-
-    /// T(p) = R (p - c) + t.
-    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
-        Point3::from(self.rotation * (p - self.pivot) + self.translation)
     }
 
     /// T^-1(x) = R^T (x - t) + c.
@@ -145,19 +166,6 @@ mod tests {
         let z: Vec<f64> = (0..n).map(|_| standard_normal(&mut rng)).collect();
         let var = z.iter().map(|x| x * x).sum::<f64>() / n as f64;
         assert!((var - 1.0).abs() < 0.03);
-    }
-}
-
-/// A rigid map x -> R x + t (the demo's placement of the hand model).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Placement {
-    pub rotation: nalgebra::Matrix3<f64>,
-    pub translation: Vector3<f64>,
-}
-
-impl Placement {
-    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
-        Point3::from(self.rotation * p.coords + self.translation)
     }
 }
 

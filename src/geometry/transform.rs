@@ -6,22 +6,40 @@
 
 use nalgebra::{Matrix4, Point3};
 
+/// Why a user's 4x4 transform was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TransformError {
+    #[error("a JSON object is not a transform: a 4x4 transform is 16 numbers, flat or as 4 rows")]
+    JsonObject,
+    /// `entry` counts from 1, as users count.
+    #[error("'{text}' (entry {entry}) is not a number: a 4x4 transform is 16 numbers")]
+    NotANumber { text: String, entry: usize },
+    #[error("a 4x4 transform needs 16 numbers (row-major), found {0}")]
+    Count(usize),
+    #[error("the 4x4 transform has a non-finite entry")]
+    NonFinite,
+    #[error("the last row of the 4x4 transform must be 0 0 0 1 (an affine map), found {x} {y} {z} {w}")]
+    LastRow { x: f64, y: f64, z: f64, w: f64 },
+    #[error("the 4x4 transform is not invertible (determinant of its 3x3 part is {det:e})")]
+    Singular { det: f64 },
+}
+
 /// Parses 16 numbers, row-major, separated by commas, whitespace or brackets (so a JSON
 /// `[[..],[..],[..],[..]]` or a flat list both work).
-pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, String> {
+pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, TransformError> {
     let numbers: Vec<&str> = text
         .split(|c: char| c.is_whitespace() || matches!(c, ',' | '[' | ']' | ';'))
         .filter(|s| !s.is_empty())
         .collect();
     if text.trim_start().starts_with('{') {
-        return Err("a JSON object is not a transform: a 4x4 transform is 16 numbers, flat or as 4 rows".into());
+        return Err(TransformError::JsonObject);
     }
     // What is not a number is the news, before how many numbers there are.
     if let Some((k, s)) = numbers.iter().enumerate().find(|(_, s)| s.parse::<f64>().is_err()) {
-        return Err(format!("'{s}' (entry {}) is not a number: a 4x4 transform is 16 numbers", k + 1));
+        return Err(TransformError::NotANumber { text: s.to_string(), entry: k + 1 });
     }
     if numbers.len() != 16 {
-        return Err(format!("a 4x4 transform needs 16 numbers (row-major), found {}", numbers.len()));
+        return Err(TransformError::Count(numbers.len()));
     }
     let mut values = [0.0; 16];
     for (k, s) in numbers.iter().enumerate() {
@@ -33,20 +51,17 @@ pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, String> {
 }
 
 /// Checks that `m` is a finite, invertible affine transform with last row `0 0 0 1`.
-pub fn validate_affine(m: &Matrix4<f64>) -> Result<(), String> {
+pub fn validate_affine(m: &Matrix4<f64>) -> Result<(), TransformError> {
     if m.iter().any(|v| !v.is_finite()) {
-        return Err("the 4x4 transform has a non-finite entry".into());
+        return Err(TransformError::NonFinite);
     }
     let last = m.row(3);
     if last[0] != 0.0 || last[1] != 0.0 || last[2] != 0.0 || (last[3] - 1.0).abs() > 1e-12 {
-        return Err(format!(
-            "the last row of the 4x4 transform must be 0 0 0 1 (an affine map), found {} {} {} {}",
-            last[0], last[1], last[2], last[3]
-        ));
+        return Err(TransformError::LastRow { x: last[0], y: last[1], z: last[2], w: last[3] });
     }
     let det = m.fixed_view::<3, 3>(0, 0).determinant();
     if det.abs() < 1e-12 {
-        return Err(format!("the 4x4 transform is not invertible (determinant of its 3x3 part is {det:e})"));
+        return Err(TransformError::Singular { det });
     }
     Ok(())
 }
@@ -99,10 +114,10 @@ mod tests {
 
     #[test]
     fn rejects_bad_matrices() {
-        assert!(parse_matrix4("1 0 0").unwrap_err().contains("16 numbers"));
-        assert!(parse_matrix4("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1").unwrap_err().contains("last row"));
-        assert!(parse_matrix4("0 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("not invertible"));
-        assert!(parse_matrix4("x 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("not a number"));
-        assert!(parse_matrix4("nan 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().contains("non-finite"));
+        assert!(parse_matrix4("1 0 0").unwrap_err().to_string().contains("16 numbers"));
+        assert!(parse_matrix4("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1").unwrap_err().to_string().contains("last row"));
+        assert!(parse_matrix4("0 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("not invertible"));
+        assert!(parse_matrix4("x 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("not a number"));
+        assert!(parse_matrix4("nan 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("non-finite"));
     }
 }

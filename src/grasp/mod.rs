@@ -309,8 +309,7 @@ pub fn approach(
     let world_frame = Matrix3::from_columns(&[-from, up, (-from).cross(&up)]);
     let rotation = Rotation3::from_matrix_unchecked(world_frame * model_frame.transpose()).into_inner();
     let point = shape.point;
-    let place =
-        |offset: f64| Placement { rotation, translation: centroid.coords + from * offset - rotation * point.coords };
+    let place = |offset: f64| Placement::new(rotation, centroid.coords + from * offset - rotation * point.coords);
     let posed = kinematics::skin(model, &kinematics::frames(model, &shape.articulation));
     // Whether some vertex is nearer than `clearance` (or inside); provably far ones are skipped.
     let touches = |p: &Placement| {

@@ -131,20 +131,31 @@ pub fn load_skinned_hand(path: &Path) -> Result<LoadedHand, HandError> {
         }
     }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let model = HandModel::new(name, side, rest, joints, tails, skin).map_err(fail)?;
+    let model = HandModel::new(name, side, rest, joints, tails, skin).map_err(|e| fail(e.to_string()))?;
     Ok(LoadedHand { model, warnings })
+}
+
+/// Why the mesh a hand file names could not be found out.
+#[derive(Debug, thiserror::Error)]
+pub enum NamedMeshError {
+    #[error("{}: cannot read ({error})", .path.display())]
+    Unreadable { path: PathBuf, error: std::io::Error },
+    #[error("{}: not JSON ({error})", .path.display())]
+    NotJson { path: PathBuf, error: serde_json::Error },
+    #[error("{}: no mesh", .path.display())]
+    NoMesh { path: PathBuf },
 }
 
 /// The mesh file a hand file names: a `skinned-hand/1` file's `mesh`, resolved against the file;
 /// `None` for an UmeTrack model, which holds its own mesh.
-pub fn named_mesh(path: &Path) -> Result<Option<PathBuf>, String> {
-    let show = path.display();
-    let text = crate::text::read_text(path).map_err(|e| format!("{show}: cannot read ({e})"))?;
-    let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{show}: not JSON ({e})"))?;
+pub fn named_mesh(path: &Path) -> Result<Option<PathBuf>, NamedMeshError> {
+    let text = crate::text::read_text(path).map_err(|error| NamedMeshError::Unreadable { path: path.into(), error })?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|error| NamedMeshError::NotJson { path: path.into(), error })?;
     if super::umetrack::is_umetrack(&json) {
         return Ok(None);
     }
-    let mesh = json.get("mesh").and_then(|m| m.as_str()).ok_or_else(|| format!("{show}: no mesh"))?;
+    let mesh = json.get("mesh").and_then(|m| m.as_str()).ok_or_else(|| NamedMeshError::NoMesh { path: path.into() })?;
     Ok(Some(path.parent().unwrap_or(Path::new(".")).join(mesh)))
 }
 

@@ -154,7 +154,7 @@ pub fn fit(model: &HandModel, tips: &[usize; 5], targets: &[Point3<f64>; 21]) ->
     }
     let k = keypoints(model, &theta, tips);
     let errors = std::array::from_fn(|i| (r * k[i].coords + t - targets[i].coords).norm());
-    Fit { placement: Placement { rotation: r, translation: t }, articulation: theta, errors }
+    Fit { placement: Placement::new(r, t), articulation: theta, errors }
 }
 
 /// A mean fit error above this (metres) means the keypoints are not the hand's as read.

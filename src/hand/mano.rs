@@ -15,7 +15,7 @@
 //! fan of triangles.
 
 use super::mano_rig::ManoRig;
-use super::pickle::{parse, Value};
+use super::pickle::{parse, PickleError, Value};
 use super::Side;
 
 pub use super::mano_rig::{DEFAULT_COMPONENTS, PCA_LIMIT};
@@ -50,27 +50,103 @@ pub struct ManoModel {
     pub hands_mean: Vec<f64>,
 }
 
-fn array(v: &Value, what: &str) -> Result<Array, String> {
+/// An entry of a MANO file that is not the array or sparse matrix it should be.
+#[derive(Debug, thiserror::Error)]
+#[error("{what}: {problem}")]
+pub struct ArrayError {
+    /// The entry's key.
+    pub what: &'static str,
+    pub problem: ArrayProblem,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ArrayProblem {
+    #[error("an empty chumpy object")]
+    EmptyChumpy,
+    #[error("a chumpy object without 'x'")]
+    ChumpyWithoutX,
+    #[error("a {0}, not a numpy array")]
+    OtherClass(String),
+    #[error("not a numpy array")]
+    NotAnArray,
+    #[error("an array without data")]
+    NoData,
+    #[error("unexpected array state")]
+    UnexpectedState,
+    #[error("no shape")]
+    NoShape,
+    #[error("no dtype")]
+    NoDtype,
+    #[error("big-endian arrays are not supported")]
+    BigEndian,
+    #[error("array data is not raw bytes")]
+    NotBytes,
+    #[error("arrays of '{0}' are not supported")]
+    UnsupportedKind(String),
+    #[error("{bytes} bytes of data for shape {shape:?}")]
+    SizeMismatch { bytes: usize, shape: Vec<usize> },
+    #[error("not a sparse matrix")]
+    NotSparse,
+    #[error("a {class} without '{key}'")]
+    SparseWithout { class: String, key: &'static str },
+    #[error("bad shape")]
+    BadShape,
+    #[error("inconsistent sparse arrays")]
+    Inconsistent,
+    #[error("index out of range")]
+    OutOfRange,
+}
+
+/// Why a MANO model file could not be used. Wrapped errors' texts are part of the messages, so they are not also
+/// their `source()`: the command line prints an error's sources after it.
+#[derive(Debug, thiserror::Error)]
+pub enum ManoError {
+    #[error("cannot read the file ({0})")]
+    Unreadable(std::io::Error),
+    #[error("not a Python pickle ({0}); a MANO model is a .pkl file from the MANO website")]
+    NotPickle(PickleError),
+    #[error("not a MANO model: the pickle does not hold a dict")]
+    NotDict,
+    #[error("not a MANO model: no '{0}' entry")]
+    Missing(&'static str),
+    #[error(transparent)]
+    Array(#[from] ArrayError),
+    #[error("not a MANO model: {what} has shape {shape:?}")]
+    Shape { what: &'static str, shape: Vec<usize> },
+    #[error("not a MANO model: posedirs {posedirs:?}, weights {weights:?}, kintree_table {kintree:?} (expected [{nv}, 3, 135], [{nv}, 16], [2, 16])")]
+    Shapes { posedirs: Vec<usize>, weights: Vec<usize>, kintree: Vec<usize>, nv: usize },
+    #[error("not a MANO model: hands_components must be 45 x 45, hands_mean 45, J_regressor 16 rows")]
+    PcaShapes,
+    #[error("not a MANO model: kintree_table is not a tree in joint order")]
+    NotATree,
+    #[error("kintree_table differs from MANO's joint order")]
+    JointOrder,
+    #[error("not a MANO model: a face refers to a missing vertex")]
+    MissingVertex,
+}
+
+fn array(v: &Value, what: &'static str) -> Result<Array, ArrayError> {
+    let fail = |problem| ArrayError { what, problem };
     match v.class_name().as_deref() {
         Some("chumpy.ch.Ch") | Some("chumpy.Ch") => {
             // A chumpy value keeps its array in the state's `x`.
             let Value::Object { state: Some(state), .. } = v else {
-                return Err(format!("{what}: an empty chumpy object"));
+                return Err(fail(ArrayProblem::EmptyChumpy));
             };
-            return array(state.get("x").ok_or_else(|| format!("{what}: a chumpy object without 'x'"))?, what);
+            return array(state.get("x").ok_or_else(|| fail(ArrayProblem::ChumpyWithoutX))?, what);
         }
         Some(c) if c.ends_with("multiarray._reconstruct") => {}
-        Some(c) => return Err(format!("{what}: a {c}, not a numpy array")),
-        None => return Err(format!("{what}: not a numpy array")),
+        Some(c) => return Err(fail(ArrayProblem::OtherClass(c.to_string()))),
+        None => return Err(fail(ArrayProblem::NotAnArray)),
     }
-    let Value::Object { state: Some(state), .. } = v else { return Err(format!("{what}: an array without data")) };
-    let Value::Tuple(s) = state.as_ref() else { return Err(format!("{what}: unexpected array state")) };
+    let Value::Object { state: Some(state), .. } = v else { return Err(fail(ArrayProblem::NoData)) };
+    let Value::Tuple(s) = state.as_ref() else { return Err(fail(ArrayProblem::UnexpectedState)) };
     if s.len() < 5 {
-        return Err(format!("{what}: unexpected array state"));
+        return Err(fail(ArrayProblem::UnexpectedState));
     }
     let shape: Vec<usize> = match &s[1] {
         Value::Tuple(d) => d.iter().map(|x| if let Value::Int(n) = x { *n as usize } else { 0 }).collect(),
-        _ => return Err(format!("{what}: no shape")),
+        _ => return Err(fail(ArrayProblem::NoShape)),
     };
     let (kind, order) = match &s[2] {
         Value::Object { args, state, .. } => {
@@ -81,21 +157,21 @@ fn array(v: &Value, what: &str) -> Result<Array, String> {
             };
             (kind, order)
         }
-        _ => return Err(format!("{what}: no dtype")),
+        _ => return Err(fail(ArrayProblem::NoDtype)),
     };
     if order == ">" {
-        return Err(format!("{what}: big-endian arrays are not supported"));
+        return Err(fail(ArrayProblem::BigEndian));
     }
     let fortran = matches!(s[3], Value::Bool(true) | Value::Int(1));
-    let Value::Bytes(raw) = &s[4] else { return Err(format!("{what}: array data is not raw bytes")) };
+    let Value::Bytes(raw) = &s[4] else { return Err(fail(ArrayProblem::NotBytes)) };
     let size = match kind.as_str() {
         "f8" | "i8" | "u8" => 8,
         "f4" | "i4" | "u4" => 4,
-        k => return Err(format!("{what}: arrays of '{k}' are not supported")),
+        k => return Err(fail(ArrayProblem::UnsupportedKind(k.to_string()))),
     };
     let n: usize = shape.iter().product();
     if raw.len() != n * size {
-        return Err(format!("{what}: {} bytes of data for shape {shape:?}", raw.len()));
+        return Err(fail(ArrayProblem::SizeMismatch { bytes: raw.len(), shape }));
     }
     let mut data: Vec<f64> = raw
         .chunks_exact(size)
@@ -130,17 +206,20 @@ fn array(v: &Value, what: &str) -> Result<Array, String> {
 }
 
 /// A scipy sparse matrix (CSC or CSR) as rows of (column, value).
-fn sparse(v: &Value, what: &str) -> Result<Vec<Vec<(usize, f64)>>, String> {
+fn sparse(v: &Value, what: &'static str) -> Result<Vec<Vec<(usize, f64)>>, ArrayError> {
+    let fail = |problem| ArrayError { what, problem };
     let class = v.class_name().unwrap_or_default();
-    let Value::Object { state: Some(state), .. } = v else { return Err(format!("{what}: not a sparse matrix")) };
-    let field = |k: &str| state.get(k).ok_or_else(|| format!("{what}: a {class} without '{k}'"));
+    let Value::Object { state: Some(state), .. } = v else { return Err(fail(ArrayProblem::NotSparse)) };
+    let field = |key: &'static str| {
+        state.get(key).ok_or_else(|| fail(ArrayProblem::SparseWithout { class: class.clone(), key }))
+    };
     let shape = field("_shape").or_else(|_| field("shape"))?;
     let (rows, cols) = match shape {
         Value::Tuple(t) if t.len() == 2 => match (&t[0], &t[1]) {
             (Value::Int(r), Value::Int(c)) => (*r as usize, *c as usize),
-            _ => return Err(format!("{what}: bad shape")),
+            _ => return Err(fail(ArrayProblem::BadShape)),
         },
-        _ => return Err(format!("{what}: bad shape")),
+        _ => return Err(fail(ArrayProblem::BadShape)),
     };
     let data = array(field("data")?, what)?.data;
     let indices = array(field("indices")?, what)?.data;
@@ -148,18 +227,18 @@ fn sparse(v: &Value, what: &str) -> Result<Vec<Vec<(usize, f64)>>, String> {
     let csc = class.contains("csc");
     let major = if csc { cols } else { rows };
     if indptr.len() != major + 1 || indices.len() != data.len() {
-        return Err(format!("{what}: inconsistent sparse arrays"));
+        return Err(fail(ArrayProblem::Inconsistent));
     }
     let mut out = vec![Vec::new(); rows];
     for m in 0..major {
         let span = indptr[m] as usize..indptr[m + 1] as usize;
         let (idx, vals) = (indices.get(span.clone()), data.get(span));
-        let (Some(idx), Some(vals)) = (idx, vals) else { return Err(format!("{what}: index out of range")) };
+        let (Some(idx), Some(vals)) = (idx, vals) else { return Err(fail(ArrayProblem::OutOfRange)) };
         for (&minor, &value) in idx.iter().zip(vals) {
             let minor = minor as usize;
             let (r, c) = if csc { (minor, m) } else { (m, minor) };
             if r >= rows || c >= cols {
-                return Err(format!("{what}: index out of range"));
+                return Err(fail(ArrayProblem::OutOfRange));
             }
             out[r].push((c, value));
         }
@@ -168,18 +247,17 @@ fn sparse(v: &Value, what: &str) -> Result<Vec<Vec<(usize, f64)>>, String> {
 }
 
 /// Reads a MANO model file. Errors say what is missing or wrong.
-pub fn load_mano(path: &Path) -> Result<ManoModel, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read the file ({e})"))?;
-    let root = parse(&bytes)
-        .map_err(|e| format!("not a Python pickle ({e}); a MANO model is a .pkl file from the MANO website"))?;
+pub fn load_mano(path: &Path) -> Result<ManoModel, ManoError> {
+    let bytes = std::fs::read(path).map_err(ManoError::Unreadable)?;
+    let root = parse(&bytes).map_err(ManoError::NotPickle)?;
     if !matches!(root, Value::Dict(_)) {
-        return Err("not a MANO model: the pickle does not hold a dict".into());
+        return Err(ManoError::NotDict);
     }
-    let key = |k: &str| root.get(k).ok_or_else(|| format!("not a MANO model: no '{k}' entry"));
+    let key = |k: &'static str| root.get(k).ok_or(ManoError::Missing(k));
     let v_template = array(key("v_template")?, "v_template")?;
     let nv = v_template.data.len() / 3;
     if v_template.shape != [nv, 3] || nv == 0 {
-        return Err(format!("not a MANO model: v_template has shape {:?}", v_template.shape));
+        return Err(ManoError::Shape { what: "v_template", shape: v_template.shape });
     }
     let f = array(key("f")?, "f")?;
     let shapedirs = array(key("shapedirs")?, "shapedirs")?;
@@ -191,31 +269,28 @@ pub fn load_mano(path: &Path) -> Result<ManoModel, String> {
     let regressor = sparse(key("J_regressor")?, "J_regressor")?;
     let betas = *shapedirs.shape.get(2).unwrap_or(&0);
     if shapedirs.shape.len() != 3 || shapedirs.shape[..2] != [nv, 3] {
-        return Err(format!("not a MANO model: shapedirs has shape {:?}", shapedirs.shape));
+        return Err(ManoError::Shape { what: "shapedirs", shape: shapedirs.shape });
     }
     if posedirs.shape != [nv, 3, 135] || weights.shape != [nv, 16] || kintree.shape != [2, 16] {
-        return Err(format!(
-            "not a MANO model: posedirs {:?}, weights {:?}, kintree_table {:?} (expected [{nv}, 3, 135], [{nv}, 16], [2, 16])",
-            posedirs.shape, weights.shape, kintree.shape
-        ));
+        return Err(ManoError::Shapes { posedirs: posedirs.shape, weights: weights.shape, kintree: kintree.shape, nv });
     }
     if components.shape != [45, 45] || mean.shape != [45] || regressor.len() != 16 {
-        return Err("not a MANO model: hands_components must be 45 x 45, hands_mean 45, J_regressor 16 rows".into());
+        return Err(ManoError::PcaShapes);
     }
     let mut parents = [None; 16];
     for (j, p) in parents.iter_mut().enumerate().skip(1) {
         let v = kintree.data[j];
         if v < 0.0 || v as usize >= j {
-            return Err("not a MANO model: kintree_table is not a tree in joint order".into());
+            return Err(ManoError::NotATree);
         }
         *p = Some(v as usize);
     }
     if parents != super::PARENTS {
-        return Err("kintree_table differs from MANO's joint order".into());
+        return Err(ManoError::JointOrder);
     }
     let faces: Vec<[u32; 3]> = f.data.chunks_exact(3).map(|c| [c[0] as u32, c[1] as u32, c[2] as u32]).collect();
     if faces.iter().flatten().any(|&i| i as usize >= nv) {
-        return Err("not a MANO model: a face refers to a missing vertex".into());
+        return Err(ManoError::MissingVertex);
     }
     let side = if path.file_name().map(|n| n.to_string_lossy().to_lowercase().contains("left")).unwrap_or(false) {
         Side::Left

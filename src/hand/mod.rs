@@ -178,7 +178,7 @@ impl HandModel {
         joints: [Point3<f64>; 16],
         tails: [Point3<f64>; 16],
         skin: Skin,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, skeleton::SkeletonError> {
         let dofs = skeleton::dofs(&joints, &tails, side)?;
         Ok(Self {
             name,

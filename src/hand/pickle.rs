@@ -61,16 +61,51 @@ enum Item {
     Mark,
 }
 
-fn err(at: usize, what: &str) -> String {
-    format!("byte {at}: {what}")
+/// Why a pickle could not be read, and at which byte of the file.
+#[derive(Debug, thiserror::Error)]
+#[error("byte {at}: {problem}")]
+pub struct PickleError {
+    pub at: usize,
+    pub problem: PickleProblem,
+}
+
+/// What was wrong at a byte of a pickle.
+#[derive(Debug, thiserror::Error)]
+pub enum PickleProblem {
+    #[error("the file ends before the pickle's STOP")]
+    NoStop,
+    #[error("the file ends inside an instruction")]
+    EndsInInstruction,
+    #[error("unterminated line")]
+    UnterminatedLine,
+    #[error("stack underflow")]
+    StackUnderflow,
+    #[error("no mark on the stack")]
+    NoMark,
+    /// A number written as text (INT, LONG, FLOAT) or a memo key (PUT, GET) that does not parse.
+    #[error("bad {0}")]
+    BadNumber(&'static str),
+    #[error("an integer wider than 64 bits")]
+    WideInteger,
+    #[error("unsupported pickle instruction 0x{0:02x}")]
+    Unsupported(u8),
+    /// An instruction applied to a value of the wrong kind, in the words of the message.
+    #[error("{0}")]
+    WrongTarget(&'static str),
+    #[error("GET of an unknown memo entry")]
+    UnknownMemo,
+}
+
+fn err(at: usize, problem: PickleProblem) -> PickleError {
+    PickleError { at, problem }
 }
 
 /// Parses a whole pickle.
-pub fn parse(data: &[u8]) -> Result<Value, String> {
+pub fn parse(data: &[u8]) -> Result<Value, PickleError> {
     let mut machine = Machine { data, i: 0, stack: Vec::new(), memo: HashMap::new() };
     loop {
         let at = machine.i;
-        let op = *data.get(at).ok_or_else(|| err(at, "the file ends before the pickle's STOP"))?;
+        let op = *data.get(at).ok_or_else(|| err(at, PickleProblem::NoStop))?;
         machine.i += 1;
         if let Some(value) = machine.step(op, at)? {
             return Ok(value);
@@ -99,7 +134,7 @@ fn pairs(items: &[Value]) -> Vec<(Value, Value)> {
 impl<'a> Machine<'a> {
     /// Runs instruction `op`, read at byte `at`: the pickle's value once it is STOP. Each
     /// family of instructions has its own method, so this is the table of them.
-    fn step(&mut self, op: u8, at: usize) -> Result<Option<Value>, String> {
+    fn step(&mut self, op: u8, at: usize) -> Result<Option<Value>, PickleError> {
         match op {
             0x80 => self.skip(1)?, // PROTO
             0x95 => self.skip(8)?, // FRAME
@@ -131,27 +166,30 @@ impl<'a> Machine<'a> {
                 let v = self.top(at)?.clone();
                 self.push(v)
             }
-            _ => return Err(err(at, &format!("unsupported pickle instruction 0x{op:02x}"))),
+            _ => return Err(err(at, PickleProblem::Unsupported(op))),
         }
         Ok(None)
     }
 
     /// The next `n` bytes of the input.
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        let s = self.data.get(self.i..self.i + n).ok_or_else(|| err(self.i, "the file ends inside an instruction"))?;
+    fn take(&mut self, n: usize) -> Result<&'a [u8], PickleError> {
+        let s = self.data.get(self.i..self.i + n).ok_or_else(|| err(self.i, PickleProblem::EndsInInstruction))?;
         self.i += n;
         Ok(s)
     }
 
-    fn skip(&mut self, n: usize) -> Result<(), String> {
+    fn skip(&mut self, n: usize) -> Result<(), PickleError> {
         self.take(n).map(|_| ())
     }
 
     /// The input up to the next newline (the text protocol's argument), without it.
-    fn line(&mut self) -> Result<String, String> {
+    fn line(&mut self) -> Result<String, PickleError> {
         let start = self.i;
         let data = self.data;
-        let end = data[start..].iter().position(|&b| b == b'\n').ok_or_else(|| err(start, "unterminated line"))?;
+        let end = data[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .ok_or_else(|| err(start, PickleProblem::UnterminatedLine))?;
         self.i = start + end + 1;
         Ok(String::from_utf8_lossy(&data[start..start + end]).into_owned())
     }
@@ -160,36 +198,36 @@ impl<'a> Machine<'a> {
         self.stack.push(Item::Value(v))
     }
 
-    fn pop(&mut self, at: usize) -> Result<Value, String> {
+    fn pop(&mut self, at: usize) -> Result<Value, PickleError> {
         match self.stack.pop() {
             Some(Item::Value(v)) => Ok(v),
-            _ => Err(err(at, "stack underflow")),
+            _ => Err(err(at, PickleProblem::StackUnderflow)),
         }
     }
 
     /// The values above the topmost mark, in stack order; the mark is removed too.
-    fn pop_mark(&mut self, at: usize) -> Result<Vec<Value>, String> {
+    fn pop_mark(&mut self, at: usize) -> Result<Vec<Value>, PickleError> {
         let mut out = Vec::new();
         loop {
             match self.stack.pop() {
                 Some(Item::Value(v)) => out.push(v),
                 Some(Item::Mark) => break,
-                None => return Err(err(at, "no mark on the stack")),
+                None => return Err(err(at, PickleProblem::NoMark)),
             }
         }
         out.reverse();
         Ok(out)
     }
 
-    fn top(&mut self, at: usize) -> Result<&mut Value, String> {
+    fn top(&mut self, at: usize) -> Result<&mut Value, PickleError> {
         match self.stack.last_mut() {
             Some(Item::Value(v)) => Ok(v),
-            _ => Err(err(at, "stack underflow")),
+            _ => Err(err(at, PickleProblem::StackUnderflow)),
         }
     }
 
     /// The integers and floats, binary and text.
-    fn number(&mut self, op: u8, at: usize) -> Result<Value, String> {
+    fn number(&mut self, op: u8, at: usize) -> Result<Value, PickleError> {
         Ok(match op {
             b'J' => {
                 let b = self.take(4)?;
@@ -204,22 +242,28 @@ impl<'a> Machine<'a> {
             b'I' => match self.line()?.trim() {
                 "01" => Value::Bool(true),
                 "00" => Value::Bool(false),
-                t => Value::Int(t.parse().map_err(|_| err(at, "bad INT"))?),
+                t => Value::Int(t.parse().map_err(|_| err(at, PickleProblem::BadNumber("INT")))?),
             },
-            b'L' => Value::Int(self.line()?.trim().trim_end_matches('L').parse().map_err(|_| err(at, "bad LONG"))?),
+            b'L' => Value::Int(
+                self.line()?
+                    .trim()
+                    .trim_end_matches('L')
+                    .parse()
+                    .map_err(|_| err(at, PickleProblem::BadNumber("LONG")))?,
+            ),
             b'G' => Value::Float(f64::from_be_bytes(self.take(8)?.try_into().unwrap_or([0; 8]))),
-            b'F' => Value::Float(self.line()?.trim().parse().map_err(|_| err(at, "bad FLOAT"))?),
+            b'F' => Value::Float(self.line()?.trim().parse().map_err(|_| err(at, PickleProblem::BadNumber("FLOAT")))?),
             _ => unreachable!("step sends only numbers here"),
         })
     }
 
     /// LONG1: a little-endian two's-complement integer of up to 8 bytes (Python's ints are
     /// unbounded; wider ones are not a MANO file's).
-    fn long1(&mut self, at: usize) -> Result<Value, String> {
+    fn long1(&mut self, at: usize) -> Result<Value, PickleError> {
         let n = self.take(1)?[0] as usize;
         let b = self.take(n)?;
         if n > 8 {
-            return Err(err(at, "an integer wider than 64 bits"));
+            return Err(err(at, PickleProblem::WideInteger));
         }
         let mut v: i64 = 0;
         for (k, &byte) in b.iter().enumerate() {
@@ -232,7 +276,7 @@ impl<'a> Machine<'a> {
     }
 
     /// The byte strings and text strings, length-prefixed or one line.
-    fn text(&mut self, op: u8) -> Result<Value, String> {
+    fn text(&mut self, op: u8) -> Result<Value, PickleError> {
         Ok(match op {
             b'T' | b'B' => {
                 let n = u32le(self.take(4)?) as usize;
@@ -265,7 +309,7 @@ impl<'a> Machine<'a> {
 
     /// The tuples, lists and dicts made new: empty, from the values above a mark, or (tuples)
     /// from the top one to three values.
-    fn collection(&mut self, op: u8, at: usize) -> Result<Value, String> {
+    fn collection(&mut self, op: u8, at: usize) -> Result<Value, PickleError> {
         Ok(match op {
             b')' => Value::Tuple(Vec::new()),
             b't' => Value::Tuple(self.pop_mark(at)?),
@@ -288,20 +332,20 @@ impl<'a> Machine<'a> {
 
     /// APPEND, APPENDS, SETITEM and SETITEMS: values added to the list or dict on top of the
     /// stack.
-    fn add_to_top(&mut self, op: u8, at: usize) -> Result<(), String> {
+    fn add_to_top(&mut self, op: u8, at: usize) -> Result<(), PickleError> {
         match op {
             b'a' => {
                 let v = self.pop(at)?;
                 match self.top(at)? {
                     Value::List(l) => l.push(v),
-                    _ => return Err(err(at, "APPEND to a non-list")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("APPEND to a non-list"))),
                 }
             }
             b'e' => {
                 let items = self.pop_mark(at)?;
                 match self.top(at)? {
                     Value::List(l) => l.extend(items),
-                    _ => return Err(err(at, "APPENDS to a non-list")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("APPENDS to a non-list"))),
                 }
             }
             b's' => {
@@ -309,14 +353,14 @@ impl<'a> Machine<'a> {
                 let k = self.pop(at)?;
                 match self.top(at)? {
                     Value::Dict(d) => d.push((k, v)),
-                    _ => return Err(err(at, "SETITEM on a non-dict")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("SETITEM on a non-dict"))),
                 }
             }
             b'u' => {
                 let items = self.pop_mark(at)?;
                 match self.top(at)? {
                     Value::Dict(d) => d.extend(pairs(&items)),
-                    _ => return Err(err(at, "SETITEMS on a non-dict")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("SETITEMS on a non-dict"))),
                 }
             }
             _ => unreachable!("step sends only additions here"),
@@ -326,7 +370,7 @@ impl<'a> Machine<'a> {
 
     /// GLOBAL and STACK_GLOBAL (a class named), REDUCE and NEWOBJ (it called, symbolically) and
     /// BUILD (the state given to the object on top).
-    fn object(&mut self, op: u8, at: usize) -> Result<(), String> {
+    fn object(&mut self, op: u8, at: usize) -> Result<(), PickleError> {
         match op {
             b'c' => {
                 let module = self.line()?;
@@ -338,7 +382,7 @@ impl<'a> Machine<'a> {
                 let module = self.pop(at)?;
                 match (module.as_str(), name.as_str()) {
                     (Some(m), Some(n)) => self.push(Value::Global(m.into(), n.into())),
-                    _ => return Err(err(at, "STACK_GLOBAL without names")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("STACK_GLOBAL without names"))),
                 }
             }
             b'R' | 0x81 => {
@@ -354,7 +398,7 @@ impl<'a> Machine<'a> {
                 let state = self.pop(at)?;
                 match self.top(at)? {
                     Value::Object { state: s, .. } => *s = Some(Box::new(state)),
-                    _ => return Err(err(at, "BUILD on a value that is not an object")),
+                    _ => return Err(err(at, PickleProblem::WrongTarget("BUILD on a value that is not an object"))),
                 }
             }
             _ => unreachable!("step sends only globals and objects here"),
@@ -363,12 +407,12 @@ impl<'a> Machine<'a> {
     }
 
     /// PUT, BINPUT, LONG_BINPUT and MEMOIZE: the top value kept in the memo under a key.
-    fn put(&mut self, op: u8, at: usize) -> Result<(), String> {
+    fn put(&mut self, op: u8, at: usize) -> Result<(), PickleError> {
         let k = match op {
             b'q' => self.take(1)?[0] as u32,
             b'r' => u32le(self.take(4)?),
             0x94 => self.memo.len() as u32,
-            b'p' => self.line()?.trim().parse().map_err(|_| err(at, "bad PUT"))?,
+            b'p' => self.line()?.trim().parse().map_err(|_| err(at, PickleProblem::BadNumber("PUT")))?,
             _ => unreachable!("step sends only memo puts here"),
         };
         let v = self.top(at)?.clone();
@@ -377,14 +421,14 @@ impl<'a> Machine<'a> {
     }
 
     /// GET, BINGET and LONG_BINGET: a memo entry pushed again.
-    fn get(&mut self, op: u8, at: usize) -> Result<(), String> {
+    fn get(&mut self, op: u8, at: usize) -> Result<(), PickleError> {
         let k = match op {
             b'h' => self.take(1)?[0] as u32,
             b'j' => u32le(self.take(4)?),
-            b'g' => self.line()?.trim().parse().map_err(|_| err(at, "bad GET"))?,
+            b'g' => self.line()?.trim().parse().map_err(|_| err(at, PickleProblem::BadNumber("GET")))?,
             _ => unreachable!("step sends only memo gets here"),
         };
-        let v = self.memo.get(&k).cloned().ok_or_else(|| err(at, "GET of an unknown memo entry"))?;
+        let v = self.memo.get(&k).cloned().ok_or_else(|| err(at, PickleProblem::UnknownMemo))?;
         self.push(v);
         Ok(())
     }

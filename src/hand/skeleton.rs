@@ -50,21 +50,33 @@ fn dof(joint: usize, kind: &str, axis: Vector3<f64>, lower_deg: f64, upper_deg: 
     }
 }
 
+/// Why a skeleton has no pose space: its joint axes cannot be built from its bones.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SkeletonError {
+    #[error("the wrist and the finger roots do not span a palm")]
+    NoPalm,
+    /// The joint's name.
+    #[error("bone '{0}' has no length")]
+    NoLength(&'static str),
+    #[error("a bone is parallel to the palm normal")]
+    AlongNormal,
+    #[error("a finger lies along the palm's width")]
+    AlongWidth,
+}
+
 /// The pose space of a skeleton. Errors when a bone has no length or the palm is degenerate.
-pub fn dofs(joints: &[Point3<f64>; 16], tails: &[Point3<f64>; 16], side: Side) -> Result<Vec<Dof>, String> {
-    let (n, u) = palm_frame(joints, side).ok_or("the wrist and the finger roots do not span a palm")?;
-    let bone = |j: usize| {
-        (tails[j] - joints[j]).try_normalize(1e-9).ok_or_else(|| format!("bone '{}' has no length", JOINT_NAMES[j]))
-    };
+pub fn dofs(joints: &[Point3<f64>; 16], tails: &[Point3<f64>; 16], side: Side) -> Result<Vec<Dof>, SkeletonError> {
+    let (n, u) = palm_frame(joints, side).ok_or(SkeletonError::NoPalm)?;
+    let bone = |j: usize| (tails[j] - joints[j]).try_normalize(1e-9).ok_or(SkeletonError::NoLength(JOINT_NAMES[j]));
     let flex_axis = |b: &Vector3<f64>, towards: &Vector3<f64>| {
-        perpendicular(towards, b).map(|t| b.cross(&t)).ok_or("a bone is parallel to the palm normal".to_string())
+        perpendicular(towards, b).map(|t| b.cross(&t)).ok_or(SkeletonError::AlongNormal)
     };
     let mut out = Vec::new();
     // Fingers in MANO order (index, middle, pinky, ring): root joint and abduction limits.
     for (root, abduction) in [(1, (-15.0, 25.0)), (4, (-15.0, 15.0)), (7, (-30.0, 15.0)), (10, (-15.0, 15.0))] {
         let b = bone(root)?;
         out.push(dof(root, "flex", flex_axis(&b, &n)?, -20.0, 90.0));
-        let towards_thumb = perpendicular(&u, &b).ok_or("a finger lies along the palm's width")?;
+        let towards_thumb = perpendicular(&u, &b).ok_or(SkeletonError::AlongWidth)?;
         out.push(dof(root, "abduct", b.cross(&towards_thumb), abduction.0, abduction.1));
         out.push(dof(root + 1, "flex", flex_axis(&bone(root + 1)?, &n)?, -5.0, 110.0));
         out.push(dof(root + 2, "flex", flex_axis(&bone(root + 2)?, &n)?, -5.0, 90.0));

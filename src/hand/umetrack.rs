@@ -72,28 +72,62 @@ pub fn is_umetrack(json: &serde_json::Value) -> bool {
     model.get("joint_rotation_axes").is_some() && model.get("joint_rest_positions").is_some()
 }
 
+/// What is wrong with an UmeTrack hand model, by the field that holds it.
+#[derive(Debug, thiserror::Error)]
+pub enum UmetrackError {
+    #[error("not an UmeTrack hand model: {0}")]
+    NotUmetrack(serde_json::Error),
+    #[error("{0} holds a number that is not finite")]
+    NotFinite(&'static str),
+    #[error("{name} has {n} rows; an UmeTrack hand has {want}")]
+    Rows { name: &'static str, n: usize, want: usize },
+    #[error("joint_rotation_axes[{joint}] has length {length:.4}; a rotation axis is a unit vector")]
+    AxisLength { joint: usize, length: f64 },
+    #[error("joint_limits[{joint}] is [{lo}, {hi}]; limits are radians, lower <= upper")]
+    Limits { joint: usize, lo: f64, hi: f64 },
+    #[error("joint_limits is missing; dina keeps the hand within the model's own limits")]
+    NoLimits,
+    #[error("mesh_vertices, mesh_triangles and dense_bone_weights are needed: dina poses the hand's mesh")]
+    NoMesh,
+    #[error("mesh_triangles[{triangle}] is {corners:?}; vertex indices run from 0 to {last}")]
+    Triangle { triangle: usize, corners: [f64; 3], last: usize },
+    #[error("mesh_triangles is empty")]
+    NoTriangles,
+    #[error("dense_bone_weights[{vertex}] must hold {} finite weights, none negative", BONES)]
+    Weights { vertex: usize },
+    #[error("dense_bone_weights[{vertex}] sums to {total:.4}, not 1")]
+    WeightSum { vertex: usize, total: f64 },
+    #[error("landmark_rest_bone_indices[{landmark}] is {bones:?}; bones run from 0 to {}", BONES - 1)]
+    LandmarkBones { landmark: usize, bones: [f64; 3] },
+    #[error("landmark {landmark} ({digit} fingertip) is not carried by the digit's last bone ({last}) alone")]
+    Fingertip { landmark: usize, digit: &'static str, last: usize },
+    /// The joint's name.
+    #[error("bone {0} has no length")]
+    NoLength(&'static str),
+}
+
 /// Reads an UmeTrack model from its JSON (millimetres; metres inside).
-pub fn parse(json: serde_json::Value) -> Result<UmetrackModel, String> {
+pub fn parse(json: serde_json::Value) -> Result<UmetrackModel, UmetrackError> {
     let json = match json {
         serde_json::Value::Object(mut map) if map.contains_key("hand_model") => {
             map.remove("hand_model").unwrap_or_default()
         }
         other => other,
     };
-    let raw: Raw = serde_json::from_value(json).map_err(|e| format!("not an UmeTrack hand model: {e}"))?;
+    let raw: Raw = serde_json::from_value(json).map_err(UmetrackError::NotUmetrack)?;
     let mm = |p: &[f64; 3]| Point3::new(p[0] * 1e-3, p[1] * 1e-3, p[2] * 1e-3);
-    let finite = |name: &str, rows: &[[f64; 3]]| {
+    let finite = |name: &'static str, rows: &[[f64; 3]]| {
         if rows.iter().flatten().all(|x| x.is_finite()) {
             Ok(())
         } else {
-            Err(format!("{name} holds a number that is not finite"))
+            Err(UmetrackError::NotFinite(name))
         }
     };
-    let count = |name: &str, n: usize, want: usize| {
+    let count = |name: &'static str, n: usize, want: usize| {
         if n == want {
             Ok(())
         } else {
-            Err(format!("{name} has {n} rows; an UmeTrack hand has {want}"))
+            Err(UmetrackError::Rows { name, n, want })
         }
     };
     count("joint_rotation_axes", raw.joint_rotation_axes.len(), JOINTS)?;
@@ -110,7 +144,7 @@ pub fn parse(json: serde_json::Value) -> Result<UmetrackModel, String> {
         let v = Vector3::from(*a);
         let n = v.norm();
         if (n - 1.0).abs() > 1e-3 {
-            return Err(format!("joint_rotation_axes[{i}] has length {n:.4}; a rotation axis is a unit vector"));
+            return Err(UmetrackError::AxisLength { joint: i, length: n });
         }
         axes.push(v / n);
     }
@@ -119,19 +153,17 @@ pub fn parse(json: serde_json::Value) -> Result<UmetrackModel, String> {
             count("joint_limits", l.len(), JOINTS)?;
             for (i, [lo, hi]) in l.iter().enumerate() {
                 if !(lo.is_finite() && hi.is_finite() && lo <= hi && hi - lo <= 2.0 * std::f64::consts::PI) {
-                    return Err(format!("joint_limits[{i}] is [{lo}, {hi}]; limits are radians, lower <= upper"));
+                    return Err(UmetrackError::Limits { joint: i, lo: *lo, hi: *hi });
                 }
             }
             l
         }
-        None => return Err("joint_limits is missing; dina keeps the hand within the model's own limits".into()),
+        None => return Err(UmetrackError::NoLimits),
     };
     let (Some(vertices), Some(triangles), Some(weights)) =
         (raw.mesh_vertices, raw.mesh_triangles, raw.dense_bone_weights)
     else {
-        return Err(
-            "mesh_vertices, mesh_triangles and dense_bone_weights are needed: dina poses the hand's mesh".into()
-        );
+        return Err(UmetrackError::NoMesh);
     };
     finite("mesh_vertices", &vertices)?;
     count("dense_bone_weights", weights.len(), vertices.len())?;
@@ -140,31 +172,28 @@ pub fn parse(json: serde_json::Value) -> Result<UmetrackModel, String> {
     for (t, tri) in triangles.iter().enumerate() {
         let ok = tri.iter().all(|&i| i.fract() == 0.0 && i >= 0.0 && (i as usize) < n);
         if !ok {
-            return Err(format!(
-                "mesh_triangles[{t}] is {tri:?}; vertex indices run from 0 to {}",
-                n.saturating_sub(1)
-            ));
+            return Err(UmetrackError::Triangle { triangle: t, corners: *tri, last: n.saturating_sub(1) });
         }
         tris.push(tri.map(|i| i as u32));
     }
     if tris.is_empty() {
-        return Err("mesh_triangles is empty".into());
+        return Err(UmetrackError::NoTriangles);
     }
     let mut dense = Vec::with_capacity(n);
     for (v, w) in weights.iter().enumerate() {
         if w.len() != BONES || w.iter().any(|x| !x.is_finite() || *x < 0.0) {
-            return Err(format!("dense_bone_weights[{v}] must hold {BONES} finite weights, none negative"));
+            return Err(UmetrackError::Weights { vertex: v });
         }
         let total: f64 = w.iter().sum();
         if (total - 1.0).abs() > 1e-3 {
-            return Err(format!("dense_bone_weights[{v}] sums to {total:.4}, not 1"));
+            return Err(UmetrackError::WeightSum { vertex: v, total });
         }
         dense.push(std::array::from_fn(|b| w[b]));
     }
     let mut landmark_bones = Vec::with_capacity(LANDMARKS);
     for (l, b) in raw.landmark_rest_bone_indices.iter().enumerate() {
         if b.iter().any(|&i| i.fract() != 0.0 || !(0.0..BONES as f64).contains(&i)) {
-            return Err(format!("landmark_rest_bone_indices[{l}] is {b:?}; bones run from 0 to {}", BONES - 1));
+            return Err(UmetrackError::LandmarkBones { landmark: l, bones: *b });
         }
         landmark_bones.push(b.map(|i| i as usize));
     }
@@ -214,7 +243,7 @@ pub fn dof_name(i: usize) -> String {
 }
 
 /// The model as a dina hand (left, as UmeTrack defines it).
-pub fn hand_model(m: &UmetrackModel, name: String) -> Result<HandModel, String> {
+pub fn hand_model(m: &UmetrackModel, name: String) -> Result<HandModel, UmetrackError> {
     // Skin: each vertex's bones, on MANO's joints, weights as stored (no renormalisation, so
     // the mesh poses as the reference's does).
     let mut skin = Skin { offsets: vec![0], ..Default::default() };
@@ -275,10 +304,7 @@ pub fn hand_model(m: &UmetrackModel, name: String) -> Result<HandModel, String> 
         let (bones, weights) = (m.landmark_bones[d], m.landmark_weights[d]);
         let heaviest = (0..3).max_by(|&a, &b| weights[a].total_cmp(&weights[b])).unwrap_or(0);
         if bones[heaviest] != last || weights[heaviest] < 0.999 {
-            return Err(format!(
-                "landmark {d} ({} fingertip) is not carried by the digit's last bone ({last}) alone",
-                DIGIT_NAME[d]
-            ));
+            return Err(UmetrackError::Fingertip { landmark: d, digit: DIGIT_NAME[d], last });
         }
         tips[d] = m.landmarks[d];
         tails[root + 2] = tips[d];
@@ -286,7 +312,7 @@ pub fn hand_model(m: &UmetrackModel, name: String) -> Result<HandModel, String> 
     tails[0] = joints[4];
     for j in 1..16 {
         if (tails[j] - joints[j]).norm() < 1e-6 {
-            return Err(format!("bone {} has no length", super::JOINT_NAMES[j]));
+            return Err(UmetrackError::NoLength(super::JOINT_NAMES[j]));
         }
         debug_assert!(PARENTS[j].is_some());
     }
@@ -334,7 +360,7 @@ pub fn load(path: &Path, json: serde_json::Value) -> Result<LoadedHand, HandErro
     let m =
         parse(json).map_err(|e| fail(format!("{e} (see the UmeTrack hand's format in ../shared/data/README.md)")))?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let model = hand_model(&m, name).map_err(fail)?;
+    let model = hand_model(&m, name).map_err(|e| fail(e.to_string()))?;
     Ok(LoadedHand { model, warnings: Vec::new() })
 }
 

@@ -324,14 +324,23 @@ impl InterfaceCache {
     }
 }
 
+/// Why a stored interface file cannot be used (it is then computed again).
+#[derive(Debug, thiserror::Error)]
+enum Unusable {
+    #[error("{0}")]
+    Refused(stored::Refused),
+    #[error("cannot read it ({0})")]
+    Unreadable(std::io::Error),
+}
+
 /// The interaction stored in `file` under `key`: `None` when there is no such file (nothing to
 /// warn of), an error saying why when there is one that cannot be used.
-fn read(file: &Path, key: &[u8; 32]) -> Result<Option<Interaction>, String> {
+fn read(file: &Path, key: &[u8; 32]) -> Result<Option<Interaction>, Unusable> {
     match std::fs::read(file) {
-        Ok(bytes) => stored::decode(key, &bytes).map(Some).map_err(|why| why.to_string()),
+        Ok(bytes) => stored::decode(key, &bytes).map(Some).map_err(Unusable::Refused),
         // Also a folder that does not exist, or that is a file: storing says so.
         Err(e) if matches!(e.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory) => Ok(None),
-        Err(e) => Err(format!("cannot read it ({e})")),
+        Err(e) => Err(Unusable::Unreadable(e)),
     }
 }
 

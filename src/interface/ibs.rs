@@ -82,9 +82,7 @@ pub fn compute_ibs_until(
     if source.is_empty() {
         return Err(IbsError::NoSamples("source"));
     }
-    if anchor.iter().chain(source).any(|p| !p.coords.iter().all(|c| c.is_finite())) {
-        return Err(IbsError::NonFinite);
-    }
+    all_finite(anchor, source)?;
     closed_by(anchor, source, bounding_shell(anchor, source), stop)
 }
 
@@ -94,9 +92,7 @@ pub fn compute_ibs_until(
 /// the full inputs. For a view that clips the IBS there, at a fraction of the cost when the
 /// objects are larger than the clip.
 pub fn compute_ibs_near(anchor: &[Point3<f64>], source: &[Point3<f64>], clip: f64) -> Result<Ibs, IbsError> {
-    if anchor.iter().chain(source).any(|p| !p.coords.iter().all(|c| c.is_finite())) {
-        return Err(IbsError::NonFinite);
-    }
+    all_finite(anchor, source)?;
     let shell = bounding_shell(anchor, source);
     let (ka, ks) = super::near::near_each_other(anchor, source, 2.0 * clip);
     if ka.is_empty() {
@@ -109,6 +105,14 @@ pub fn compute_ibs_near(anchor: &[Point3<f64>], source: &[Point3<f64>], clip: f6
         *p = [ka[p[0] as usize] as u32, ks[p[1] as usize] as u32];
     }
     Ok(ibs)
+}
+
+/// [`IbsError::NonFinite`] unless every sample's coordinates are finite.
+fn all_finite(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<(), IbsError> {
+    match anchor.iter().chain(source).all(|p| p.coords.iter().all(|c| c.is_finite())) {
+        true => Ok(()),
+        false => Err(IbsError::NonFinite),
+    }
 }
 
 /// The IBS of non-empty, finite samples, closed by `shell`.

@@ -243,7 +243,7 @@ pub fn contact_maps(hand: &[Point3<f64>], object: &OrientedPoints, s: &ContactSe
 }
 
 /// ContactOpt's loss terms: the contact part (both maps, weighted) and the penetration part.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ContactTerms {
     pub contact: f64,
     pub penetration: f64,

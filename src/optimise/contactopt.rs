@@ -81,25 +81,41 @@ pub fn perturbed(start: &RigidPose, s: &ContactOptSettings, rng: &mut impl rand:
     RigidPose { rotation: turn * start.rotation, translation: start.translation + shift, pivot: start.pivot }
 }
 
+/// ContactOpt's result: the kept restart's pose, its iterations and ContactOpt's losses.
+#[derive(Clone, Debug)]
+pub struct ContactOptResult {
+    pub pose: HandPose,
+    pub iterations: usize,
+    pub losses: ContactOptLosses,
+}
+
+/// ContactOpt's own losses: the kept restart's at its start and end, and every restart's final
+/// total.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ContactOptLosses {
+    pub start: ContactTerms,
+    pub end: ContactTerms,
+    pub restart_totals: Vec<f64>,
+}
+
 /// Every restart from `start` (in parallel; the result does not depend on the thread count),
-/// the lowest final loss kept: (pose, its terms at the start and at the end, iterations, and
-/// every restart's final total).
+/// the lowest final loss kept.
 pub fn run_contactopt(
     objective: &ContactObjective,
     start: &HandPose,
     s: &ContactOptSettings,
     seed: u64,
     observer: &dyn Observer,
-) -> (HandPose, ContactTerms, ContactTerms, usize, Vec<f64>) {
+) -> ContactOptResult {
     use rayon::prelude::*;
     let mut rng = crate::sampling::rng(seed, crate::sampling::stream::CONTACTOPT);
     let starts: Vec<HandPose> = (0..s.restarts.max(1))
         .map(|_| HandPose { rigid: perturbed(&start.rigid, s, &mut rng), articulation: start.articulation.clone() })
         .collect();
     let runs: Vec<_> = starts.into_par_iter().map(|p| optimise_from(objective, p, s, observer)).collect();
-    let totals: Vec<f64> = runs.iter().map(|r| r.2.total).collect();
-    let best = (0..runs.len()).min_by(|&a, &b| totals[a].total_cmp(&totals[b])).unwrap_or(0);
-    let (pose, first, last, iterations) =
+    let restart_totals: Vec<f64> = runs.iter().map(|r| r.2.total).collect();
+    let best = (0..runs.len()).min_by(|&a, &b| restart_totals[a].total_cmp(&restart_totals[b])).unwrap_or(0);
+    let (pose, start, end, iterations) =
         runs.into_iter().nth(best).unwrap_or((start.clone(), Default::default(), Default::default(), 0));
-    (pose, first, last, iterations, totals)
+    ContactOptResult { pose, iterations, losses: ContactOptLosses { start, end, restart_totals } }
 }

@@ -16,11 +16,14 @@ use crate::objective::LossTerms;
 
 pub use crate::settings::dina::DinaSettings;
 
+/// The hand after an articulated optimisation: DINA's (the paper's deformable step), or a
+/// baseline's in its place (the one-step variant, ContactOpt), whichever the variant ran.
 #[derive(Clone, Debug, serde::Serialize)]
-pub struct DinaResult {
+pub struct ArticulatedResult {
     #[serde(skip)]
     pub pose: HandPose,
-    /// Loss terms at the start (RINA's result) and of the returned (best visited) pose.
+    /// L_ITF and L_PEN (DINA's objective) at the start (RINA's result) and of the returned
+    /// (best visited) pose, whichever method optimised it.
     pub start_terms: LossTerms,
     pub terms: LossTerms,
     pub best_iteration: usize,
@@ -29,6 +32,9 @@ pub struct DinaResult {
     pub from_restart: usize,
     /// Every start tried (one entry per start; the kept one is `from_restart`'s).
     pub starts: Vec<DinaStart>,
+    /// ContactOpt's own losses, when ContactOpt made this result (it minimises them, not DINA's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contactopt: Option<super::contactopt::ContactOptLosses>,
 }
 
 /// One DINA start: the RINA restart it began at, and its objective before and after.
@@ -38,6 +44,13 @@ pub struct DinaStart {
     pub start_total: f64,
     pub total: f64,
     pub iterations: usize,
+}
+
+impl DinaStart {
+    /// The start at RINA restart `restart` that made `r`.
+    pub fn of(restart: usize, r: &ArticulatedResult) -> Self {
+        Self { restart, start_total: r.start_terms.total, total: r.terms.total, iterations: r.iterations }
+    }
 }
 
 /// The RINA restarts DINA starts from: the `k` best that ran (lowest objective first, ties to
@@ -78,21 +91,15 @@ pub fn run_dina_starts(
     starts: &[(usize, HandPose)],
     settings: &DinaSettings,
     observer: &dyn Observer,
-) -> DinaResult {
+) -> ArticulatedResult {
     use rayon::prelude::*;
-    let summary = |restart: usize, r: &DinaResult| DinaStart {
-        restart,
-        start_total: r.start_terms.total,
-        total: r.terms.total,
-        iterations: r.iterations,
-    };
     if let [(restart, start)] = starts {
         let mut r = run_dina(objective, start.clone(), settings, observer);
         r.from_restart = *restart;
-        r.starts = vec![summary(*restart, &r)];
+        r.starts = vec![DinaStart::of(*restart, &r)];
         return r;
     }
-    let runs: Vec<(DinaResult, Buffered)> = starts
+    let runs: Vec<(ArticulatedResult, Buffered)> = starts
         .par_iter()
         .map(|(restart, start)| {
             let buffer = Buffered::new(observer);
@@ -104,7 +111,7 @@ pub fn run_dina_starts(
     let best = (0..runs.len())
         .min_by(|&a, &b| runs[a].0.terms.total.total_cmp(&runs[b].0.terms.total).then(a.cmp(&b)))
         .unwrap_or(0);
-    let all: Vec<DinaStart> = runs.iter().map(|(r, _)| summary(r.from_restart, r)).collect();
+    let all: Vec<DinaStart> = runs.iter().map(|(r, _)| DinaStart::of(r.from_restart, r)).collect();
     let (mut kept, buffer) = runs.into_iter().nth(best).expect("at least one start");
     buffer.replay();
     kept.starts = all;
@@ -116,7 +123,7 @@ pub fn run_dina(
     start: HandPose,
     settings: &DinaSettings,
     observer: &dyn Observer,
-) -> DinaResult {
+) -> ArticulatedResult {
     let dofs = start.articulation.len();
     let mut pose = start;
     objective.hand.clamp(&mut pose.articulation);
@@ -161,7 +168,7 @@ pub fn run_dina(
         }
         objective.hand.clamp(&mut pose.articulation);
     }
-    DinaResult {
+    ArticulatedResult {
         pose: best.1,
         start_terms: start_terms.unwrap_or_default(),
         terms: best.2,
@@ -169,6 +176,7 @@ pub fn run_dina(
         iterations,
         from_restart: 0,
         starts: Vec::new(),
+        contactopt: None,
     }
 }
 

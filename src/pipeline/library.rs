@@ -23,11 +23,21 @@ use std::path::{Path, PathBuf};
 /// whose mesh is missing).
 pub type Listed = Result<Demo, (PathBuf, String)>;
 
+/// Why a demo of a library made no analogy.
+#[derive(Debug, thiserror::Error)]
+pub enum EntryError {
+    /// Its file could not be read (the lister's words, [`Listed`]).
+    #[error("{0}")]
+    Unread(String),
+    #[error(transparent)]
+    Analogy(#[from] PipelineError),
+}
+
 /// One demo's analogy on the library's target.
 pub struct Entry {
     /// The demo's file.
     pub path: PathBuf,
-    pub result: Result<(Analogy, Outcome), String>,
+    pub result: Result<(Analogy, Outcome), EntryError>,
     /// The mean ITF error (metres; lower is better), `None` for a demo that failed.
     pub score: Option<f64>,
 }
@@ -55,32 +65,43 @@ pub fn library_score(analogy: &Analogy, outcome: &Outcome) -> f64 {
     total / analogy.setup.itf_points().0.len().max(1) as f64
 }
 
+/// Why a library's list of demo files could not be made. The I/O error's text is in the
+/// message, so it is not also its `source()` (the command line prints sources after an error).
+#[derive(Debug, thiserror::Error)]
+pub enum DemoFilesError {
+    #[error("--demos {spec}: cannot read the folder: {error}")]
+    Folder { spec: String, error: std::io::Error },
+    #[error("--demos {0}: the folder holds no demo files (.toml)")]
+    EmptyFolder(String),
+    #[error("--demos: give a folder of demo files or a comma-separated list of them")]
+    NoDemos,
+    #[error("--demos: {}: no such demo file (give a folder, or a comma-separated list of .toml files)", .0.display())]
+    NoSuchFile(PathBuf),
+}
+
 /// The demo files of a library: a folder's `.toml` files (sorted by name), or a
 /// comma-separated list of files. The messages name `--demos`, the flag that gives the list to
 /// `dina run` (an evaluation's `[[library]]` passes each of its `demos` here).
-pub fn demo_files(spec: &str) -> Result<Vec<PathBuf>, String> {
+pub fn demo_files(spec: &str) -> Result<Vec<PathBuf>, DemoFilesError> {
     let path = Path::new(spec);
     if path.is_dir() {
         let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-            .map_err(|e| format!("--demos {spec}: cannot read the folder: {e}"))?
+            .map_err(|error| DemoFilesError::Folder { spec: spec.into(), error })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
             .collect();
         files.sort();
         if files.is_empty() {
-            return Err(format!("--demos {spec}: the folder holds no demo files (.toml)"));
+            return Err(DemoFilesError::EmptyFolder(spec.into()));
         }
         return Ok(files);
     }
     let files: Vec<PathBuf> = spec.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().into()).collect();
     if files.is_empty() {
-        return Err("--demos: give a folder of demo files or a comma-separated list of them".into());
+        return Err(DemoFilesError::NoDemos);
     }
     if let Some(f) = files.iter().find(|f| !f.is_file()) {
-        return Err(format!(
-            "--demos: {}: no such demo file (give a folder, or a comma-separated list of .toml files)",
-            f.display()
-        ));
+        return Err(DemoFilesError::NoSuchFile(f.clone()));
     }
     Ok(files)
 }
@@ -121,9 +142,11 @@ pub fn run_library_listed(
                         (analogy, outcome)
                     });
                     let score = result.as_ref().ok().map(|(a, o)| library_score(a, o)).filter(|s| s.is_finite());
-                    Entry { path: demo.path.clone(), result: result.map_err(|e| e.to_string()), score }
+                    Entry { path: demo.path.clone(), result: result.map_err(EntryError::from), score }
                 }
-                Err((path, error)) => Entry { path: path.clone(), result: Err(error.clone()), score: None },
+                Err((path, error)) => {
+                    Entry { path: path.clone(), result: Err(EntryError::Unread(error.clone())), score: None }
+                }
             };
             on_done(&entry);
             entry

@@ -30,7 +30,7 @@ use crate::interface::{IbsError, InterfaceSettings};
 use crate::mesh::load::DEFAULT_WELD_TOLERANCE;
 use crate::mesh::Mesh;
 use crate::objective::articulated::HandPose;
-use crate::optimise::dina::{distinct_starts, run_dina_starts, DinaResult};
+use crate::optimise::dina::{distinct_starts, run_dina_starts, ArticulatedResult};
 use crate::optimise::rina::{run_rina, RinaResult};
 use crate::optimise::Observer;
 use std::time::{Duration, Instant};
@@ -96,7 +96,7 @@ pub struct Analogy {
 #[derive(Clone, Debug)]
 pub struct Outcome {
     pub rina: RinaResult,
-    pub dina: Option<DinaResult>,
+    pub dina: Option<ArticulatedResult>,
     pub rina_scores: Option<Scores>,
     pub dina_scores: Option<Scores>,
     pub timings: Timings,
@@ -287,13 +287,13 @@ impl Analogy {
     /// DINA (section 3.2): from a rigid pose and the demo's articulation, the hand's pose and
     /// articulation together. `None` for a rigid anchor. The result names no RINA restart
     /// (`from_restart` is 0); [`Self::dina_after`] starts from RINA's result itself.
-    pub fn dina(&self, from: &RigidPose, observer: &dyn Observer) -> Option<DinaResult> {
+    pub fn dina(&self, from: &RigidPose, observer: &dyn Observer) -> Option<ArticulatedResult> {
         self.dina_from(&[(0, *from)], observer)
     }
 
     /// DINA from RINA's result: from its `dina.starts` best distinct restarts (the paper: its
     /// best one), keeping the lowest final objective.
-    pub fn dina_after(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<DinaResult> {
+    pub fn dina_after(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<ArticulatedResult> {
         let r = &self.demo.rina;
         let picked = distinct_starts(&rina.restarts, self.demo.dina.starts, r.merge_translation, r.merge_rotation_deg);
         let starts: Vec<(usize, RigidPose)> = picked.iter().map(|&k| (k, rina.restarts[k].pose)).collect();
@@ -302,7 +302,7 @@ impl Analogy {
 
     /// DINA from each `(restart, rigid pose)` with the demo's articulation; the lowest final
     /// objective is kept.
-    pub fn dina_from(&self, starts: &[(usize, RigidPose)], observer: &dyn Observer) -> Option<DinaResult> {
+    pub fn dina_from(&self, starts: &[(usize, RigidPose)], observer: &dyn Observer) -> Option<ArticulatedResult> {
         self.articulated_from(starts, &self.demo.dina, observer)
     }
 
@@ -311,7 +311,7 @@ impl Analogy {
     /// on L_ITF + L_PEN + W sum |theta - theta_demo|, the lowest objective kept. The paper gives
     /// no schedule for it; ours: RINA's iterations plus DINA's, RINA's rates for the pose (it
     /// starts as far as RINA does), DINA's for the joint angles, DINA's stop rule.
-    pub fn one_step(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<DinaResult> {
+    pub fn one_step(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<ArticulatedResult> {
         let (r, d) = (&self.demo.rina, &self.demo.dina);
         let settings = crate::optimise::dina::DinaSettings {
             iterations: r.iterations + d.iterations,
@@ -328,9 +328,8 @@ impl Analogy {
     /// the paper's Table 1) or from the rough centroid alignment (the variant's
     /// [`variant::ContactStart`]); the hand's target contact map from the demo (its hand against
     /// its source), the object's from RINA's result (RINA's hand against the target); both maps
-    /// and the objects' points as ContactOpt makes them ([`crate::objective::contactopt`]). The
-    /// result's terms hold ContactOpt's: `itf` its contact loss, `pen` its penetration loss.
-    pub fn contactopt(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<DinaResult> {
+    /// and the objects' points as ContactOpt makes them ([`crate::objective::contactopt`]).
+    pub fn contactopt(&self, rina: &RinaResult, observer: &dyn Observer) -> Option<ArticulatedResult> {
         use crate::objective::contactopt::{contact_maps, map_settings, object_points, ContactObjective};
         use crate::optimise::contactopt::{run_contactopt, ContactOptSettings};
         let hand = self.hand.as_ref()?;
@@ -364,30 +363,24 @@ impl Analogy {
         };
         let contact = ContactObjective::new(&objective, &target, &hand_target, &object_target, Default::default());
         let settings = ContactOptSettings::default();
-        let (pose, first, last, iterations, totals) = run_contactopt(&contact, &from, &settings, seed, observer);
-        let terms = |t: crate::objective::contactopt::ContactTerms| crate::objective::LossTerms {
-            itf: t.contact,
-            pen: t.penetration,
-            total: t.total,
-            ..Default::default()
-        };
-        Some(DinaResult {
-            pose,
-            start_terms: terms(first),
-            terms: terms(last),
-            best_iteration: iterations.saturating_sub(1),
-            iterations,
+        let c = run_contactopt(&contact, &from, &settings, seed, observer);
+        // The result's terms are DINA's objective (L_ITF + L_PEN) at ContactOpt's start and end,
+        // as for every articulated result; ContactOpt's own losses are kept beside them.
+        let dina = self.dina_objective(hand);
+        let mut hints = crate::objective::articulated::ArticulatedHints::new(&dina);
+        let (start_terms, terms) = (dina.evaluate(&from, &mut hints).terms, dina.evaluate(&c.pose, &mut hints).terms);
+        let mut result = ArticulatedResult {
+            pose: c.pose,
+            start_terms,
+            terms,
+            best_iteration: c.iterations.saturating_sub(1),
+            iterations: c.iterations,
             from_restart: rina.best,
-            starts: totals
-                .iter()
-                .map(|&total| crate::optimise::dina::DinaStart {
-                    restart: rina.best,
-                    start_total: terms(first).total,
-                    total,
-                    iterations,
-                })
-                .collect(),
-        })
+            starts: Vec::new(),
+            contactopt: Some(c.losses),
+        };
+        result.starts = vec![crate::optimise::dina::DinaStart::of(rina.best, &result)];
+        Some(result)
     }
 
     /// The articulated objective this analogy's deformable step minimises: L_ITF + L_PEN, the
@@ -408,7 +401,7 @@ impl Analogy {
         starts: &[(usize, RigidPose)],
         settings: &crate::optimise::dina::DinaSettings,
         observer: &dyn Observer,
-    ) -> Option<DinaResult> {
+    ) -> Option<ArticulatedResult> {
         let hand = self.hand.as_ref()?;
         let objective = self.dina_objective(hand);
         let starts: Vec<(usize, HandPose)> = starts

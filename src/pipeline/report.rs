@@ -7,7 +7,7 @@ use crate::demo::{Anchor, HandSource};
 use crate::evaluate::Scores;
 use crate::geometry::transform::rows;
 use crate::hand::parameters::{hand_parameters, HandParameters};
-use crate::optimise::dina::DinaResult;
+use crate::optimise::dina::ArticulatedResult;
 use crate::optimise::RestartResult;
 use serde::Serialize;
 
@@ -49,7 +49,7 @@ pub struct Report {
 #[derive(Serialize)]
 pub struct DinaReport {
     #[serde(flatten)]
-    pub result: DinaResult,
+    pub result: ArticulatedResult,
     /// The hand model's final world placement (row-major 4x4): T composed with the demo's.
     pub hand_transform: [[f64; 4]; 4],
     /// Final joint angles, degrees, by dof name (a MANO hand's PCA coefficients as they are).

@@ -57,11 +57,15 @@ impl Timeline {
     }
 }
 
+/// Why a follower could not begin or end: whatever error its own kind has (a follower is open
+/// to any caller's type).
+pub type FollowerError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Something that follows a run from the calling thread. Every method has a default that does
 /// nothing, so a follower says only what it watches.
 pub trait Follower {
     /// Before the optimisers start; an error ends the run before any work.
-    fn begin(&mut self, _analogy: &Analogy) -> Result<(), String> {
+    fn begin(&mut self, _analogy: &Analogy) -> Result<(), FollowerError> {
         Ok(())
     }
     /// Each of the optimisers' events, in order. The optimiser waits while followers are busy.
@@ -77,7 +81,7 @@ pub trait Follower {
     /// made: the report's total time includes what followers do here.
     fn results(&mut self, _analogy: &Analogy, _outcome: &Outcome, _interrupted_at: Option<i64>) {}
     /// The end: the report's JSON, or why the run failed. An error here fails the run.
-    fn end(&mut self, _end: Result<&str, &RunError>) -> Result<(), String> {
+    fn end(&mut self, _end: Result<&str, &RunError>) -> Result<(), FollowerError> {
         Ok(())
     }
 }
@@ -95,7 +99,7 @@ pub struct RunContext<'a> {
 }
 
 /// A finished (or interrupted) run: the outcome and its report.
-pub struct Finished {
+pub struct RunOutput {
     pub outcome: Outcome,
     /// The report, as the JSON of `dina run --output` and the recording's `result` document.
     pub report_json: String,
@@ -109,7 +113,7 @@ pub struct Finished {
 pub enum RunError {
     /// A follower could not begin (a recording that cannot be opened or hold the inputs).
     #[error("{0}")]
-    Begin(String),
+    Begin(FollowerError),
     /// A follower failed while the optimisers ran; they stopped at `step`.
     #[error("{what}; the optimisation stopped at step {step}")]
     Follower { what: String, step: i64 },
@@ -118,7 +122,7 @@ pub enum RunError {
     Optimiser(String),
     /// A follower could not end (a recording that cannot be closed).
     #[error("{0}")]
-    End(String),
+    End(FollowerError),
 }
 
 /// The observer the optimisers see: forwards every event to the calling thread, and stops them
@@ -153,7 +157,7 @@ pub fn run(
     followers: &mut [&mut dyn Follower],
     cancel: &Cancel,
     context: RunContext,
-) -> Result<Finished, RunError> {
+) -> Result<RunOutput, RunError> {
     for f in followers.iter_mut() {
         f.begin(analogy).map_err(RunError::Begin)?;
     }
@@ -173,7 +177,7 @@ pub fn run(
     }
     let outcome = match outcome {
         Ok(o) => o,
-        Err(e) => return fail(followers, RunError::Optimiser(e)),
+        Err(e) => return fail(followers, e),
     };
     let interrupted_at = cancel.is_cancelled().then_some(last_step);
     for f in followers.iter_mut() {
@@ -185,7 +189,7 @@ pub fn run(
     for f in followers.iter_mut() {
         f.end(Ok(&report_json)).map_err(RunError::End)?;
     }
-    Ok(Finished { outcome, report_json, report, interrupted_at })
+    Ok(RunOutput { outcome, report_json, report, interrupted_at })
 }
 
 /// The optimisers in a worker thread (on `pool`) while this thread passes their events to the
@@ -195,7 +199,7 @@ fn optimise(
     followers: &mut [&mut dyn Follower],
     cancel: &Cancel,
     pool: Option<&rayon::ThreadPool>,
-) -> (Result<Outcome, String>, i64) {
+) -> (Result<Outcome, RunError>, i64) {
     let (tx, rx) = bounded::<RunEvent>(EVENTS_IN_FLIGHT);
     let halt = Cancel::new();
     let timeline = Timeline::of(analogy);
@@ -211,7 +215,7 @@ fn optimise(
                 }
             }
         });
-        let worker = worker.map_err(|e| format!("cannot start the optimiser thread: {e}"))?;
+        let worker = worker.map_err(|e| RunError::Optimiser(format!("cannot start the optimiser thread: {e}")))?;
         for event in rx {
             if let Some(step) = timeline.event_step(&event) {
                 last_step = last_step.max(step);
@@ -229,7 +233,7 @@ fn optimise(
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            format!("the optimiser failed: {what}")
+            RunError::Optimiser(format!("the optimiser failed: {what}"))
         })
     });
     (outcome, last_step)

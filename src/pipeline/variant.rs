@@ -112,33 +112,54 @@ pub const VARIANTS: [Variant; 11] = {
     ]
 };
 
+/// Why a variant spec was refused, or its settings could not be applied to a demo.
+/// Wrapped errors' texts are part of the messages, so they are not also
+/// their `source()`: the command line prints an error's sources after it.
+#[derive(Debug, thiserror::Error)]
+pub enum VariantError {
+    #[error("variant '{name}' unknown; the variants are {}, optionally with settings after @ (dina@dina.starts=3)", .known.join(", "))]
+    Unknown { name: String, known: Vec<&'static str> },
+    #[error("variant '{spec}': one_step needs the L1 weight after @, a number >= 0 (one_step@0.1)")]
+    NoWeight { spec: String },
+    #[error("variant '{spec}': {error}")]
+    Weight { spec: String, error: crate::demo::limits::LimitError },
+    #[error("variant '{spec}': {error}")]
+    Settings { spec: String, error: Box<crate::demo::overrides::OverrideError> },
+    #[error("variant '{spec}': {error}")]
+    Clash { spec: String, error: crate::demo::preset::PresetClash },
+    /// [`Variant::apply`]: a setting of the variant that the demo's preset decides.
+    #[error(transparent)]
+    DemoPreset(crate::demo::preset::PresetClash),
+    /// [`Variant::apply`]: a setting of the variant outside its range on this demo.
+    #[error(transparent)]
+    Setting(Box<crate::demo::overrides::OverrideError>),
+}
+
 /// The variant named `spec`: a name of [`VARIANTS`], optionally with demo settings after `@`
 /// (`dina@dina.starts=3,objective.max_itf_points=2000`, see [`crate::demo::overrides`]).
-pub fn variant(spec: &str) -> Result<Variant, String> {
+pub fn variant(spec: &str) -> Result<Variant, VariantError> {
     let (name, settings) = spec.split_once('@').unwrap_or((spec, ""));
-    let mut v = VARIANTS.iter().find(|v| v.name == name).cloned().ok_or_else(|| {
-        let known: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
-        format!(
-            "variant '{name}' unknown; the variants are {}, optionally with settings after @ (dina@dina.starts=3)",
-            known.join(", ")
-        )
-    })?;
+    let mut v = VARIANTS
+        .iter()
+        .find(|v| v.name == name)
+        .cloned()
+        .ok_or_else(|| VariantError::Unknown { name: name.into(), known: VARIANTS.iter().map(|v| v.name).collect() })?;
     if v.name == "one_step" {
         // one_step@W, then settings as for any variant: one_step@0.1,dina.iterations=300.
         let (weight, rest) = settings.split_once(',').unwrap_or((settings, ""));
-        let w: f64 = weight.trim().parse().map_err(|_| {
-            format!("variant '{spec}': one_step needs the L1 weight after @, a number >= 0 (one_step@0.1)")
-        })?;
-        crate::demo::limits::check_l1_weight(w).map_err(|e| format!("variant '{spec}': {e}"))?;
+        let w: f64 = weight.trim().parse().map_err(|_| VariantError::NoWeight { spec: spec.into() })?;
+        crate::demo::limits::check_l1_weight(w).map_err(|error| VariantError::Weight { spec: spec.into(), error })?;
         v.step = Step::OneStep(w);
-        v.overrides = crate::demo::overrides::parse_list(rest).map_err(|e| format!("variant '{spec}': {e}"))?;
+        v.overrides = crate::demo::overrides::parse_list(rest)
+            .map_err(|error| VariantError::Settings { spec: spec.into(), error: Box::new(error) })?;
     } else {
-        v.overrides = crate::demo::overrides::parse_list(settings).map_err(|e| format!("variant '{spec}': {e}"))?;
+        v.overrides = crate::demo::overrides::parse_list(settings)
+            .map_err(|error| VariantError::Settings { spec: spec.into(), error: Box::new(error) })?;
     }
     // The same rule as a demo file's: a setting the paper preset decides, beside it, is refused.
     let beside = format!("the variant {}", v.name);
     crate::demo::preset::check_clash(v.preset, |key| v.sets(key), &beside)
-        .map_err(|e| format!("variant '{spec}': {e}"))?;
+        .map_err(|error| VariantError::Clash { spec: spec.into(), error })?;
     Ok(v)
 }
 
@@ -158,15 +179,16 @@ impl Variant {
     /// The demo as this variant runs it: its preset, then its settings, each checked as a demo
     /// file's would be. A demo under the paper preset (its `[method]`, or `--preset paper`) may
     /// not have a setting the preset decides changed by the variant either.
-    pub fn apply(&self, demo: &mut crate::demo::Demo) -> Result<(), String> {
+    pub fn apply(&self, demo: &mut crate::demo::Demo) -> Result<(), VariantError> {
         use crate::demo::preset::{self, Preset};
         if demo.preset == Preset::Paper && self.preset != Preset::Paper {
-            preset::check_clash(Preset::Paper, |key| self.sets(key), "the demo's preset")?;
+            preset::check_clash(Preset::Paper, |key| self.sets(key), "the demo's preset")
+                .map_err(VariantError::DemoPreset)?;
         }
         if self.preset == Preset::Paper {
             preset::apply(Preset::Paper, demo);
         }
-        self.overrides.iter().try_for_each(|o| o.apply(demo))
+        self.overrides.iter().try_for_each(|o| o.apply(demo)).map_err(|e| VariantError::Setting(Box::new(e)))
     }
 
     /// DINA follows RINA: a deforming variant on a hand anchor (BPS points cannot follow the
@@ -182,9 +204,9 @@ mod tests {
 
     #[test]
     fn specs_that_contradict_themselves_or_their_preset_are_refused() {
-        let e = variant("dina@rina.restarts=2,rina.restarts=3").unwrap_err();
+        let e = variant("dina@rina.restarts=2,rina.restarts=3").unwrap_err().to_string();
         assert!(e.contains("rina.restarts") && e.contains("twice"), "{e}");
-        let e = variant("paper@rina.screen=5").unwrap_err();
+        let e = variant("paper@rina.screen=5").unwrap_err().to_string();
         assert!(e.contains("rina.screen") && e.contains("paper preset"), "{e}");
         // Settings the preset leaves alone are fine beside it.
         assert_eq!(variant("paper@dina.starts=2").unwrap().overrides.len(), 1);
@@ -193,7 +215,7 @@ mod tests {
         let screen = variant("dina@rina.screen=5").unwrap();
         screen.apply(&mut demo.clone()).unwrap();
         crate::demo::preset::apply(crate::demo::preset::Preset::Paper, &mut demo);
-        let e = screen.apply(&mut demo).unwrap_err();
+        let e = screen.apply(&mut demo).unwrap_err().to_string();
         assert!(e.contains("rina.screen") && e.contains("preset"), "{e}");
         let mut d = demo.clone();
         variant("dina@rina.restarts=2").unwrap().apply(&mut d).unwrap_err();
@@ -213,7 +235,7 @@ mod tests {
         {
             assert!(variant(bad).is_err(), "{bad}");
         }
-        assert!(variant("one_step").unwrap_err().contains("one_step@0.1"));
+        assert!(variant("one_step").unwrap_err().to_string().contains("one_step@0.1"));
         use super::ContactStart::*;
         use super::Step::{ContactOpt, Dina, Rigid};
         assert_eq!(variant("c_rina_c").unwrap().step, ContactOpt(Rina));

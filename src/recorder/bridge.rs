@@ -377,7 +377,7 @@ impl Follower for RunRecording {
         self.send(Message::Cameras(cameras));
     }
 
-    fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), String> {
+    fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), crate::pipeline::run::FollowerError> {
         self.settle();
         match end {
             Ok(report_json) => self.send(document(paths::RESULT, format!("# result\n```json\n{report_json}\n```\n"))),
@@ -385,7 +385,7 @@ impl Follower for RunRecording {
             Err(_) => {}
         }
         match self.recorder.take() {
-            Some(r) => r.finish().map(|_| ()).map_err(|e| e.to_string()),
+            Some(r) => r.finish().map(|_| ()).map_err(Into::into),
             None => Ok(()),
         }
     }
@@ -691,7 +691,9 @@ pub fn library_ranking_markdown(library: &crate::pipeline::library::Library) -> 
                 let score = e.score.map_or("n/a".into(), |s| format!("{:.3}", s * 1000.0));
                 md += &format!("| {} | {name}{mark} | {score} | {f1} | {v} |\n", rank + 1);
             }
-            Err(error) => md += &format!("| {} | {name} | failed: {} | | |\n", rank + 1, error.replace('|', "/")),
+            Err(error) => {
+                md += &format!("| {} | {name} | failed: {} | | |\n", rank + 1, error.to_string().replace('|', "/"))
+            }
         }
     }
     md

@@ -10,7 +10,7 @@ use crate::cancel::Cancel;
 use crate::demo::bundle::Bundle;
 use crate::demo::Object;
 use crate::geometry::transform::rows;
-use crate::pipeline::run::{Finished, Follower, Progress, RunContext, RunError};
+use crate::pipeline::run::{Follower, Progress, RunContext, RunError, RunOutput};
 use crate::pipeline::Analogy;
 use std::time::Instant;
 
@@ -36,7 +36,7 @@ pub fn run(
     session: &Session,
     cancel: &Cancel,
     started: Instant,
-) -> Result<(Finished, Vec<LossSample>), RunError> {
+) -> Result<(RunOutput, Vec<LossSample>), RunError> {
     let mut progress = Progress::new(analogy);
     let mut losses = LossLog::new(analogy);
     let mut recording = match session.sinks {
@@ -44,8 +44,8 @@ pub fn run(
         sinks => {
             let estimate = recording_estimate(analogy, &session.record);
             let r = RunRecording::open(analogy, sinks, session.record, estimate, cancel)
-                .map_err(|e| RunError::Begin(e.to_string()))?;
-            record_provenance(&r, session, analogy).map_err(RunError::Begin)?;
+                .map_err(|e| RunError::Begin(e.into()))?;
+            record_provenance(&r, session, analogy).map_err(|e| RunError::Begin(e.into()))?;
             Some(r)
         }
     };
@@ -60,7 +60,11 @@ pub fn run(
 
 /// What ran, on what (`provenance`), and everything `dina replay` needs to run it again: the
 /// settings and the input files (`inputs/replay`).
-fn record_provenance(r: &RunRecording, session: &Session, analogy: &Analogy) -> Result<(), String> {
+fn record_provenance(
+    r: &RunRecording,
+    session: &Session,
+    analogy: &Analogy,
+) -> Result<(), crate::demo::bundle::BundleError> {
     let demo = &analogy.demo;
     let run_settings = serde_json::json!({
         "seed": demo.interface.seed,
@@ -84,8 +88,7 @@ fn record_provenance(r: &RunRecording, session: &Session, analogy: &Analogy) -> 
         ("target", session.target_name.to_string()),
     ];
     r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
-    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance)
-        .map_err(|e| e.to_string())?;
+    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance)?;
     r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
     Ok(())
 }

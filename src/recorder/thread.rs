@@ -134,7 +134,7 @@ impl Recorder {
                 .send_properties(true)
                 .set_sinks(sinks)
                 .map_err(|e| RecorderError::Logging(e.to_string()))?;
-            send_blueprint(&rec, application, layout, &[]).map_err(RecorderError::Logging)?;
+            send_blueprint(&rec, application, layout, &[]).map_err(|e| RecorderError::Logging(e.0))?;
             Ok::<_, RecorderError>(rec)
         };
         let file_stream = if files.is_empty() { None } else { Some(stream(files)?) };
@@ -202,6 +202,11 @@ impl Drop for Recorder {
     }
 }
 
+/// Why the viewer layout could not be made into a blueprint (the SDK's words).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BlueprintError(String);
+
 /// Sends the viewer layout on `rec`'s blueprint stream, with a camera (`EyeControls3D`) for each
 /// 3D view whose origin `cameras` names. The Rust SDK has no setter for a view's camera, but a
 /// blueprint is Rerun data: the layout is turned into its messages (through a memory stream), the
@@ -212,18 +217,22 @@ fn send_blueprint(
     application: &'static str,
     layout: Layout,
     cameras: &[(&'static str, super::Eye)],
-) -> Result<(), String> {
+) -> Result<(), BlueprintError> {
     use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg, StoreKind};
     use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
     let (blueprint, views) = blueprint(layout);
-    let (memory, storage) = rerun::RecordingStreamBuilder::new(application).memory().map_err(|e| e.to_string())?;
+    let (memory, storage) =
+        rerun::RecordingStreamBuilder::new(application).memory().map_err(|e| BlueprintError(e.to_string()))?;
     blueprint
         .send(&memory, rerun::blueprint::BlueprintActivation { make_active: true, make_default: true })
-        .map_err(|e| e.to_string())?;
-    memory.flush_blocking().map_err(|e| e.to_string())?;
+        .map_err(|e| BlueprintError(e.to_string()))?;
+    memory.flush_blocking().map_err(|e| BlueprintError(e.to_string()))?;
     let mut msgs: Vec<LogMsg> =
         storage.take().into_iter().filter(|m| m.store_id().kind() == StoreKind::Blueprint).collect();
-    let store = msgs.first().map(|m| m.store_id().clone()).ok_or("the layout made no blueprint")?;
+    let store = msgs
+        .first()
+        .map(|m| m.store_id().clone())
+        .ok_or_else(|| BlueprintError("the layout made no blueprint".into()))?;
     for (origin, view) in views {
         let Some((_, eye)) = cameras.iter().find(|(o, _)| *o == origin) else { continue };
         let controls =
@@ -232,8 +241,8 @@ fn send_blueprint(
         let chunk = re_chunk::Chunk::builder(format!("{view}/EyeControls3D"))
             .with_archetype(re_chunk::RowId::new(), timepoint, &controls)
             .build()
-            .map_err(|e| e.to_string())?;
-        msgs.push(LogMsg::ArrowMsg(store.clone(), chunk.to_arrow_msg().map_err(|e| e.to_string())?));
+            .map_err(|e| BlueprintError(e.to_string()))?;
+        msgs.push(LogMsg::ArrowMsg(store.clone(), chunk.to_arrow_msg().map_err(|e| BlueprintError(e.to_string()))?));
     }
     rec.send_blueprint(msgs, BlueprintActivationCommand { blueprint_id: store, make_active: true, make_default: true });
     Ok(())

@@ -142,8 +142,8 @@ pub struct RecordFlags {
     /// about N/2 per side; at DINA's result half of N. Off by default: it costs
     /// 6 N + 12 + (N/2)^2 objective evaluations per result, about as much as the rest of the
     /// recording. 0 (none) or 3 to 101.
-    #[arg(long, num_args = 0..=1, default_missing_value = "21", conflicts_with = "demos")]
-    pub landscape: Option<usize>,
+    #[arg(long, num_args = 0..=1, conflicts_with = "demos")]
+    pub landscape: Option<Option<usize>>,
     /// The view the recording opens on (the others are a tab away).
     #[arg(long, value_enum, default_value_t = OpenOn::Analogy, conflicts_with = "demos")]
     pub open_on: OpenOn,
@@ -177,24 +177,16 @@ impl MethodFlags {
     /// `--preset`, `--seed`, `--restarts` and `--iterations` on top of a demo file's settings,
     /// checked as the demo file's own (their bounds: [`dina::demo::limits`]).
     pub fn apply(&self, demo: &mut Demo) -> anyhow::Result<()> {
-        if let Some(preset) = self.preset {
-            dina::demo::preset::apply(preset, demo);
-        }
-        if let Some(seed) = self.seed {
-            demo.interface.seed = seed;
-        }
-        for (flag, value, key) in
-            [("--restarts", self.restarts, "rina.restarts"), ("--iterations", self.iterations, "rina.iterations")]
-        {
-            let Some(n) = value else { continue };
-            let mut set = demo.clone();
-            match key {
-                "rina.restarts" => set.rina.restarts = n,
-                _ => set.rina.iterations = n,
-            }
-            dina::demo::limits::check(&set).map_err(|e| anyhow!("{flag} {n}: {e}"))?;
-            *demo = set;
-        }
+        let as_run = dina::demo::AsRun {
+            preset: self.preset,
+            seed: self.seed,
+            restarts: self.restarts,
+            iterations: self.iterations,
+        };
+        *demo = as_run.apply(demo).map_err(|e| {
+            let flag = if e.key == "rina.restarts" { "--restarts" } else { "--iterations" };
+            anyhow!("{flag} {}: {}", e.value, e.reason)
+        })?;
         Ok(())
     }
 

@@ -168,7 +168,7 @@ fn write_outputs(
                 "demo": e.path.display().to_string(),
                 "score_mm": e.score.map(|s| s * 1000.0),
                 "scores": e.result.as_ref().ok().and_then(|(_, o)| o.final_scores().copied()),
-                "error": e.result.as_ref().err(),
+                "error": e.result.as_ref().err().map(|e| e.to_string()),
             })
         })
         .collect();

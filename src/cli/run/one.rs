@@ -73,13 +73,14 @@ impl RunSettings {
         }
         let opens_on_landscape = args.recording.open_on == super::flags::OpenOn::Landscape;
         let landscape = match args.recording.landscape {
-            // The view asked for is recorded.
+            // The view asked for is recorded; a bare --landscape takes the usual samples.
             None if opens_on_landscape => dina::recorder::bridge::LANDSCAPE_SAMPLES,
             None => 0,
-            Some(0) if opens_on_landscape => {
+            Some(None) => dina::recorder::bridge::LANDSCAPE_SAMPLES,
+            Some(Some(0)) if opens_on_landscape => {
                 bail!("--open-on landscape with --landscape 0: there would be no landscape to open on")
             }
-            Some(n) => n,
+            Some(Some(n)) => n,
         };
         anyhow::ensure!(
             landscape == 0 || (3..=101).contains(&landscape),

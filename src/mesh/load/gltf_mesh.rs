@@ -378,9 +378,16 @@ fn append_mesh(
     Ok(())
 }
 
+/// A triangle list whose vertex indices do not come in threes.
+#[derive(Debug, thiserror::Error)]
+#[error("its {indices} vertex indices are not a whole number of triangles (a multiple of 3); the file is damaged")]
+struct PartTriangle {
+    indices: usize,
+}
+
 /// The triangles of a primitive's vertex list in `mode` (lists, strips and fans as the glTF
 /// specification orders their corners).
-fn triangles(indices: &[u64], mode: Mode) -> Result<Vec<[u64; 3]>, String> {
+fn triangles(indices: &[u64], mode: Mode) -> Result<Vec<[u64; 3]>, PartTriangle> {
     let n = indices.len();
     Ok(match mode {
         Mode::TriangleStrip => (0..n.saturating_sub(2))
@@ -393,11 +400,7 @@ fn triangles(indices: &[u64], mode: Mode) -> Result<Vec<[u64; 3]>, String> {
             })
             .collect(),
         Mode::TriangleFan => (1..n.saturating_sub(1)).map(|i| [indices[i], indices[i + 1], indices[0]]).collect(),
-        _ if !n.is_multiple_of(3) => {
-            return Err(format!(
-                "its {n} vertex indices are not a whole number of triangles (a multiple of 3); the file is damaged"
-            ))
-        }
+        _ if !n.is_multiple_of(3) => return Err(PartTriangle { indices: n }),
         _ => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
     })
 }
