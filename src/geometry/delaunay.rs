@@ -73,14 +73,31 @@ impl DelaunayError {
 pub struct Delaunay {
     points: Vec<[f64; 3]>,
     n_input: usize,
-    tets: Vec<Tet>,
-    alive: Vec<bool>,
+    /// Every tet slot with what the insertion reads beside it, in one place so that visiting a
+    /// neighbour touches one cache line or two, not one per field.
+    slots: Vec<Slot>,
     free: Vec<u32>,
-    stamp: Vec<u32>,
-    /// Cached circumsphere per tet (centre, r^2, error bound); NaN r^2 until first needed.
-    spheres: Vec<[f64; 5]>,
     epoch: u32,
     edges: EdgeTable,
+    /// Buffers of one insertion, kept so that none allocates.
+    cavity: Vec<u32>,
+    boundary: Vec<(u32, usize)>,
+}
+
+/// A tet slot: the tet, its cached circumsphere (centre, r^2, error bound; NaN r^2 until first
+/// needed), the search stamp of the insertion that last visited it, and whether it is live.
+#[derive(Clone, Copy)]
+struct Slot {
+    tet: Tet,
+    sphere: [f64; 5],
+    stamp: u32,
+    alive: bool,
+}
+
+impl Slot {
+    fn new(tet: Tet) -> Self {
+        Slot { tet, sphere: [f64::NAN; 5], stamp: 0, alive: true }
+    }
 }
 
 /// Open-addressing table pairing the faces of new tets that share an edge of the cavity
@@ -170,13 +187,12 @@ impl Delaunay {
         let mut dt = Delaunay {
             points,
             n_input,
-            tets: vec![Tet { v, n: [NONE; 4] }],
-            alive: vec![true],
+            slots: vec![Slot::new(Tet { v, n: [NONE; 4] })],
             free: Vec::new(),
-            stamp: vec![0],
-            spheres: vec![[f64::NAN; 5]],
             epoch: 0,
             edges: EdgeTable::default(),
+            cavity: Vec::new(),
+            boundary: Vec::new(),
         };
         let mut last = 0u32;
         for i in 0..n_input {
@@ -192,8 +208,8 @@ impl Delaunay {
     /// Replaces internal (Morton) vertex ids by input indices.
     fn renumber(&mut self, order: &[usize]) {
         let map = |v: u32| if (v as usize) < order.len() { order[v as usize] as u32 } else { v };
-        for t in &mut self.tets {
-            t.v = t.v.map(map);
+        for s in &mut self.slots {
+            s.tet.v = s.tet.v.map(map);
         }
         let mut points = self.points.clone();
         for (k, &i) in order.iter().enumerate() {
@@ -217,25 +233,25 @@ impl Delaunay {
 
     /// Live tetrahedra with their indices (neighbour indices refer to these).
     pub fn tets(&self) -> impl Iterator<Item = (u32, &Tet)> {
-        self.tets.iter().enumerate().filter(|(i, _)| self.alive[*i]).map(|(i, t)| (i as u32, t))
+        self.slots.iter().enumerate().filter(|(_, s)| s.alive).map(|(i, s)| (i as u32, &s.tet))
     }
 
     /// Number of tet slots (live or not): tet ids are below it.
     pub fn slots(&self) -> usize {
-        self.tets.len()
+        self.slots.len()
     }
 
     pub fn is_alive(&self, t: u32) -> bool {
-        self.alive[t as usize]
+        self.slots[t as usize].alive
     }
 
     pub fn tet(&self, t: u32) -> &Tet {
-        &self.tets[t as usize]
+        &self.slots[t as usize].tet
     }
 
     /// Circumcentre of tetrahedron `t`.
     pub fn circumcenter(&self, t: u32) -> Point3<f64> {
-        let [a, b, cc, d] = self.tets[t as usize].v.map(|v| nalgebra::Vector3::from(self.points[v as usize]));
+        let [a, b, cc, d] = self.slots[t as usize].tet.v.map(|v| nalgebra::Vector3::from(self.points[v as usize]));
         let (b, cc, d) = (b - a, cc - a, d - a);
         let num = b.norm_squared() * cc.cross(&d) + cc.norm_squared() * d.cross(&b) + d.norm_squared() * b.cross(&cc);
         Point3::from(a + num / (2.0 * b.dot(&cc.cross(&d))))
@@ -260,10 +276,10 @@ impl Delaunay {
     /// cached centre; otherwise the exact predicate does.
     #[inline]
     fn in_conflict(&mut self, t: u32, p: &[f64; 3]) -> bool {
-        let mut sphere = self.spheres[t as usize];
+        let mut sphere = self.slots[t as usize].sphere;
         if sphere[3].is_nan() {
             sphere = self.sphere_of(t);
-            self.spheres[t as usize] = sphere;
+            self.slots[t as usize].sphere = sphere;
         }
         let d2 = (p[0] - sphere[0]).powi(2) + (p[1] - sphere[1]).powi(2) + (p[2] - sphere[2]).powi(2);
         let margin = sphere[3] - d2;
@@ -274,7 +290,7 @@ impl Delaunay {
         if margin < -tol {
             return false;
         }
-        let tet = &self.tets[t as usize];
+        let tet = &self.slots[t as usize].tet;
         let q = |k: usize| c(&self.points[tet.v[k] as usize]);
         insphere(q(0), q(1), q(2), q(3), c(p)) > 0.0
     }
@@ -283,7 +299,7 @@ impl Delaunay {
     /// 1e-12 L max(1, L^3 / |det|), with L = 2 max |v_k - v_0| bounding the longest edge
     /// (ill-conditioned slivers get a wide band, so they always reach the exact predicate).
     fn sphere_of(&self, t: u32) -> [f64; 5] {
-        let v = &self.tets[t as usize].v;
+        let v = &self.slots[t as usize].tet.v;
         let a = self.points[v[0] as usize];
         let rel = |k: usize| {
             let q = self.points[v[k] as usize];
@@ -315,10 +331,10 @@ impl Delaunay {
         let mut t = start;
         let mut steps = 0usize;
         'walk: loop {
-            if steps > 4 * self.tets.len() + 16 {
+            if steps > 4 * self.slots.len() + 16 {
                 return Err(DelaunayError::Internal(pi));
             }
-            let tet = &self.tets[t as usize];
+            let tet = &self.slots[t as usize].tet;
             for k in 0..4 {
                 let i = (k + steps) % 4;
                 if self.orient_with(tet, i, p) < 0.0 {
@@ -337,32 +353,35 @@ impl Delaunay {
     fn insert(&mut self, pi: u32, start: u32) -> Result<u32, DelaunayError> {
         let p = self.points[pi as usize];
         let t0 = self.locate(&p, start, pi as usize)?;
-        if self.tets[t0 as usize].v.iter().any(|&v| self.points[v as usize] == p) {
+        if self.slots[t0 as usize].tet.v.iter().any(|&v| self.points[v as usize] == p) {
             return Err(DelaunayError::Duplicate(pi as usize));
         }
         if !self.in_conflict(t0, &p) {
             return Err(DelaunayError::Internal(pi as usize));
         }
-        // Conflict region by breadth-first search; `stamp` marks conflict tets with `epoch` and
-        // tets already found free of conflict with `epoch + 1`, so none is tested twice.
+        // Conflict region by breadth-first search; a slot's stamp marks conflict tets with
+        // `epoch` and tets already found free of conflict with `epoch + 1`, so none is tested
+        // twice.
         self.epoch += 2;
         let epoch = self.epoch;
-        let mut cavity = vec![t0];
-        self.stamp[t0 as usize] = epoch;
-        let mut boundary = Vec::with_capacity(64);
+        let (mut cavity, mut boundary) = (std::mem::take(&mut self.cavity), std::mem::take(&mut self.boundary));
+        cavity.clear();
+        boundary.clear();
+        cavity.push(t0);
+        self.slots[t0 as usize].stamp = epoch;
         let mut k = 0;
         while k < cavity.len() {
             let t = cavity[k];
             k += 1;
             for i in 0..4 {
-                let nb = self.tets[t as usize].n[i];
+                let nb = self.slots[t as usize].tet.n[i];
                 let conflict = nb != NONE
-                    && match self.stamp[nb as usize] {
+                    && match self.slots[nb as usize].stamp {
                         s if s == epoch => continue,
                         s if s == epoch + 1 => false,
                         _ => {
                             let c = self.in_conflict(nb, &p);
-                            self.stamp[nb as usize] = if c { epoch } else { epoch + 1 };
+                            self.slots[nb as usize].stamp = if c { epoch } else { epoch + 1 };
                             c
                         }
                     };
@@ -373,27 +392,37 @@ impl Delaunay {
                 }
             }
         }
+        let result = self.star(pi, &cavity, &boundary);
+        self.free.extend_from_slice(&cavity);
+        (self.cavity, self.boundary) = (cavity, boundary);
+        result
+    }
+
+    /// Replaces the `cavity` by the tets joining `pi` to each of its `boundary` faces (a cavity
+    /// tet and the index of the vertex opposite the face); returns one of the new tets.
+    fn star(&mut self, pi: u32, cavity: &[u32], boundary: &[(u32, usize)]) -> Result<u32, DelaunayError> {
         // In exact arithmetic, with ties counted as no conflict, p strictly sees every boundary
         // face (the conflict region of a Delaunay tetrahedralisation is star-shaped and p
         // cannot be co-planar with a boundary face); the tests check the result's orientation.
         // Slots of this cavity are recycled only from the next insertion on, so that the ids
         // read below (boundary tets, outer neighbours' links) stay unambiguous.
-        for &t in &cavity {
-            self.alive[t as usize] = false;
+        for &t in cavity {
+            self.slots[t as usize].alive = false;
         }
         // New tets: each boundary face joined to p. Faces through p are matched by their edge.
         self.edges.reset(boundary.len() * 3);
         let mut unpaired = 0i64;
         let mut last = NONE;
-        for &(t, i) in &boundary {
-            let old = self.tets[t as usize];
+        for &(t, i) in boundary {
+            let old = self.slots[t as usize].tet;
             let mut v = old.v;
             v[i] = pi;
             let outer = old.n[i];
-            let nt = self.allocate(Tet { v, n: [NONE; 4] });
-            self.tets[nt as usize].n[i] = outer;
+            let mut n = [NONE; 4];
+            n[i] = outer;
+            let nt = self.allocate(Tet { v, n });
             if outer != NONE {
-                let o = &mut self.tets[outer as usize];
+                let o = &mut self.slots[outer as usize].tet;
                 let j = (0..4).find(|&j| o.n[j] == t).ok_or(DelaunayError::Internal(pi as usize))?;
                 o.n[j] = nt;
             }
@@ -402,8 +431,8 @@ impl Delaunay {
                 let [j1, j2] = OTHER_TWO[i][k];
                 let e = if v[j1] < v[j2] { [v[j1], v[j2]] } else { [v[j2], v[j1]] };
                 if let Some((ot, ok)) = self.edges.pair(e, (nt, k as u8)) {
-                    self.tets[nt as usize].n[k] = ot;
-                    self.tets[ot as usize].n[ok as usize] = nt;
+                    self.slots[nt as usize].tet.n[k] = ot;
+                    self.slots[ot as usize].tet.n[ok as usize] = nt;
                     unpaired -= 1;
                 } else {
                     unpaired += 1;
@@ -411,7 +440,6 @@ impl Delaunay {
             }
             last = nt;
         }
-        self.free.extend_from_slice(&cavity);
         if unpaired != 0 {
             return Err(DelaunayError::Internal(pi as usize));
         }
@@ -420,16 +448,12 @@ impl Delaunay {
 
     fn allocate(&mut self, tet: Tet) -> u32 {
         if let Some(t) = self.free.pop() {
-            self.tets[t as usize] = tet;
-            self.alive[t as usize] = true;
-            self.spheres[t as usize][3] = f64::NAN;
+            let stamp = self.slots[t as usize].stamp;
+            self.slots[t as usize] = Slot { stamp, ..Slot::new(tet) };
             t
         } else {
-            self.tets.push(tet);
-            self.alive.push(true);
-            self.stamp.push(0);
-            self.spheres.push([f64::NAN; 5]);
-            (self.tets.len() - 1) as u32
+            self.slots.push(Slot::new(tet));
+            (self.slots.len() - 1) as u32
         }
     }
 }
