@@ -102,22 +102,27 @@ impl Slot {
 
 /// Open-addressing table pairing the faces of new tets that share an edge of the cavity
 /// boundary; slots are invalidated by generation, so nothing is cleared between insertions.
+/// A slot holds its key, value and generation together: a probe reads one cache line.
 #[derive(Default)]
 struct EdgeTable {
-    keys: Vec<[u32; 2]>,
-    vals: Vec<(u32, u8)>,
-    gens: Vec<u32>,
+    slots: Vec<EdgeSlot>,
     gen: u32,
     mask: usize,
+}
+
+#[derive(Clone, Copy, Default)]
+struct EdgeSlot {
+    key: [u32; 2],
+    tet: u32,
+    face: u8,
+    gen: u32,
 }
 
 impl EdgeTable {
     fn reset(&mut self, entries: usize) {
         let want = (entries * 2).next_power_of_two().max(64);
-        if self.keys.len() < want {
-            self.keys = vec![[0; 2]; want];
-            self.vals = vec![(0, 0); want];
-            self.gens = vec![0; want];
+        if self.slots.len() < want {
+            self.slots = vec![EdgeSlot::default(); want];
             self.mask = want - 1;
         }
         self.gen += 1;
@@ -127,16 +132,15 @@ impl EdgeTable {
     fn pair(&mut self, key: [u32; 2], val: (u32, u8)) -> Option<(u32, u8)> {
         let mut h = (key[0].wrapping_mul(0x9E37_79B1) ^ key[1].wrapping_mul(0x85EB_CA77)) as usize & self.mask;
         loop {
-            if self.gens[h] != self.gen {
-                self.gens[h] = self.gen;
-                self.keys[h] = key;
-                self.vals[h] = val;
+            let slot = &mut self.slots[h];
+            if slot.gen != self.gen {
+                *slot = EdgeSlot { key, tet: val.0, face: val.1, gen: self.gen };
                 return None;
             }
-            if self.keys[h] == key {
+            if slot.key == key {
                 // Each edge is shared by exactly two new faces: the slot is spent after this.
-                self.keys[h] = [NONE, NONE];
-                return Some(self.vals[h]);
+                slot.key = [NONE, NONE];
+                return Some((slot.tet, slot.face));
             }
             h = (h + 1) & self.mask;
         }
@@ -448,8 +452,8 @@ impl Delaunay {
 
     fn allocate(&mut self, tet: Tet) -> u32 {
         if let Some(t) = self.free.pop() {
-            let stamp = self.slots[t as usize].stamp;
-            self.slots[t as usize] = Slot { stamp, ..Slot::new(tet) };
+            let slot = &mut self.slots[t as usize];
+            (slot.tet, slot.sphere[3], slot.alive) = (tet, f64::NAN, true);
             t
         } else {
             self.slots.push(Slot::new(tet));
