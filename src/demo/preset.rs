@@ -39,7 +39,8 @@ impl std::str::FromStr for Preset {
 
 /// The settings a preset decides, as `table.key` (a demo file or a variant spec may not set them
 /// beside it).
-pub const PAPER_KEYS: [&str; 11] = [
+pub const PAPER_KEYS: [&str; 12] = [
+    "objective.pen_anchor_points",
     "objective.max_itf_points",
     "objective.dina_max_itf_points",
     "objective.dina_itf_falloff",
@@ -80,6 +81,8 @@ pub fn apply(preset: Preset, demo: &mut Demo) {
         // Every point (u32::MAX rather than usize::MAX, which TOML cannot hold).
         demo.objective.max_itf_points = u32::MAX as usize;
         demo.objective.dina_max_itf_points = u32::MAX as usize;
+        // Eq. 3 sums over every point of the anchor: each vertex is tested, not a stride.
+        demo.objective.pen_anchor_points = u32::MAX as usize;
         demo.objective.dina_itf_falloff = 0.0;
         demo.objective.dina_pen_scale = 1.0;
         let r = &mut demo.rina;
