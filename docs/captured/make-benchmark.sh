@@ -1,6 +1,7 @@
 #!/bin/sh
 # The captured-demo benchmark of docs/benchmark.md, from HOT3D's sample in ../shared/data:
 #   docs/captured/make-benchmark.sh OUT     (then: dina eval OUT/manifest.toml --out OUT/eval)
+# VARIANTS (a TOML list, default ["dina", "rina", "contact"]) sets the manifest's variants.
 # Writes into OUT (a folder outside git: the demos are HOT3D data, under its licence):
 # - hot3d_fNN.toml: every frame where a hand touches an object with a mesh (the right hand on
 #   the mouse in frames 0-14 of Quest3/P0002_273c2819), imported exactly by `dina import hot3d`;
@@ -22,7 +23,7 @@ M=$OUT/manifest.toml
   echo "# Captured demos (HOT3D, Quest3/P0002_273c2819) against the mouse, the mouse x0.8 and six YCB objects."
   echo "# Made by docs/captured/make-benchmark.sh; run with: dina eval $M --out $OUT/eval"
   echo 'seeds = [0]'
-  echo 'variants = ["dina", "rina", "contact"]'
+  echo "variants = ${VARIANTS:-[\"dina\", \"rina\", \"contact\"]}"
 } > "$M"
 pairs() {
   {
