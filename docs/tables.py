@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The paper's Tables 1 and 2 beside ours, from one `dina eval` (docs/benchmark.md).
 
-usage: tables.py MANIFEST OUT CSV
+usage: tables.py MANIFEST OUT CSV [--against-dina]
   MANIFEST  the manifest the evaluation ran (docs/benchmark-tables.toml, ...): it names each
             pair's demo, from which a pair's kind is read (its own object, scaled, another)
   OUT       the evaluation's folder (OUT/results.jsonl)
@@ -10,7 +10,8 @@ usage: tables.py MANIFEST OUT CSV
 
 Prints the markdown tables of docs/benchmark.md: Table 1 and Table 2 over all pairs with the
 paper's rows beside ours, the variants by kind of pair, and the paper preset's departures
-measured one by one (F1 above / below the preset, pair by pair).
+measured one by one (F1 above / below the preset, pair by pair); with --against-dina, every
+variant against ours pair by pair too.
 """
 import csv, json, os, statistics, sys, tomllib
 
@@ -145,6 +146,20 @@ if "paper" in by_variant:
         below = sum(1 for a, b in d if b is not None and a is not None and a < b - 1e-9)
         cmp = "" if v == "paper" else f"{above} / {below}"
         print(f"| {v} | {t['f1']:.3f} | {t['V']:.2f} | {t['zhao']:.4f} | {cmp} | {t['seconds']:.2f} |")
+
+if "--against-dina" in sys.argv[4:] and "dina" in by_variant:
+    ref = {(r["pair"], r["seed"]): r["scores"]["f1"] for r in by_variant["dina"]}
+    print("\nAgainst ours (`dina`), pair by pair:\n\n| variant | F1 | P | R | V (cm^3) | IBS [15] (ours) | F1 above / below `dina` | s per run |\n|---|---|---|---|---|---|---|---|")
+    for v in order:
+        t = table[(v, "all pairs")]
+        d = [(r["scores"]["f1"], ref.get((r["pair"], r["seed"]))) for r in by_variant[v]]
+        above = sum(1 for a, b in d if None not in (a, b) and a > b + 1e-9)
+        below = sum(1 for a, b in d if None not in (a, b) and a < b - 1e-9)
+        cmp = "" if v == "dina" else f"{above} / {below}"
+        print(
+            f"| `{v}` | {t['f1']:.3f} | {t['precision']:.3f} | {t['recall']:.3f} | {t['V']:.2f} | "
+            f"{t['zhao']:.4f} ({t['ibs']:.4f}) | {cmp} | {t['seconds']:.2f} |"
+        )
 
 PAIRS = [("dina", "rina"), ("dina", "contact"), ("dina", "c_rina_c"), ("c_rina_c", "rina"), ("dina", "anchor"), ("dina", "bps"), ("dina", "only_itf")]
 present = [(a, b) for a, b in PAIRS if a in by_variant and b in by_variant]
