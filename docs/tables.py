@@ -106,19 +106,31 @@ for v in order:
         if rs:
             table[(v, k)] = stats(rs)
 
+def compare(a, b, key="f1"):
+    """Over the (pair, seed) runs both variants scored: how often A's `key` is above B's, below."""
+    ra = {(r["pair"], r["seed"]): r["scores"][key] for r in by_variant[a]}
+    rb = {(r["pair"], r["seed"]): r["scores"][key] for r in by_variant[b]}
+    both = [(ra[k], rb[k]) for k in ra if k in rb and None not in (ra[k], rb[k])]
+    return sum(x > y + 1e-9 for x, y in both), sum(x < y - 1e-9 for x, y in both), len(both)
+
+
+def paper_cells(p):
+    return " | ".join(f"{x:.2f}" if x < 10 else f"{x:.1f}" for x in p)
+
+
 print(f"{len(set((r['pair'], r['seed']) for r in rows))} pairs x seeds, {len(rows)} runs\n")
 head = "| Method | paper V | paper abs dV | paper P | paper R | paper F1 | paper IBS | our V | our abs dV | our P | our R | our F1 | our IBS [15] (ours) | s per run |"
 sep = "|" + "---|" * 14
 for name, variants, extra in (("Table 1", TABLE1, NOT_RUN["table1"]), ("Table 2", TABLE2, NOT_RUN["table2"])):
     print(f"**{name}**, all pairs:\n\n{head}\n{sep}")
     for label, p, why in extra:
-        print(f"| {label} | " + " | ".join(f"{x:.2f}" if x < 10 else f"{x:.1f}" for x in p) + f" | not run: {why} | | | | | | |")
+        print(f"| {label} | " + paper_cells(p) + f" | not run: {why} | | | | | | |")
     for v in variants:
         if (v, "all pairs") not in table:
             continue
         t = table[(v, "all pairs")]
         label, p = PAPER.get(v, ("`paper` (the paper preset, our code)", None))
-        paper = " | ".join(f"{x:.2f}" if x < 10 else f"{x:.1f}" for x in p) if p else " | | | | | "
+        paper = paper_cells(p) if p else " | | | | | "
         print(
             f"| {label} | {paper} | {t['V']:.2f} | {t['dV']:.2f} | {t['precision']:.3f} | {t['recall']:.3f} | "
             f"{t['f1']:.3f} | {t['zhao']:.4f} ({t['ibs']:.4f}) | {t['seconds']:.2f} |"
@@ -137,24 +149,16 @@ for k in kinds[1:]:
 print()
 
 if "paper" in by_variant:
-    ref = {(r["pair"], r["seed"]): r["scores"]["f1"] for r in by_variant["paper"]}
     print("Against the paper preset, pair by pair:\n\n| variant | F1 | V (cm^3) | IBS [15] | F1 above / below `paper` | s per run |\n|---|---|---|---|---|---|")
     for v in order:
-        t = table[(v, "all pairs")]
-        d = [(r["scores"]["f1"], ref.get((r["pair"], r["seed"]))) for r in by_variant[v]]
-        above = sum(1 for a, b in d if b is not None and a is not None and a > b + 1e-9)
-        below = sum(1 for a, b in d if b is not None and a is not None and a < b - 1e-9)
+        t, (above, below, _) = table[(v, "all pairs")], compare(v, "paper")
         cmp = "" if v == "paper" else f"{above} / {below}"
         print(f"| {v} | {t['f1']:.3f} | {t['V']:.2f} | {t['zhao']:.4f} | {cmp} | {t['seconds']:.2f} |")
 
 if "--against-dina" in sys.argv[4:] and "dina" in by_variant:
-    ref = {(r["pair"], r["seed"]): r["scores"]["f1"] for r in by_variant["dina"]}
     print("\nAgainst ours (`dina`), pair by pair:\n\n| variant | F1 | P | R | V (cm^3) | IBS [15] (ours) | F1 above / below `dina` | s per run |\n|---|---|---|---|---|---|---|---|")
     for v in order:
-        t = table[(v, "all pairs")]
-        d = [(r["scores"]["f1"], ref.get((r["pair"], r["seed"]))) for r in by_variant[v]]
-        above = sum(1 for a, b in d if None not in (a, b) and a > b + 1e-9)
-        below = sum(1 for a, b in d if None not in (a, b) and a < b - 1e-9)
+        t, (above, below, _) = table[(v, "all pairs")], compare(v, "dina")
         cmp = "" if v == "dina" else f"{above} / {below}"
         print(
             f"| `{v}` | {t['f1']:.3f} | {t['precision']:.3f} | {t['recall']:.3f} | {t['V']:.2f} | "
@@ -166,14 +170,8 @@ present = [(a, b) for a, b in PAIRS if a in by_variant and b in by_variant]
 if present:
     print("\nPair by pair, over all pairs (F1; V in cm^3):\n\n| A | B | A's F1 above / below B's | A's V below / above B's |\n|---|---|---|---|")
     for a, b in present:
-        ra = {(r["pair"], r["seed"]): r["scores"] for r in by_variant[a]}
-        rb = {(r["pair"], r["seed"]): r["scores"] for r in by_variant[b]}
-        common = [k for k in ra if k in rb and ra[k]["f1"] is not None and rb[k]["f1"] is not None]
-        up = sum(ra[k]["f1"] > rb[k]["f1"] + 1e-9 for k in common)
-        down = sum(ra[k]["f1"] < rb[k]["f1"] - 1e-9 for k in common)
-        vlow = sum(ra[k]["penetration_cm3"] < rb[k]["penetration_cm3"] - 1e-9 for k in common)
-        vhigh = sum(ra[k]["penetration_cm3"] > rb[k]["penetration_cm3"] + 1e-9 for k in common)
-        print(f"| {a} | {b} | {up} / {down} of {len(common)} | {vlow} / {vhigh} |")
+        (up, down, n), (vhigh, vlow, _) = compare(a, b), compare(a, b, "penetration_cm3")
+        print(f"| {a} | {b} | {up} / {down} of {n} | {vlow} / {vhigh} |")
 
 with open(csv_path, "w", newline="") as f:
     w = csv.writer(f)
