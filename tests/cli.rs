@@ -303,6 +303,13 @@ fn replay_reproduces_a_recorded_run() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && text.contains("identical"), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    // A variant's recording replays as that variant (RINA alone: no DINA series to find).
+    let rina = d.join("rina.rrd").display().to_string();
+    let out = dina(&["run", "--variant", "rina@rina.restarts=2", "--iterations", "20", "--record", &rina]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dina(&["replay", &rina]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("identical"), "{text}{}", String::from_utf8_lossy(&out.stderr));
 
     let demo_rec = d.join("demo.rrd");
     assert!(dina(&["demo", "--record", demo_rec.to_str().unwrap()]).status.success());
@@ -360,6 +367,49 @@ fn eval_runs_resumes_shards_and_merges() {
     let bad = write(&d, "bad.toml", "variants = [\"nope\"]\n[[pair]]\ndemo = \"x.toml\"\ntarget = \"builtin:mug\"\n");
     assert_fails(&["eval", &bad, "--out", &out("bad")], &["bad.toml", "nope", "dina"]);
     assert_fails(&["eval", &out("absent.toml")], &["absent.toml", "cannot read"]);
+}
+
+/// `dina eval --record-pairs K --record-variant V` records the run of V's job: its recording
+/// holds the scores of the job's record; a variant the manifest does not have is refused before
+/// any work.
+#[test]
+fn eval_records_a_variant_of_a_pair_as_its_job_ran() {
+    let d = scratch("eval-record-variant");
+    let demo = std::env::current_dir().unwrap().join("tests/demos/builtin_mug_on_rack.toml");
+    let manifest = write(
+        &d,
+        "m.toml",
+        &format!(
+            "seeds = [3]\nvariants = [\"rina\", \"rina@rina.restarts=2\"]\n[[pair]]\ndemo = \"{}\"\ntarget = \"builtin:tall_mug\"\n",
+            demo.display()
+        ),
+    );
+    let out = d.join("o");
+    let o = out.display().to_string();
+    assert_fails(
+        &["eval", &manifest, "--out", &o, "--record-pairs", "0", "--record-variant", "dina"],
+        &["--record-variant dina", "not a variant of", "rina@rina.restarts=2"],
+    );
+    assert!(!out.join("results.jsonl").exists(), "refused before any work");
+    let run =
+        dina(&["eval", &manifest, "--out", &o, "--record-pairs", "0", "--record-variant", "rina@rina.restarts=2"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let rec = out.join("pair-0-seed-3-rina_rina.restarts_2.rrd");
+    assert!(!out.join("pair-0-seed-3.rrd").exists());
+    let contents = dina::recorder::read::read_recording(&rec).unwrap();
+    let result = &contents.documents[&dina::recorder::paths::absolute(dina::recorder::paths::RESULT)];
+    let json = result.split("```json\n").nth(1).and_then(|r| r.split("\n```").next()).unwrap();
+    let report: serde_json::Value = serde_json::from_str(json).unwrap();
+    let record = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|r| r["variant"] == "rina@rina.restarts=2")
+        .unwrap();
+    assert_eq!(report["restarts"].as_array().map(|r| r.len()), Some(2), "{json}");
+    for key in ["f1", "precision", "penetration_cm3", "ibs_difference", "ibs_zhao"] {
+        assert_eq!(report["scores"]["rina"][key], record["scores"][key], "{key}: {json}\n{record}");
+    }
 }
 
 #[test]

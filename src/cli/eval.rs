@@ -30,6 +30,12 @@ pub struct EvalArgs {
     /// on the pair with the demo's settings, per seed, to OUT/pair-K-seed-S.rrd.
     #[arg(long, value_delimiter = ',')]
     record_pairs: Vec<usize>,
+    /// With --record-pairs: record this variant of the manifest's (its jobs' run, once per
+    /// pair and seed) instead of the demo's own settings, to OUT/pair-K-seed-S-VARIANT.rrd
+    /// (VARIANT with its characters other than letters, digits, `.`, `-` and `_` as `_`); give it
+    /// once per variant.
+    #[arg(long = "record-variant", value_name = "VARIANT", requires = "record_pairs")]
+    record_variants: Vec<String>,
     /// Keep each job's result mesh (the final anchor, world coordinates) in OUT/meshes/, named
     /// in results.jsonl.
     #[arg(long)]
@@ -124,21 +130,19 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     }
     let manifest = args.manifest.as_deref().ok_or_else(|| anyhow!("give a manifest: dina eval MANIFEST.toml"))?;
     let plan = Plan::load(manifest)?;
-    if let Some(&k) = args.record_pairs.iter().find(|&&k| k >= plan.pairs.len()) {
-        bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", plan.pairs.len());
-    }
     let env = |name: &str| std::env::var(name).ok();
     let shard = dina::eval::shard::shard(args.shard.as_deref(), &env).map_err(|e| anyhow!(e))?;
     let out = shard.folder(&args.out);
     if let Some(task) = shard.slurm_task {
         eprintln!("SLURM array task {task}: shard {} of {}, results in {}", shard.index, shard.count, out.display());
     }
-    check_files(&plan, &out, &args.record_pairs)?;
+    let recorded = Recorded::checked(&plan, &args.record_pairs, &args.record_variants)?;
+    check_files(&plan, &out, &recorded)?;
     let settings = Settings { shard, keep_meshes: args.keep_meshes, no_cache: args.no_cache };
     let bars = Bars::default();
     let evaluation = Evaluation::prepare(&plan, &out, &settings, &bars).map_err(command_error)?;
     evaluation.run_jobs(interrupted(), &bars).map_err(command_error)?;
-    record_pairs(&plan, &evaluation, &out, &args.record_pairs)?;
+    record_pairs(&plan, &evaluation, &out, &recorded)?;
     let finished = evaluation.finish(interrupted(), &bars).map_err(command_error)?;
     print_table(&finished.table, &finished.out);
     if finished.interrupted {
@@ -147,22 +151,97 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     report_failures(&finished)
 }
 
-/// `--record-pairs`: `dina run` with a recording on each pair (once, however often it is
-/// listed) for each seed, as its jobs saw it.
-fn record_pairs(plan: &Plan, evaluation: &Evaluation, out: &Path, pairs: &[usize]) -> anyhow::Result<()> {
-    let mut pairs = pairs.to_vec();
-    pairs.sort_unstable();
-    pairs.dedup();
-    for &k in &pairs {
-        for &seed in &plan.seeds {
-            if interrupted().is_cancelled() {
-                break;
+/// What `--record-pairs` and `--record-variant` ask for, checked: the pairs (each once), the
+/// variants (`None`: the demo's own settings) and the recordings' file names.
+struct Recorded {
+    pairs: Vec<usize>,
+    variants: Vec<Option<String>>,
+    seeds: Vec<u64>,
+}
+
+impl Recorded {
+    fn checked(plan: &Plan, pairs: &[usize], variants: &[String]) -> anyhow::Result<Self> {
+        if let Some(&k) = pairs.iter().find(|&&k| k >= plan.pairs.len()) {
+            bail!("--record-pairs: no pair {k}; the manifest has {} (from 0)", plan.pairs.len());
+        }
+        let mut pairs = pairs.to_vec();
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut chosen: Vec<Option<String>> = Vec::new();
+        for v in variants {
+            if !plan.variants.contains(v) {
+                bail!(
+                    "--record-variant {v}: not a variant of {} (its variants: {}); give one of them as the manifest spells it",
+                    plan.path.display(),
+                    plan.variants.join(", ")
+                );
             }
-            let path = out.join(format!("pair-{k}-seed-{seed}.rrd"));
-            let (demo, target) = evaluation.pair_run(k, seed).ok_or_else(|| anyhow!("--record-pairs: no pair {k}"))?;
-            let settings = super::run::RunSettings::of(demo, target, plan.pairs[k].target.clone(), Some(path.clone()));
-            super::run::execute(&settings)?;
-            say!("recording: {}", path.display());
+            if !chosen.contains(&Some(v.clone())) {
+                chosen.push(Some(v.clone()));
+            }
+        }
+        if chosen.is_empty() {
+            chosen.push(None);
+        }
+        let recorded = Self { pairs, variants: chosen, seeds: plan.seeds.clone() };
+        let mut names: Vec<(String, &Option<String>)> =
+            recorded.variants.iter().map(|v| (recorded.file_name(0, 0, v), v)).collect();
+        names.sort();
+        if let Some(w) = names.windows(2).find(|w| w[0].0 == w[1].0) {
+            bail!(
+                "--record-variant: {} and {} would be recorded to the same file name ({}); record them in two runs",
+                w[0].1.as_deref().unwrap_or_default(),
+                w[1].1.as_deref().unwrap_or_default(),
+                w[0].0
+            );
+        }
+        Ok(recorded)
+    }
+
+    /// The recording of pair `k`, `seed`, `variant` in the output folder.
+    fn file_name(&self, k: usize, seed: u64, variant: &Option<String>) -> String {
+        match variant {
+            None => format!("pair-{k}-seed-{seed}.rrd"),
+            Some(v) => {
+                let slug: String =
+                    v.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect();
+                format!("pair-{k}-seed-{seed}-{slug}.rrd")
+            }
+        }
+    }
+
+    /// Every recording's file name.
+    fn names(&self) -> Vec<String> {
+        let mut names = Vec::new();
+        for &k in &self.pairs {
+            for &seed in &self.seeds {
+                names.extend(self.variants.iter().map(|v| self.file_name(k, seed, v)));
+            }
+        }
+        names
+    }
+}
+
+/// `--record-pairs`: `dina run` with a recording on each pair for each seed and each recorded
+/// variant, as its jobs saw it (the same demo, target pose and variant).
+fn record_pairs(plan: &Plan, evaluation: &Evaluation, out: &Path, recorded: &Recorded) -> anyhow::Result<()> {
+    for &k in &recorded.pairs {
+        for &seed in &recorded.seeds {
+            for v in &recorded.variants {
+                if interrupted().is_cancelled() {
+                    return Ok(());
+                }
+                let path = out.join(recorded.file_name(k, seed, v));
+                let (demo, target) =
+                    evaluation.pair_run(k, seed).ok_or_else(|| anyhow!("--record-pairs: no pair {k}"))?;
+                let mut settings =
+                    super::run::RunSettings::of(demo, target, plan.pairs[k].target.clone(), Some(path.clone()));
+                if let Some(v) = v {
+                    settings.options.variant =
+                        dina::pipeline::variant(v).map_err(|e| anyhow!("--record-variant {v}: {e}"))?;
+                }
+                super::run::execute(&settings)?;
+            }
         }
     }
     Ok(())
@@ -191,7 +270,7 @@ fn report_failures(finished: &EvalOutput) -> anyhow::Result<()> {
 
 /// `--out`'s files (the results, the tables, the recorded pairs) against the manifest and the
 /// demo files and targets it names, before the work.
-fn check_files(plan: &Plan, out: &Path, record: &[usize]) -> anyhow::Result<()> {
+fn check_files(plan: &Plan, out: &Path, recorded: &Recorded) -> anyhow::Result<()> {
     let mut files = super::outputs::Files::default();
     files.input("the manifest", &plan.path);
     for (k, p) in plan.pairs.iter().enumerate() {
@@ -207,9 +286,7 @@ fn check_files(plan: &Plan, out: &Path, record: &[usize]) -> anyhow::Result<()> 
     }
     let mut names: Vec<String> =
         ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
-    for k in record {
-        names.extend(plan.seeds.iter().map(|seed| format!("pair-{k}-seed-{seed}.rrd")));
-    }
+    names.extend(recorded.names());
     files.folder_output("--out", out, names)?;
     files.check()
 }

@@ -24,6 +24,14 @@ pub struct ReplayArgs {
 /// A recorded loss value the replay does not reproduce: step, entity, recorded, replayed.
 type Difference = (i64, String, f64, Option<f64>);
 
+/// The loss series the replay makes that the recording has none of (a whole recording holds
+/// some of every series its run makes, thinned or not): the replay ran another method.
+fn unrecorded_series(recorded: &BTreeMap<String, Vec<(i64, f64)>>, replayed: &[LossSample]) -> Vec<String> {
+    let series: std::collections::BTreeSet<&String> =
+        replayed.iter().filter(|(e, _, _)| !recorded.contains_key(e)).map(|(e, _, _)| e).collect();
+    series.into_iter().cloned().collect()
+}
+
 /// How many recorded loss values were compared, the first (by step) that the replay does not
 /// reproduce bit for bit, and how many differ.
 fn first_difference(
@@ -178,6 +186,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let result = plan.unpack(&dir.0, &args.recording).map_err(anyhow::Error::from).and_then(|(demo, target)| {
         let mut settings = RunSettings::of(demo, target, plan.target_name.clone(), args.record.clone());
         settings.options.weld_tolerance = plan.weld_tolerance;
+        // The variant's settings are in the demo already; its kind (the method) is named.
+        settings.options.variant = dina::pipeline::variant(&plan.variant)
+            .map_err(|e| anyhow!("{r}: the replay plan's variant: {e}; it was recorded by another dina"))?;
         execute(&settings)
     });
     drop(dir);
@@ -203,6 +214,11 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             replayed.len()
         );
     }
+    let unrecorded = unrecorded_series(&contents.scalars, &replayed);
+    if let (true, None, Some(series)) = (whole, &first, unrecorded.first()) {
+        say!("- the {compared} recorded loss values are reproduced bit for bit, but the replay also makes {} series the recording has none of, first {series}", unrecorded.len());
+        bail!("{r}: the replay ran another method than the recording's (their loss series differ; a recording of `dina run --variant` made before recordings named their variant replays as `dina`): record the run again with this dina");
+    }
     match first {
         None if compared > 0 => {
             say!("- identical: all {compared} recorded loss values reproduced bit for bit");
@@ -214,5 +230,28 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             say!("- differs: {differing} of {compared} loss values; first at step {step}, {entity}: recorded {was:e}, replayed {now}");
             bail!("the replay differs from the recording (first at step {step})")
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_series_the_recording_lacks_is_named_once_and_a_thinned_one_is_not() {
+        let recorded: BTreeMap<String, Vec<(i64, f64)>> =
+            [("/loss/restart_0/total".to_string(), vec![(0, 1.0)])].into_iter().collect();
+        let replayed: Vec<LossSample> = [
+            ("/loss/restart_0/total", 0),
+            ("/loss/restart_0/total", 1),
+            ("/loss/dina/total", 2),
+            ("/loss/dina/L_ITF", 2),
+            ("/loss/dina/total", 3),
+        ]
+        .iter()
+        .map(|&(e, s)| (e.to_string(), s, 0.5))
+        .collect();
+        assert_eq!(unrecorded_series(&recorded, &replayed), vec!["/loss/dina/L_ITF", "/loss/dina/total"]);
+        assert!(unrecorded_series(&recorded, &replayed[..2]).is_empty());
     }
 }

@@ -29,6 +29,19 @@ pub struct Bundle {
     /// The weld tolerance the meshes were loaded with (`dina run --weld-tolerance`).
     #[serde(default = "default_weld_tolerance")]
     pub weld_tolerance: f64,
+    /// The variant of the method the run took (`dina run --variant`) without its settings, which
+    /// `demo` holds already ([`crate::pipeline::Variant::base_spec`]). The default, `dina`, is
+    /// not written: a plan of the default method reads as before.
+    #[serde(default = "default_variant", skip_serializing_if = "is_default_variant")]
+    pub variant: String,
+}
+
+fn default_variant() -> String {
+    "dina".into()
+}
+
+fn is_default_variant(v: &str) -> bool {
+    v == "dina"
 }
 
 fn default_weld_tolerance() -> f64 {
@@ -80,7 +93,14 @@ fn pack_object(files: &mut BTreeMap<String, String>, role: &str, o: &Object) -> 
 }
 
 impl Bundle {
-    pub fn pack(demo: &Demo, target: &Object, target_name: &str, weld_tolerance: f64) -> Result<Self, BundleError> {
+    /// `variant`: the variant's base spec (`dina` for the default method).
+    pub fn pack(
+        demo: &Demo,
+        target: &Object,
+        target_name: &str,
+        weld_tolerance: f64,
+        variant: &str,
+    ) -> Result<Self, BundleError> {
         let mut files = BTreeMap::new();
         let mut packed = demo.clone();
         packed.anchor = match &demo.anchor {
@@ -117,6 +137,7 @@ impl Bundle {
             target_name: target_name.into(),
             files,
             weld_tolerance,
+            variant: variant.into(),
         })
     }
 
@@ -245,6 +266,7 @@ mod tests {
             target_name: "t".into(),
             files: BTreeMap::new(),
             weld_tolerance: 1e-4,
+            variant: "dina".into(),
         };
         let mut value: serde_json::Value = serde_json::from_str(&plan.to_json()).unwrap();
         let objective = value.pointer_mut("/demo/objective").unwrap().as_object_mut().unwrap();
@@ -257,7 +279,12 @@ mod tests {
         assert_eq!(Bundle::from_json(&plan.to_json(), "new.rrd".as_ref()).unwrap().weld_tolerance, 1e-4);
         let o = &old.demo.objective;
         assert_eq!((o.dina_max_itf_points, o.dina_itf_falloff, o.dina_pen_scale), (o.max_itf_points, 0.0, 1.0));
-        // A plan of today's reads back as written.
+        // A plan of today's reads back as written; the default method is not written, another
+        // variant is.
         assert_eq!(Bundle::from_json(&plan.to_json(), "new.rrd".as_ref()).unwrap().demo, demo);
+        assert!(!plan.to_json().contains("\"variant\""));
+        assert_eq!(old.variant, "dina");
+        let rigid = Bundle { variant: "one_step@0.5".into(), ..plan };
+        assert_eq!(Bundle::from_json(&rigid.to_json(), "v.rrd".as_ref()).unwrap().variant, "one_step@0.5");
     }
 }

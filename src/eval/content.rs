@@ -45,9 +45,10 @@ pub fn demo_digest(demo: &Demo) -> Result<Digest, DigestError> {
     // The replay plan's own step lists a demo's files; its target is the demo's source (any
     // object would do, it is left out of the hash).
     // Its messages speak of recordings, which an evaluation does not make.
-    let mut plan = Bundle::pack(demo, &demo.source, "", crate::mesh::load::DEFAULT_WELD_TOLERANCE).map_err(|e| {
-        DigestError::Pack(e.to_string().replace("cannot read it to store in the recording", "cannot read it"))
-    })?;
+    let mut plan =
+        Bundle::pack(demo, &demo.source, "", crate::mesh::load::DEFAULT_WELD_TOLERANCE, "dina").map_err(|e| {
+            DigestError::Pack(e.to_string().replace("cannot read it to store in the recording", "cannot read it"))
+        })?;
     plan.demo.path = PathBuf::new();
     let mut h = Sha256::new();
     field(&mut h, serde_json::to_string(&plan.demo).map_err(DigestError::Settings)?.as_bytes());

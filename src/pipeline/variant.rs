@@ -171,6 +171,15 @@ impl Default for Variant {
 }
 
 impl Variant {
+    /// The variant's spec without its settings (`one_step@W` keeps its weight): what a
+    /// recording's replay plan names, its demo holding the settings already.
+    pub fn base_spec(&self) -> String {
+        match self.step {
+            Step::OneStep(w) => format!("{}@{w}", self.name),
+            _ => self.name.to_string(),
+        }
+    }
+
     /// Whether the variant's settings set `key` (`section.field`).
     pub fn sets(&self, key: &str) -> bool {
         self.overrides.iter().any(|o| format!("{}.{}", o.section, o.field) == key)
@@ -221,6 +230,20 @@ mod tests {
         variant("dina@rina.restarts=2").unwrap().apply(&mut d).unwrap_err();
         variant("dina@dina.starts=2").unwrap().apply(&mut d).unwrap();
         assert_eq!(d.dina.starts, 2);
+    }
+
+    #[test]
+    fn a_base_spec_names_the_same_variant_without_its_settings() {
+        for spec in ["dina", "rina@rina.restarts=2", "paper", "one_step@0.125,dina.iterations=300", "c_rina_c"] {
+            let v = variant(spec).unwrap();
+            let base = variant(&v.base_spec()).unwrap();
+            assert_eq!(
+                (base.name, base.step, base.points, base.itf, base.pen, base.preset),
+                (v.name, v.step, v.points, v.itf, v.pen, v.preset),
+                "{spec}"
+            );
+            assert!(base.overrides.is_empty(), "{spec}");
+        }
     }
 
     #[test]

@@ -67,6 +67,7 @@ fn record_provenance(
 ) -> Result<(), crate::demo::bundle::BundleError> {
     let demo = &analogy.demo;
     let run_settings = serde_json::json!({
+        "variant": analogy.options.variant.base_spec(),
         "seed": demo.interface.seed,
         "interface": { "samples": demo.interface.samples },
         "objective": &demo.objective,
@@ -88,7 +89,8 @@ fn record_provenance(
         ("target", session.target_name.to_string()),
     ];
     r.send(document(paths::PROVENANCE, super::provenance::document(&inputs, &run_settings)));
-    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance)?;
+    let variant = analogy.options.variant.base_spec();
+    let bundle = Bundle::pack(demo, session.target, session.target_name, analogy.options.weld_tolerance, &variant)?;
     r.send(document(paths::REPLAY_PLAN, bundle.to_json()));
     Ok(())
 }
