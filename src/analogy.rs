@@ -246,9 +246,10 @@ impl AnalogySetup {
     }
 
     /// DINA's L_ITF weight relative to RINA's: RINA's point count over DINA's, so that a denser
-    /// DINA sample keeps RINA's balance of L_ITF against L_PEN.
+    /// DINA sample keeps RINA's balance of L_ITF against L_PEN (1 with
+    /// `objective.dina_itf_rescale = false`).
     pub fn dina_itf_scale(&self) -> f64 {
-        if self.dina_points.points.is_empty() {
+        if !self.objective.dina_itf_rescale || self.dina_points.points.is_empty() {
             1.0
         } else {
             self.rina_points.points.len() as f64 / self.dina_points.points.len() as f64

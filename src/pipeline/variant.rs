@@ -180,6 +180,17 @@ impl Variant {
         }
     }
 
+    /// What the result after RINA is called in reports and recordings: `DINA`, or the step
+    /// that takes its place.
+    pub fn articulated_name(&self) -> &'static str {
+        match self.step {
+            Step::Rigid | Step::Dina => "DINA",
+            Step::OneStep(_) => "one step",
+            Step::ContactOpt(ContactStart::Rina) => "C_RINA_C",
+            Step::ContactOpt(ContactStart::Rough) => "ContactOpt (rough start)",
+        }
+    }
+
     /// Whether the variant's settings set `key` (`section.field`).
     pub fn sets(&self, key: &str) -> bool {
         self.overrides.iter().any(|o| format!("{}.{}", o.section, o.field) == key)

@@ -428,7 +428,7 @@ impl RunRecording {
             view.clock_at(end, 0),
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
-        self.send(document(paths::SCORES, scores_markdown(outcome)));
+        self.send(document(paths::SCORES, scores_markdown(outcome, analogy.options.variant.articulated_name())));
         // The cameras, each on its interaction's contact, from where most of it is seen: the
         // demo's on its hand and source, the analogy's on the final result.
         let demo_points: Vec<Point3<f64>> =
@@ -578,7 +578,8 @@ impl RunRecording {
 }
 
 /// The scores of RINA's and DINA's results (markdown), with the contact colours' legend.
-fn scores_markdown(outcome: &Outcome) -> String {
+/// The scores of RINA's result and of the articulated one (named `articulated`).
+fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
     let line = |name: &str, s: &Option<crate::evaluate::Scores>| match s {
         None => format!("| {name} | not scored | | | | | |\n"),
         Some(s) => {
@@ -597,7 +598,7 @@ fn scores_markdown(outcome: &Outcome) -> String {
     let mut md = String::from("# Scores against the demo\n\n| result | contact F1 | precision | recall | V (cm^3) | IBS difference | IBS difference [15] |\n|---|---|---|---|---|---|---|\n");
     md += &line("RINA", &outcome.rina_scores);
     if outcome.dina.is_some() {
-        md += &line("DINA", &outcome.dina_scores);
+        md += &line(articulated, &outcome.dina_scores);
     }
     md += "\n";
     md += &super::scene::contact_legend();

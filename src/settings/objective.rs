@@ -14,9 +14,13 @@ pub struct ObjectiveConfig {
     /// larger): the cost of the optimisation is linear in it.
     pub max_itf_points: usize,
     /// The same for DINA, which runs once where RINA runs many restarts, and so can afford a
-    /// denser ITF. Its L_ITF is scaled by (RINA's points / DINA's) so that its balance
-    /// against L_PEN is RINA's: a denser sample of the same sum, not a heavier term.
+    /// denser ITF.
     pub dina_max_itf_points: usize,
+    /// DINA's L_ITF (a sum over its points, Eq. 2) scaled by RINA's point count over DINA's, so
+    /// that its balance against L_PEN is RINA's: a denser sample of the same sum, not a heavier
+    /// term. `false`: unscaled, DINA's L_ITF weighs (DINA's points / RINA's) times as much. No
+    /// change when both take the same points (the paper preset: every ITF point).
+    pub dina_itf_rescale: bool,
     /// DINA's L_ITF weighs each ITF point by 1 / (d_demo + `dina_itf_falloff`), normalised to a
     /// mean of 1 (`objective::itf_weights`): a millimetre of error at a point that touched the source
     /// counts more than at a point 5 cm away. 0 (the paper's Eq. 2, and the paper preset):
@@ -36,6 +40,7 @@ impl Default for ObjectiveConfig {
             pen_target_samples: 2000,
             max_itf_points: 200,
             dina_max_itf_points: 800,
+            dina_itf_rescale: true,
             dina_itf_falloff: 0.002,
             dina_pen_scale: 2.0,
         }

@@ -189,7 +189,7 @@ fn write_outputs(
     let Some(w) = winner else { return Ok(()) };
     let Ok((analogy, outcome)) = &w.result else { return Ok(()) };
     let report = Report::new(analogy, outcome, target, interrupted, total_ms);
-    print_report(&report);
+    print_report(&report, analogy.options.variant.articulated_name());
     if let Some(path) = &args.outputs.output {
         let json = serde_json::json!({
             "target": target,

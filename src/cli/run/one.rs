@@ -222,7 +222,7 @@ pub fn execute(settings: &RunSettings) -> anyhow::Result<Vec<LossSample>> {
     for w in &finished.outcome.warnings {
         eprintln!("warning: {w}");
     }
-    print_report(&finished.report);
+    print_report(&finished.report, analogy.options.variant.articulated_name());
     write_outputs(settings, &analogy, &finished.outcome, &finished.report_json)?;
     for sink in &settings.sinks {
         if let Sink::File(p) = sink {

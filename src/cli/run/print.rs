@@ -3,7 +3,8 @@
 use dina::evaluate::Scores;
 use dina::pipeline::report::Report;
 
-pub fn print_report(report: &Report) {
+/// `articulated`: what the result after RINA is called ([`dina::pipeline::Variant::articulated_name`]).
+pub fn print_report(report: &Report, articulated: &str) {
     say!("# dina run\n- demo: {}\n- target: {}", report.demo, report.target);
     for r in &report.restarts {
         if r.never_ran() {
@@ -55,7 +56,7 @@ pub fn print_report(report: &Report) {
         show("RINA", s);
     }
     if let Some(s) = &report.scores.dina {
-        show("DINA", s);
+        show(articulated, s);
     }
     let t = &report.timings_ms;
     say!(
