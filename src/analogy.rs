@@ -245,14 +245,24 @@ impl AnalogySetup {
         HandSetup { model, placement, demo_articulation, itf, pen_vertices }
     }
 
-    /// DINA's L_ITF weight relative to RINA's: RINA's point count over DINA's, so that a denser
-    /// DINA sample keeps RINA's balance of L_ITF against L_PEN (1 with
-    /// `objective.dina_itf_rescale = false`).
-    pub fn dina_itf_scale(&self) -> f64 {
-        if !self.objective.dina_itf_rescale || self.dina_points.points.is_empty() {
+    /// RINA's ITF point count over DINA's: what turns a sum over DINA's points into one over as
+    /// many points as RINA's.
+    pub fn dina_point_ratio(&self) -> f64 {
+        if self.dina_points.points.is_empty() {
             1.0
         } else {
             self.rina_points.points.len() as f64 / self.dina_points.points.len() as f64
+        }
+    }
+
+    /// DINA's L_ITF weight relative to RINA's: [`Self::dina_point_ratio`], so that a denser DINA
+    /// sample keeps RINA's balance of L_ITF against L_PEN (1 with
+    /// `objective.dina_itf_rescale = false`).
+    pub fn dina_itf_scale(&self) -> f64 {
+        if self.objective.dina_itf_rescale {
+            self.dina_point_ratio()
+        } else {
+            1.0
         }
     }
 

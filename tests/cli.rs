@@ -252,7 +252,8 @@ fn run_writes_output_and_recording_independently_of_threads() {
 }
 
 /// Ctrl-C halfway through a recorded run: the run stops, says where, exits with 130, and the
-/// recording is closed properly (CI also checks it with `rerun rrd verify` and reads the event).
+/// recording is closed properly (CI also checks it with `rerun rrd verify` and reads the event);
+/// its replay reproduces what it holds, though the replay goes on to make what it does not.
 #[test]
 fn interrupted_run_closes_its_recording() {
     let d = scratch("sigint");
@@ -277,6 +278,9 @@ fn interrupted_run_closes_its_recording() {
     assert!(err.contains("interrupted at step") && !err.contains("panicked"), "{err}");
     let bytes = std::fs::read(&rec).unwrap();
     assert_eq!(&bytes[..4], b"RRF2");
+    let out = dina(&["replay", rec.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && said.contains("identical"), "{said}{}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// `dina replay` runs a recording again from what it holds (settings, input files) and finds the

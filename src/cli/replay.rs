@@ -24,8 +24,18 @@ pub struct ReplayArgs {
 /// A recorded loss value the replay does not reproduce: step, entity, recorded, replayed.
 type Difference = (i64, String, f64, Option<f64>);
 
-/// The loss series the replay makes that the recording has none of (a whole recording holds
-/// some of every series its run makes, thinned or not): the replay ran another method.
+/// Whether the recorded run was stopped before its end (its result document says so): the
+/// recording then lacks the steps the replay goes on to make.
+fn interrupted_run(contents: &RecordingContents) -> bool {
+    let Some(text) = contents.documents.get(&paths::absolute(paths::RESULT)) else { return false };
+    let json = text.split("```json\n").nth(1).and_then(|rest| rest.split("\n```").next()).unwrap_or_default();
+    serde_json::from_str::<serde_json::Value>(json).ok().and_then(|v| v["interrupted"].as_bool()).unwrap_or(false)
+}
+
+/// The loss series the replay makes that the recording has none of. A whole recording of a run
+/// that was not interrupted holds some of every series its run makes, thinned or not (every
+/// restart's and DINA's iteration 0 is recorded): such a series means the replay ran another
+/// method.
 fn unrecorded_series(recorded: &BTreeMap<String, Vec<(i64, f64)>>, replayed: &[LossSample]) -> Vec<String> {
     let series: std::collections::BTreeSet<&String> =
         replayed.iter().filter(|(e, _, _)| !recorded.contains_key(e)).map(|(e, _, _)| e).collect();
@@ -215,7 +225,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         );
     }
     let unrecorded = unrecorded_series(&contents.scalars, &replayed);
-    if let (true, None, Some(series)) = (whole, &first, unrecorded.first()) {
+    if let (true, false, None, Some(series)) = (whole, interrupted_run(&contents), &first, unrecorded.first()) {
         say!("- the {compared} recorded loss values are reproduced bit for bit, but the replay also makes {} series the recording has none of, first {series}", unrecorded.len());
         bail!("{r}: the replay ran another method than the recording's (their loss series differ; a recording of `dina run --variant` made before recordings named their variant replays as `dina`): record the run again with this dina");
     }

@@ -30,8 +30,8 @@ pub struct Bundle {
     #[serde(default = "default_weld_tolerance")]
     pub weld_tolerance: f64,
     /// The variant of the method the run took (`dina run --variant`) without its settings, which
-    /// `demo` holds already ([`crate::pipeline::Variant::base_spec`]). The default, `dina`, is
-    /// not written: a plan of the default method reads as before.
+    /// `demo` holds already ([`crate::pipeline::Variant::base_spec`]). Left out when it is the
+    /// default, `dina`, and read as `dina` when missing.
     #[serde(default = "default_variant", skip_serializing_if = "is_default_variant")]
     pub variant: String,
 }

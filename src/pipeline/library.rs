@@ -56,13 +56,17 @@ impl Library {
     }
 }
 
-/// The final objective per ITF point of L_ITF (see the module's documentation).
+/// The final objective per ITF point of L_ITF (see the module's documentation): over RINA's
+/// count, or DINA's when DINA's L_ITF is not scaled to RINA's (`objective.dina_itf_rescale =
+/// false`).
 pub fn library_score(analogy: &Analogy, outcome: &Outcome) -> f64 {
-    let total = match &outcome.dina {
-        Some(d) => d.terms.total,
-        None => outcome.rina.best().terms.total,
+    let setup = &analogy.setup;
+    let (total, points) = match &outcome.dina {
+        Some(d) if !setup.objective.dina_itf_rescale => (d.terms.total, setup.dina_itf_points().0.len()),
+        Some(d) => (d.terms.total, setup.itf_points().0.len()),
+        None => (outcome.rina.best().terms.total, setup.itf_points().0.len()),
     };
-    total / analogy.setup.itf_points().0.len().max(1) as f64
+    total / points.max(1) as f64
 }
 
 /// Why a library's list of demo files could not be made. The I/O error's text is in the
@@ -169,7 +173,7 @@ pub fn target_mesh(target: &Object, weld: f64) -> Result<(Mesh, Vec<String>), Pi
 /// candidate ranking that `dina eval` keeps to compare them.
 pub fn itf_error(analogy: &Analogy, outcome: &Outcome) -> f64 {
     let weighted = match &outcome.dina {
-        Some(d) => d.terms.itf * analogy.setup.dina_itf_scale(),
+        Some(d) => d.terms.itf * analogy.setup.dina_point_ratio(),
         None => outcome.rina.best().terms.itf,
     };
     weighted / analogy.setup.itf_points().0.len().max(1) as f64

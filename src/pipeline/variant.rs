@@ -191,6 +191,17 @@ impl Variant {
         }
     }
 
+    /// Where that step starts, as a recording's log says it; `starts` is `dina.starts`.
+    pub fn articulated_start(&self, starts: usize) -> String {
+        match self.step {
+            Step::Rigid | Step::Dina if starts > 1 => format!("each of up to {starts} of RINA's best distinct results"),
+            Step::Rigid | Step::Dina => "RINA's best pose".into(),
+            Step::OneStep(_) => "each of RINA's initial poses".into(),
+            Step::ContactOpt(ContactStart::Rina) => "RINA's result".into(),
+            Step::ContactOpt(ContactStart::Rough) => "the demo's hand at the target's centroid".into(),
+        }
+    }
+
     /// Whether the variant's settings set `key` (`section.field`).
     pub fn sets(&self, key: &str) -> bool {
         self.overrides.iter().any(|o| format!("{}.{}", o.section, o.field) == key)

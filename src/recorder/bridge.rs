@@ -285,7 +285,9 @@ impl RunRecording {
                 s.iteration,
                 Level::Info,
                 format!(
-                    "DINA begins from RINA's best pose: the hand's pose and joint angles are optimised together ({} joint angles)",
+                    "{} begins from {}: the hand's pose and joint angles are optimised together ({} joint angles)",
+                    analogy.options.variant.articulated_name(),
+                    analogy.options.variant.articulated_start(analogy.demo.dina.starts),
                     hand.model.dofs.len()
                 ),
             ));
@@ -492,7 +494,8 @@ impl RunRecording {
             d.iterations,
             Level::Info,
             format!(
-                "DINA ends: best at iteration {}, total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5})",
+                "{} ends: best at iteration {}, total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5})",
+                analogy.options.variant.articulated_name(),
                 d.best_iteration,
                 d.start_terms.total,
                 d.terms.total,
@@ -577,8 +580,8 @@ impl RunRecording {
     }
 }
 
-/// The scores of RINA's and DINA's results (markdown), with the contact colours' legend.
-/// The scores of RINA's result and of the articulated one (named `articulated`).
+/// The scores of RINA's result and of the articulated one (named `articulated`: DINA's, or the
+/// step in its place), markdown, with the contact colours' legend.
 fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
     let line = |name: &str, s: &Option<crate::evaluate::Scores>| match s {
         None => format!("| {name} | not scored | | | | | |\n"),

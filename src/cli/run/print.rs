@@ -25,7 +25,7 @@ pub fn print_report(report: &Report, articulated: &str) {
     say!("- anchor world transform (row-major): {:?}", report.anchor_transform);
     if let Some(d) = &report.dina {
         say!(
-            "- DINA: total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5}) after {} iterations",
+            "- {articulated}: total {:.5} -> {:.5} (L_ITF {:.5} -> {:.5}, L_PEN {:.5} -> {:.5}) after {} iterations",
             d.result.start_terms.total,
             d.result.terms.total,
             d.result.start_terms.itf,
