@@ -402,7 +402,7 @@ fn eval_records_a_variant_of_a_pair_as_its_job_ran() {
     assert!(!out.join("pair-0-seed-3.rrd").exists());
     let contents = dina::recorder::read::read_recording(&rec).unwrap();
     let result = &contents.documents[&dina::recorder::paths::absolute(dina::recorder::paths::RESULT)];
-    let json = result.split("```json\n").nth(1).and_then(|r| r.split("\n```").next()).unwrap();
+    let json = dina::recorder::bridge::result_report(result).unwrap();
     let report: serde_json::Value = serde_json::from_str(json).unwrap();
     let record = std::fs::read_to_string(out.join("results.jsonl"))
         .unwrap()

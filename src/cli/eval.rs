@@ -156,7 +156,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 struct Recorded {
     pairs: Vec<usize>,
     variants: Vec<Option<String>>,
-    seeds: Vec<u64>,
 }
 
 impl Recorded {
@@ -183,7 +182,7 @@ impl Recorded {
         if chosen.is_empty() {
             chosen.push(None);
         }
-        let recorded = Self { pairs, variants: chosen, seeds: plan.seeds.clone() };
+        let recorded = Self { pairs, variants: chosen };
         let mut names: Vec<(String, &Option<String>)> =
             recorded.variants.iter().map(|v| (recorded.file_name(0, 0, v), v)).collect();
         names.sort();
@@ -210,11 +209,11 @@ impl Recorded {
         }
     }
 
-    /// Every recording's file name.
-    fn names(&self) -> Vec<String> {
+    /// Every recording's file name, for each of `seeds`.
+    fn names(&self, seeds: &[u64]) -> Vec<String> {
         let mut names = Vec::new();
         for &k in &self.pairs {
-            for &seed in &self.seeds {
+            for &seed in seeds {
                 names.extend(self.variants.iter().map(|v| self.file_name(k, seed, v)));
             }
         }
@@ -226,7 +225,7 @@ impl Recorded {
 /// variant, as its jobs saw it (the same demo, target pose and variant).
 fn record_pairs(plan: &Plan, evaluation: &Evaluation, out: &Path, recorded: &Recorded) -> anyhow::Result<()> {
     for &k in &recorded.pairs {
-        for &seed in &recorded.seeds {
+        for &seed in &plan.seeds {
             for v in &recorded.variants {
                 if interrupted().is_cancelled() {
                     return Ok(());
@@ -286,7 +285,7 @@ fn check_files(plan: &Plan, out: &Path, recorded: &Recorded) -> anyhow::Result<(
     }
     let mut names: Vec<String> =
         ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
-    names.extend(recorded.names());
+    names.extend(recorded.names(&plan.seeds));
     files.folder_output("--out", out, names)?;
     files.check()
 }

@@ -6,7 +6,7 @@ use super::run::{execute, RunSettings};
 use anyhow::{anyhow, bail};
 use clap::Args;
 use dina::demo::bundle::Bundle;
-use dina::recorder::bridge::LossSample;
+use dina::recorder::bridge::{result_report, LossSample};
 use dina::recorder::paths;
 use dina::recorder::read::{Damage, RecordingContents};
 use std::collections::BTreeMap;
@@ -27,8 +27,9 @@ type Difference = (i64, String, f64, Option<f64>);
 /// Whether the recorded run was stopped before its end (its result document says so): the
 /// recording then lacks the steps the replay goes on to make.
 fn interrupted_run(contents: &RecordingContents) -> bool {
-    let Some(text) = contents.documents.get(&paths::absolute(paths::RESULT)) else { return false };
-    let json = text.split("```json\n").nth(1).and_then(|rest| rest.split("\n```").next()).unwrap_or_default();
+    let Some(json) = contents.documents.get(&paths::absolute(paths::RESULT)).and_then(|d| result_report(d)) else {
+        return false;
+    };
     serde_json::from_str::<serde_json::Value>(json).ok().and_then(|v| v["interrupted"].as_bool()).unwrap_or(false)
 }
 

@@ -382,7 +382,7 @@ impl Follower for RunRecording {
     fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), crate::pipeline::run::FollowerError> {
         self.settle();
         match end {
-            Ok(report_json) => self.send(document(paths::RESULT, format!("# result\n```json\n{report_json}\n```\n"))),
+            Ok(report_json) => self.send(document(paths::RESULT, result_document(report_json))),
             Err(RunError::Optimiser(e)) => self.log(self.view.timeline.restarts, 0, Level::Error, e.clone()),
             Err(_) => {}
         }
@@ -641,6 +641,17 @@ fn dina_ibs_inputs(
 /// A document message.
 pub fn document(entity: &str, markdown: String) -> Message {
     Message::Document { entity: entity.into(), markdown }
+}
+
+/// The result document of a run's recording ([`paths::RESULT`]): its report, JSON in a fenced
+/// block.
+fn result_document(report_json: &str) -> String {
+    format!("# result\n```json\n{report_json}\n```\n")
+}
+
+/// The report JSON a result document holds (what [`result_document`] wrapped).
+pub fn result_report(document: &str) -> Option<&str> {
+    document.split_once("```json\n")?.1.split_once("\n```").map(|(json, _)| json)
 }
 
 /// A demo library's results (`dina run --demos`): the target with the winner's result, every
