@@ -28,13 +28,16 @@ use crate::geometry::{Point3, Vector3};
 use crate::mesh::Mesh;
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Vector as PVec;
+use rayon::prelude::*;
 
 const WIDTH: usize = 8;
+/// Triangles per task of a parallel pass of the build: a small mesh (a hand) stays on one thread.
+const PAR_CHUNK: usize = 1 << 14;
 /// Deep enough for 8^9 triangles: each level pushes at most WIDTH - 1 siblings.
 const STACK: usize = 64;
 
 /// One node: the boxes of up to eight children (triangles in a leaf node, nodes otherwise).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct Node {
     lo: [[f32; WIDTH]; 3],
     hi: [[f32; WIDTH]; 3],
@@ -50,7 +53,7 @@ struct Node {
 /// best distance of the boxes of a dozen leaves to the side of its nearest point. A box aligned
 /// with the normal is as thin as the patch is curved (a triangle's: flat), and most of those
 /// leaves and triangles are never opened.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct OrientedBoxes {
     centre: [[f32; WIDTH]; 3],
     /// `axis[j][k]`: component k of box axis j (orthonormal axes).
@@ -66,7 +69,7 @@ pub struct Nearest {
     pub distance_squared: f64,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TriangleBvh {
     origin: Vector3<f64>,
     /// The mesh's extent, which scales the comparison slack.
@@ -89,6 +92,8 @@ impl TriangleBvh {
         let (lo, hi) = mesh.bounds().unwrap_or_default();
         let origin = (lo.coords + hi.coords) * 0.5;
         let centroids: Vec<Point3<f64>> = (0..mesh.triangles.len())
+            .into_par_iter()
+            .with_min_len(PAR_CHUNK)
             .map(|t| {
                 let [a, b, c] = mesh.corners(t);
                 Point3::from((a.coords + b.coords + c.coords) / 3.0)
@@ -96,7 +101,7 @@ impl TriangleBvh {
             .collect();
         let mut order: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
         aligned_median_split(&mut order, &centroids);
-        let corners = order.iter().map(|&t| mesh.corners(t as usize)).collect();
+        let corners = order.par_iter().with_min_len(PAR_CHUNK).map(|&t| mesh.corners(t as usize)).collect();
         let mut position = vec![0; order.len()];
         for (k, &t) in order.iter().enumerate() {
             position[t as usize] = k as u32;
@@ -111,27 +116,37 @@ impl TriangleBvh {
     /// Appends the leaf nodes (runs of 8 triangles in leaf order), then each level above, up to
     /// one root (the last node).
     fn build_levels(&mut self) {
-        let mut items: Vec<(u32, Aabb)> = (0..self.order.len() as u32).map(|k| (k, self.triangle_box(k))).collect();
+        let mut items: Vec<(u32, Aabb)> = (0..self.order.len() as u32)
+            .into_par_iter()
+            .with_min_len(PAR_CHUNK)
+            .map(|k| (k, self.triangle_box(k)))
+            .collect();
         let mut leaf = true;
         loop {
-            let mut next = Vec::with_capacity(items.len().div_ceil(WIDTH));
-            for chunk in items.chunks(WIDTH) {
-                let mut node = Node {
-                    lo: [[f32::INFINITY; WIDTH]; 3],
-                    hi: [[f32::NEG_INFINITY; WIDTH]; 3],
-                    child: [u32::MAX; WIDTH],
-                    count: chunk.len() as u8,
-                    leaf,
-                };
-                let mut union = Aabb::new_invalid();
-                for (i, (id, b)) in chunk.iter().enumerate() {
-                    node.child[i] = *id;
-                    set_slot(&mut node, i, b);
-                    union.merge(b);
-                }
-                next.push((self.nodes.len() as u32, union));
-                self.nodes.push(node);
-            }
+            // A level's nodes each on their own, appended in order.
+            let level: Vec<(Node, Aabb)> = items
+                .par_chunks(WIDTH)
+                .with_min_len(PAR_CHUNK / WIDTH)
+                .map(|chunk| {
+                    let mut node = Node {
+                        lo: [[f32::INFINITY; WIDTH]; 3],
+                        hi: [[f32::NEG_INFINITY; WIDTH]; 3],
+                        child: [u32::MAX; WIDTH],
+                        count: chunk.len() as u8,
+                        leaf,
+                    };
+                    let mut union = Aabb::new_invalid();
+                    for (i, (id, b)) in chunk.iter().enumerate() {
+                        node.child[i] = *id;
+                        set_slot(&mut node, i, b);
+                        union.merge(b);
+                    }
+                    (node, union)
+                })
+                .collect();
+            let first = self.nodes.len() as u32;
+            let next: Vec<(u32, Aabb)> = level.iter().enumerate().map(|(k, (_, b))| (first + k as u32, *b)).collect();
+            self.nodes.extend(level.into_iter().map(|(node, _)| node));
             leaf = false;
             if next.len() <= 1 {
                 return;
@@ -150,7 +165,8 @@ impl TriangleBvh {
             triangles.iter().flat_map(|&t| self.corners[t as usize].map(|p| p.coords - origin)).collect()
         };
         self.oriented = self.nodes[..leaves + above]
-            .iter()
+            .par_iter()
+            .with_min_len(PAR_CHUNK / WIDTH)
             .map(|node| {
                 let mut b = OrientedBoxes {
                     centre: [[0.0; WIDTH]; 3],
@@ -422,8 +438,13 @@ fn aligned_median_split(ids: &mut [u32], centroids: &[Point3<f64>]) {
         centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]).then(a.cmp(&b))
     });
     let (left, right) = ids.split_at_mut(mid);
-    aligned_median_split(left, centroids);
-    aligned_median_split(right, centroids);
+    // The halves are disjoint: split side by side when large (the same order on any thread count).
+    if left.len() + right.len() >= PAR_CHUNK {
+        rayon::join(|| aligned_median_split(left, centroids), || aligned_median_split(right, centroids));
+    } else {
+        aligned_median_split(left, centroids);
+        aligned_median_split(right, centroids);
+    }
 }
 
 fn to_parry(v: &Vector3<f64>) -> PVec {

@@ -16,6 +16,7 @@ pub mod bvh;
 use crate::geometry::{Point3, Vector3};
 use crate::mesh::Mesh;
 use bvh::{Nearest, TriangleBvh};
+use rayon::prelude::*;
 
 /// The closest point of a surface to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,6 +87,7 @@ pub struct SignedClosest {
 /// by the same sums over the triangles around each feature that the full pass makes, so the
 /// answer is the same bit for bit. A refit is then O(1) here instead of three `acos` per
 /// triangle, and a handful of queries between refits pay for their own features only.
+#[derive(PartialEq)]
 struct PseudoNormals {
     face: Vec<Vector3<f64>>,
     vertex: Vec<Vector3<f64>>,
@@ -102,8 +104,51 @@ struct PseudoNormals {
     around_edge: Vec<u32>,
 }
 
+/// Items of a parallel pass over a mesh's triangles, vertices or edges per task: a small mesh
+/// (a hand, refitted every iteration) stays on one thread.
+const PAR_CHUNK: usize = 1 << 14;
+
+/// Numbers the undirected edges of `triangles` in the order they are first met (triangle by
+/// triangle, corner k to corner k + 1): `ids[t][k]`, and how many there are. Each corner is
+/// filed under its edge's lower vertex, so a vertex's few edges are compared side by side and
+/// no hash map is needed (a 4M-triangle scan has 6M edges).
+fn edge_ids(triangles: &[[u32; 3]]) -> (Vec<[u32; 3]>, usize) {
+    let ends = |c: usize| {
+        let tri = &triangles[c / 3];
+        let (i, j) = (tri[c % 3], tri[(c % 3 + 1) % 3]);
+        (i.min(j) as usize, i.max(j))
+    };
+    let corners = 3 * triangles.len();
+    let slots = triangles.iter().flatten().map(|&v| v as usize + 1).max().unwrap_or(0);
+    // Corners grouped by lower vertex, each group in corner order: (lower, upper, corner).
+    let (_, mut filed) = grouped(slots, (0..corners).map(|c| (ends(c).0, (ends(c).0 as u32, ends(c).1, c as u32))));
+    // Within a group by upper vertex, then corner: each run of one edge starts at its first
+    // corner. Groups are disjoint, so they are sorted side by side.
+    filed.par_chunk_by_mut(|a, b| a.0 == b.0).for_each(|group| group.sort_unstable());
+    let mut first = vec![0u32; corners];
+    for run in filed.chunk_by(|a, b| a.0 == b.0 && a.1 == b.1) {
+        for &(_, _, c) in run {
+            first[c as usize] = run[0].2;
+        }
+    }
+    // An edge's id is the number of edges first met before it.
+    let mut ids = vec![[0u32; 3]; triangles.len()];
+    let mut count = 0u32;
+    for c in 0..corners {
+        let f = first[c] as usize;
+        let id = if f == c {
+            count += 1;
+            count - 1
+        } else {
+            ids[f / 3][f % 3]
+        };
+        ids[c / 3][c % 3] = id;
+    }
+    (ids, count as usize)
+}
+
 /// Groups `items` (key, value), in their order, by key `0..keys`: offsets and values.
-fn grouped<T: Copy>(keys: usize, items: impl Iterator<Item = (usize, T)> + Clone) -> (Vec<u32>, Vec<T>) {
+fn grouped<T: Copy + Default>(keys: usize, items: impl Iterator<Item = (usize, T)> + Clone) -> (Vec<u32>, Vec<T>) {
     let mut start = vec![0u32; keys + 1];
     for (k, _) in items.clone() {
         start[k + 1] += 1;
@@ -112,14 +157,13 @@ fn grouped<T: Copy>(keys: usize, items: impl Iterator<Item = (usize, T)> + Clone
         start[k + 1] += start[k];
     }
     let mut next = start.clone();
-    let mut values = Vec::with_capacity(start[keys] as usize);
     // Filled in place, so that each group keeps the items' order.
-    values.resize(start[keys] as usize, None);
+    let mut values = vec![T::default(); start[keys] as usize];
     for (k, v) in items {
-        values[next[k] as usize] = Some(v);
+        values[next[k] as usize] = v;
         next[k] += 1;
     }
-    (start, values.into_iter().flatten().collect())
+    (start, values)
 }
 
 /// The unit normal of triangle t (zero when degenerate).
@@ -140,18 +184,7 @@ fn unit(v: Vector3<f64>) -> Vector3<f64> {
 
 impl PseudoNormals {
     fn new(mesh: &Mesh) -> Self {
-        let mut ids: std::collections::HashMap<(u32, u32), u32> = Default::default();
-        let tri_edges: Vec<[u32; 3]> = mesh
-            .triangles
-            .iter()
-            .map(|tri| {
-                [0, 1, 2].map(|k| {
-                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
-                    let next = ids.len() as u32;
-                    *ids.entry((i.min(j), i.max(j))).or_insert(next)
-                })
-            })
-            .collect();
+        let (tri_edges, edge_count) = edge_ids(&mesh.triangles);
         let corners = mesh
             .triangles
             .iter()
@@ -159,7 +192,7 @@ impl PseudoNormals {
             .flat_map(|(t, tri)| (0..3).map(move |k| (tri[k] as usize, (t as u32, k as u8))));
         let (vertex_start, around_vertex) = grouped(mesh.vertices.len(), corners);
         let edges = tri_edges.iter().enumerate().flat_map(|(t, e)| e.iter().map(move |&e| (e as usize, t as u32)));
-        let (edge_start, around_edge) = grouped(ids.len(), edges);
+        let (edge_start, around_edge) = grouped(edge_count, edges);
         let mut normals = Self {
             face: Vec::new(),
             vertex: Vec::new(),
@@ -177,10 +210,20 @@ impl PseudoNormals {
 
     /// Recomputes every normal for the mesh's current vertices (same triangles).
     fn update(&mut self, mesh: &Mesh) {
-        self.face = (0..mesh.triangles.len()).map(|t| face_normal(mesh, t)).collect();
+        // Each normal on its own (collected in order: the same on any thread count).
+        self.face =
+            (0..mesh.triangles.len()).into_par_iter().with_min_len(PAR_CHUNK).map(|t| face_normal(mesh, t)).collect();
         let face = |t: usize| self.face[t];
-        let vertex = (0..mesh.vertices.len()).map(|v| self.vertex_normal(mesh, v, &face)).collect();
-        let edge = (0..self.edge_start.len() - 1).map(|e| self.edge_normal(e, &face)).collect();
+        let vertex = (0..mesh.vertices.len())
+            .into_par_iter()
+            .with_min_len(PAR_CHUNK)
+            .map(|v| self.vertex_normal(mesh, v, &face))
+            .collect();
+        let edge = (0..self.edge_start.len() - 1)
+            .into_par_iter()
+            .with_min_len(PAR_CHUNK)
+            .map(|e| self.edge_normal(e, &face))
+            .collect();
         (self.vertex, self.edge, self.fresh) = (vertex, edge, true);
     }
 
@@ -243,7 +286,8 @@ impl SurfaceDistance {
     /// Builds the BVH. `mesh` must have at least one triangle (the loaders guarantee it).
     pub fn new(mesh: &Mesh) -> Self {
         let bounds = mesh.bounds().unwrap_or_default();
-        Self { mesh: mesh.clone(), bounds, bvh: TriangleBvh::new(mesh), normals: PseudoNormals::new(mesh), grid: None }
+        let (bvh, normals) = rayon::join(|| TriangleBvh::new(mesh), || PseudoNormals::new(mesh));
+        Self { mesh: mesh.clone(), bounds, bvh, normals, grid: None }
     }
 
     /// Adds a clearance grid of about `cells` cells along the longest side of the bounds, built
@@ -386,6 +430,45 @@ mod tests {
                 assert_eq!(q.contains(&p), r < 1.0, "r = {r}");
             }
         }
+    }
+
+    #[test]
+    fn a_surface_built_on_one_thread_or_several_is_the_same() {
+        // Large enough (80k triangles) for every parallel pass of the build to split.
+        let mut m = crate::builtin::sphere(1.0, 200, 201);
+        for (k, v) in m.vertices.iter_mut().enumerate() {
+            *v *= 1.0 + 0.05 * (k as f64 * 0.37).sin();
+        }
+        assert!(m.triangles.len() > 4 * PAR_CHUNK);
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| SurfaceDistance::new(&m))
+        };
+        let (one, three) = (on(1), on(3));
+        assert!(one.bvh == three.bvh, "the hierarchy depends on the thread count");
+        assert!(one.normals == three.normals, "the normals depend on the thread count");
+    }
+
+    #[test]
+    fn edges_are_numbered_in_the_order_a_hash_map_first_meets_them() {
+        // A closed sphere, a boundary, a non-manifold edge, a repeated and a degenerate face,
+        // and a vertex no face uses.
+        let mut triangles = crate::builtin::sphere(1.0, 6, 9).triangles;
+        let n = triangles.iter().flatten().max().copied().unwrap_or(0);
+        triangles.extend([[0, 1, n + 2], [1, 0, n + 2], [0, 1, n + 3], [n + 3, n + 3, 2], [5, 6, 7], [5, 6, 7]]);
+        let mut seen: std::collections::HashMap<(u32, u32), u32> = Default::default();
+        let expected: Vec<[u32; 3]> = triangles
+            .iter()
+            .map(|tri| {
+                [0, 1, 2].map(|k| {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    let next = seen.len() as u32;
+                    *seen.entry((i.min(j), i.max(j))).or_insert(next)
+                })
+            })
+            .collect();
+        assert_eq!(edge_ids(&triangles), (expected, seen.len()));
+        assert_eq!(edge_ids(&[]), (vec![], 0));
     }
 
     #[test]
