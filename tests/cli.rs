@@ -416,6 +416,37 @@ fn eval_records_a_variant_of_a_pair_as_its_job_ran() {
     }
 }
 
+/// A recording of a variant whose step after RINA is not DINA names that step where it names
+/// the result: the legend's words (and the scores, by the report).
+#[test]
+fn a_recording_of_one_step_names_its_step_not_dina() {
+    let d = scratch("record-one-step");
+    let rec = d.join("r.rrd");
+    let r = rec.display().to_string();
+    let json = d.join("o.json").display().to_string();
+    let run = dina(&[
+        "run",
+        "--variant",
+        "one_step@0.1",
+        "--restarts",
+        "2",
+        "--iterations",
+        "20",
+        "--score",
+        "none",
+        "--record",
+        &r,
+        "--output",
+        &json,
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let contents = dina::recorder::read::read_recording(&rec).unwrap();
+    let legend =
+        &contents.documents[&dina::recorder::paths::absolute(&format!("{}/text", dina::recorder::paths::LEGEND_2D))];
+    assert!(legend.contains("one step's result"), "{legend}");
+    assert!(!legend.contains("DINA's result"), "{legend}");
+}
+
 #[test]
 fn run_variant_is_checked_before_any_work() {
     assert_fails(&["run", "--variant", "nope"], &["--variant", "'nope' unknown", "one_step"]);

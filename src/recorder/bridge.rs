@@ -154,6 +154,7 @@ impl RunRecording {
             joint_groups: analogy.hand.as_ref().map_or(0, |h| super::why::joints::group_mask(&h.model)),
             landscape: options.landscape > 0,
             first: options.first_view,
+            step: analogy.options.variant.articulated_name(),
         };
         let recording = Self {
             recorder: Some(Recorder::start(sinks, "dina", layout, estimate)?),
@@ -182,15 +183,19 @@ impl RunRecording {
             self.send(m);
         }
         let mut timeless = vec![Message::Clock(crate::recorder::Clock::Static)];
-        timeless.extend(super::why::legend::messages(&self.view.scales(&s.demo), &self.legend_notes()));
+        timeless.extend(super::why::legend::messages(
+            &self.view.scales(&s.demo),
+            &self.legend_notes(analogy.options.variant.articulated_name()),
+        ));
         if let Some(hand) = &analogy.hand {
             timeless.extend(super::why::joints::styles(&hand.model));
         }
         self.send(Message::Batch(timeless));
     }
 
-    /// The legend's words on the arrows, the contact colours and the joints.
-    fn legend_notes(&self) -> String {
+    /// The legend's words on the arrows, the contact colours and the joints (at the result of
+    /// `step`, DINA or what replaces it).
+    fn legend_notes(&self, step: &str) -> String {
         use super::why::forces::{ITF_COLOR, PEN_COLOR};
         let hex = |c: [u8; 3]| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
         let every = self.options.forces_every;
@@ -205,7 +210,7 @@ impl RunRecording {
             )
         };
         format!(
-            "{forces}- **joints at a limit** (`world/joints_at_limit`, DINA's result): red points, labelled\n\n{}",
+            "{forces}- **joints at a limit** (`world/joints_at_limit`, {step}'s result): red points, labelled\n\n{}",
             super::scene::contact_legend()
         )
     }
@@ -563,7 +568,7 @@ impl RunRecording {
         let marked: Vec<(usize, bool)> = if pivots.is_empty() { Vec::new() } else { held.clone() };
         angles.push(why::joints::held_markers(&hand.model, &marked, &pivots, view.radius() * 1.5));
         self.send(Message::Batch(angles));
-        if let Some(text) = why::joints::held_text(&hand.model, &held) {
+        if let Some(text) = why::joints::held_text(&hand.model, &held, analogy.options.variant.articulated_name()) {
             self.send(view.dina_event(d.iterations, Level::Warn, text));
         }
         if o.landscape > 0 {
@@ -574,7 +579,8 @@ impl RunRecording {
             // the deformed hand): half the samples along each line.
             let dina = landscape(&probe, &d.pose.rigid, ranges, (o.landscape / 2).max(3) | 1);
             let mut batch = vec![Message::Clock(crate::recorder::Clock::Static)];
-            batch.extend(why::landscape::messages("dina", "DINA's result (its articulation held)", &dina));
+            let title = format!("{}'s result (its articulation held)", analogy.options.variant.articulated_name());
+            batch.extend(why::landscape::messages("dina", &title, &dina));
             self.send(Message::Batch(batch));
         }
     }

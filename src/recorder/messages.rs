@@ -19,8 +19,10 @@ pub enum Layout {
     /// `dina run`: the demo beside the analogy, the losses per phase and the event log;
     /// `restarts` RINA restarts, `hand` whether DINA runs, `joint_groups` which of
     /// [`crate::recorder::why::joints::GROUPS`] the hand's dofs fall in (bit k: group k),
-    /// `landscape` whether the loss landscape is recorded (its tabs are there only then).
-    Analogy { restarts: usize, hand: bool, joint_groups: u8, landscape: bool, first: FirstView },
+    /// `landscape` whether the loss landscape is recorded (its tabs are there only then),
+    /// `step` what the result after RINA is called (`DINA`, `one step`, `C_RINA_C`: see
+    /// [`crate::pipeline::variant::Variant::articulated_name`]).
+    Analogy { restarts: usize, hand: bool, joint_groups: u8, landscape: bool, first: FirstView, step: &'static str },
     /// `dina run --demos`: the winner beside every demo's result, the ranking and the scores.
     Library,
 }

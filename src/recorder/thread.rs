@@ -274,11 +274,11 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
             ])
             .with_column_shares([3.0, 1.0]),
         ),
-        Layout::Analogy { restarts, hand, joint_groups, landscape, first } => Blueprint::new(
+        Layout::Analogy { restarts, hand, joint_groups, landscape, first, step } => Blueprint::new(
             Horizontal::new([
                 Vertical::new([
                     view3d("demo (ITF coloured by distance)", paths::DEMO, &mut views),
-                    Tabs::new(plot_tabs(restarts, hand, joint_groups, landscape, first)).into(),
+                    Tabs::new(plot_tabs(restarts, hand, joint_groups, landscape, first, step)).into(),
                 ])
                 .with_row_shares(if matches!(first, FirstView::Landscape | FirstView::Joints) {
                     [1.0, 2.0]
@@ -371,8 +371,8 @@ fn blueprint(layout: Layout) -> (rerun::blueprint::Blueprint, Vec<(&'static str,
 const COLLAPSED: rerun::blueprint::components::PanelState = rerun::blueprint::components::PanelState::Collapsed;
 
 /// The loss plots, one tab each: RINA's total per restart, every restart's final loss as a bar,
-/// DINA's terms, and every series together.
-fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLike> {
+/// the terms of the step after it (`step`: DINA or what replaces it), and every series together.
+fn loss_views(restarts: usize, hand: bool, step: &str) -> Vec<rerun::blueprint::ContainerLike> {
     use rerun::blueprint::{BarChartView, TimeSeriesView};
     let mut views: Vec<rerun::blueprint::ContainerLike> = vec![
         TimeSeriesView::new("RINA: total per restart")
@@ -387,7 +387,7 @@ fn loss_views(restarts: usize, hand: bool) -> Vec<rerun::blueprint::ContainerLik
     ];
     if hand {
         views.push(
-            TimeSeriesView::new("DINA: L_ITF, L_PEN, total")
+            TimeSeriesView::new(format!("{step}: L_ITF, L_PEN, total"))
                 .with_origin(paths::absolute(&format!("{}/dina", paths::LOSS)))
                 .into(),
         );
@@ -403,10 +403,11 @@ fn plot_tabs(
     joint_groups: u8,
     landscape: bool,
     first: FirstView,
+    step: &str,
 ) -> Vec<rerun::blueprint::ContainerLike> {
     let mut tabs: Vec<(&str, rerun::blueprint::ContainerLike)> =
-        loss_views(restarts, hand).into_iter().map(|v| ("loss", v)).collect();
-    tabs.extend(why_views(hand, joint_groups, landscape));
+        loss_views(restarts, hand, step).into_iter().map(|v| ("loss", v)).collect();
+    tabs.extend(why_views(hand, joint_groups, landscape, step));
     let front = match first {
         FirstView::Landscape => "landscape-rina",
         FirstView::Joints => "joints",
@@ -422,7 +423,12 @@ fn plot_tabs(
 /// The "why" tabs, by name: DINA's joints (one plot per finger), and (when recorded) the loss
 /// landscape at RINA's result and at DINA's (a bar chart per degree of freedom, the 2D slice,
 /// the summary).
-fn why_views(hand: bool, joint_groups: u8, landscape: bool) -> Vec<(&'static str, rerun::blueprint::ContainerLike)> {
+fn why_views(
+    hand: bool,
+    joint_groups: u8,
+    landscape: bool,
+    step: &str,
+) -> Vec<(&'static str, rerun::blueprint::ContainerLike)> {
     use super::why::joints::GROUPS;
     use rerun::blueprint::{BarChartView, Grid, Spatial2DView, TextDocumentView, TimeSeriesView};
     let mut views: Vec<(&'static str, rerun::blueprint::ContainerLike)> = Vec::new();
@@ -437,12 +443,12 @@ fn why_views(hand: bool, joint_groups: u8, landscape: bool) -> Vec<(&'static str
                     .into()
             })
             .collect();
-        views.push(("joints", Grid::new(plots).with_name("DINA: joints").into()));
+        views.push(("joints", Grid::new(plots).with_name(format!("{step}: joints")).into()));
     }
     let phases: &[(&str, &str, &str)] = if !landscape {
         &[]
     } else if hand {
-        &[("rina", "RINA", "landscape-rina"), ("dina", "DINA", "landscape-dina")]
+        &[("rina", "RINA", "landscape-rina"), ("dina", step, "landscape-dina")]
     } else {
         &[("rina", "RINA", "landscape-rina")]
     };

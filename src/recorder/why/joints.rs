@@ -101,8 +101,8 @@ pub fn limits(model: &HandModel) -> Vec<Message> {
 }
 
 /// The dofs held at a limit, as the event log names them ("index2 flexion at its upper limit
-/// (90.0 deg)"), or `None` when none is.
-pub fn held_text(model: &HandModel, held: &[(usize, bool)]) -> Option<String> {
+/// (90.0 deg)") at the result of `step` (DINA or what replaces it), or `None` when none is.
+pub fn held_text(model: &HandModel, held: &[(usize, bool)], step: &str) -> Option<String> {
     if held.is_empty() {
         return None;
     }
@@ -115,7 +115,12 @@ pub fn held_text(model: &HandModel, held: &[(usize, bool)]) -> Option<String> {
             format!("{} at its {} limit ({v:.1}{})", d.name, if upper { "upper" } else { "lower" }, unit(k))
         })
         .collect();
-    Some(format!("DINA's result: {} of {} joints held at a limit: {}", held.len(), model.dofs.len(), names.join(", ")))
+    Some(format!(
+        "{step}'s result: {} of {} joints held at a limit: {}",
+        held.len(),
+        model.dofs.len(),
+        names.join(", ")
+    ))
 }
 
 /// A labelled marker on each held joint's pivot (`pivots`, world, one per held dof); empty
