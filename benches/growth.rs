@@ -9,7 +9,8 @@
 //!   more): eight rigid jobs (two built-in demos, two targets each, two seeds).
 //!
 //! `cargo bench --bench growth` (needs `../shared/data`). The tables of `docs/benchmark.md`
-//! ("How cost grows") are its output.
+//! ("How cost grows") are its output. With `DINA_BASELINE_BIN=/path/to/older/dina`, the older
+//! binary runs each target size beside this one, alternately, in columns of its own.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -81,14 +82,23 @@ fn subdivided_banana(banana: &Path, levels: usize) -> (PathBuf, usize) {
     (path, triangles)
 }
 
-fn target_size(bin: &str, data: &Path) {
+fn target_size(bin: &str, baseline: Option<&str>, data: &Path) {
     let banana = data.join("objects/ycb/011_banana.obj");
     let large = std::env::var_os("DINA_BENCH_LARGE").is_some();
     let levels: Vec<usize> = if large { (0..=4).collect() } else { (0..=3).collect() };
     println!("\n### Against the target's size\n");
     println!("`dina run tests/demos/ycb_marker_in_mug.toml --target BANANA_SUBDIVIDED.obj --target-transform ...` (scores on), median of 3 runs each.\n");
-    println!("| target triangles | wall (s) | peak memory (MB) | growth exponent of time | of memory |");
-    println!("|---|---|---|---|---|");
+    match baseline {
+        Some(b) => {
+            println!("The older build (`DINA_BASELINE_BIN`, {b}) runs each case beside this one, alternately.\n");
+            println!("| target triangles | wall (s) | peak memory (MB) | growth exponent of time | of memory | older build: wall (s) | its peak memory (MB) |");
+            println!("|---|---|---|---|---|---|---|");
+        }
+        None => {
+            println!("| target triangles | wall (s) | peak memory (MB) | growth exponent of time | of memory |");
+            println!("|---|---|---|---|---|");
+        }
+    }
     let mut last: Option<(f64, f64, f64)> = None;
     for level in levels {
         let (path, n) = subdivided_banana(&banana, level);
@@ -104,14 +114,27 @@ fn target_size(bin: &str, data: &Path) {
         ]
         .map(String::from)
         .to_vec();
-        let (wall, peak, _) = median_of(3, || measured(bin, &args));
+        // This build and the older one alternately, so both meet the machine in the same state.
+        let (mut ours, mut older) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            ours.push(measured(bin, &args));
+            if let Some(b) = baseline {
+                older.push(measured(b, &args));
+            }
+        }
+        let med = |runs: &[Measured], f: fn(&Measured) -> f64| common::median(runs.iter().map(f).collect());
+        let (wall, peak) = (med(&ours, |m| m.wall), med(&ours, |m| m.peak_mb));
         let (et, em) = match last {
             Some((n0, w0, p0)) => {
                 (format!("{:.2}", exponent(n0, w0, n as f64, wall)), format!("{:.2}", exponent(n0, p0, n as f64, peak)))
             }
             None => ("".into(), "".into()),
         };
-        println!("| {n} | {wall:.2} | {peak:.0} | {et} | {em} |");
+        let older = match older.is_empty() {
+            true => String::new(),
+            false => format!(" {:.2} | {:.0} |", med(&older, |m| m.wall), med(&older, |m| m.peak_mb)),
+        };
+        println!("| {n} | {wall:.2} | {peak:.0} | {et} | {em} |{older}");
         last = Some((n as f64, wall, peak));
     }
 }
@@ -193,6 +216,7 @@ fn main() {
     }
     if wanted("target") {
         let Some(data) = common::shared_data() else { return };
-        target_size(bin, &data);
+        let baseline = std::env::var("DINA_BASELINE_BIN").ok().filter(|b| Path::new(b).is_file());
+        target_size(bin, baseline.as_deref(), &data);
     }
 }
