@@ -22,7 +22,12 @@
 //! at sizes that are multiples of powers of 8, so that runs of 8 (then 64, 512...) consecutive
 //! triangles are subtrees; nodes are appended level by level from the leaves, so a refit (same
 //! triangles, moved vertices) is one pass over the nodes in order.
+//!
+//! The build's passes (the splits' halves, each level's nodes, the oriented boxes) run in
+//! parallel on a large mesh, each writing its own part in order: the same hierarchy on any
+//! thread count.
 
+use super::PAR_CHUNK;
 use crate::geometry::point_triangle::closest_point_on_triangle;
 use crate::geometry::{Point3, Vector3};
 use crate::mesh::Mesh;
@@ -31,8 +36,6 @@ use parry3d::math::Vector as PVec;
 use rayon::prelude::*;
 
 const WIDTH: usize = 8;
-/// Triangles per task of a parallel pass of the build: a small mesh (a hand) stays on one thread.
-const PAR_CHUNK: usize = 1 << 14;
 /// Deep enough for 8^9 triangles: each level pushes at most WIDTH - 1 siblings.
 const STACK: usize = 64;
 

@@ -104,8 +104,8 @@ struct PseudoNormals {
     around_edge: Vec<u32>,
 }
 
-/// Items of a parallel pass over a mesh's triangles, vertices or edges per task: a small mesh
-/// (a hand, refitted every iteration) stays on one thread.
+/// Items per task of a parallel pass of a surface's build (over its triangles, vertices or
+/// edges): a small mesh (a hand) is built on one thread.
 const PAR_CHUNK: usize = 1 << 14;
 
 /// Numbers the undirected edges of `triangles` in the order they are first met (triangle by
