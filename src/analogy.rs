@@ -98,7 +98,8 @@ pub fn surface_centroid(mesh: &Mesh) -> Point3<f64> {
 
 impl AnalogySetup {
     /// Prepares the demo (`anchor`, `source`, described by `demo`, their interaction) against
-    /// `target`; `seed` draws the target's samples for L_PEN.
+    /// `target`; `seed` draws the target's samples for L_PEN. `None` when `stop` said so while
+    /// the surfaces were built (seconds for a scan of millions of triangles).
     pub fn new(
         anchor: Mesh,
         source: Mesh,
@@ -106,7 +107,8 @@ impl AnalogySetup {
         demo: Arc<Interaction>,
         seed: u64,
         objective: &ObjectiveConfig,
-    ) -> Self {
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Self> {
         let target_samples = spatially_ordered(
             &sample_surface(&target, objective.pen_target_samples, &mut sampling::rng(seed, sampling::stream::TARGET))
                 .points,
@@ -121,9 +123,10 @@ impl AnalogySetup {
         let (anchor_surface, target_surface) = rayon::join(
             // The anchor is the same for every target of a demo: its clearance grid pays off.
             || SurfaceDistance::new(&anchor).with_clearance_grid(ANCHOR_GRID_CELLS),
-            || SurfaceDistance::new(&target),
+            || SurfaceDistance::new_until(&target, stop),
         );
-        Self {
+        let target_surface = target_surface?;
+        Some(Self {
             rina_points,
             dina_points,
             dina_weight,
@@ -137,7 +140,7 @@ impl AnalogySetup {
             anchor,
             source,
             target,
-        }
+        })
     }
 
     /// The ITF points L_ITF uses, as placed in the demo, and their demo distances to the source.

@@ -32,7 +32,7 @@ fn builtin_setup(target_transform: &Matrix4<f64>, weights: Weights, cache: &Inte
     let interface = InterfaceSettings { anchor_samples: 3000, source_samples: 3000, seed: 1 };
     let rack = peg_rack();
     let demo = cache.get(&rack, &source, &interface).unwrap();
-    AnalogySetup::new(rack, source, target, demo, 1, &objective)
+    AnalogySetup::new(rack, source, target, demo, 1, &objective, &|| false).expect("never stopped")
 }
 
 /// Central differences of the total loss along each of the 6 pose directions.

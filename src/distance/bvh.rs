@@ -92,6 +92,12 @@ pub struct TriangleBvh {
 impl TriangleBvh {
     /// Builds the hierarchy over `mesh`'s triangles (at least one).
     pub fn new(mesh: &Mesh) -> Self {
+        Self::new_until(mesh, &|| false).expect("never stopped")
+    }
+
+    /// [`Self::new`], asking `stop` between the passes of the build (each well under a second
+    /// on a 4M-triangle scan): true gives up (`None`).
+    pub fn new_until(mesh: &Mesh, stop: &(dyn Fn() -> bool + Sync)) -> Option<Self> {
         let (lo, hi) = mesh.bounds().unwrap_or_default();
         let origin = (lo.coords + hi.coords) * 0.5;
         let centroids: Vec<Point3<f64>> = (0..mesh.triangles.len())
@@ -103,7 +109,13 @@ impl TriangleBvh {
             })
             .collect();
         let mut order: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+        if stop() {
+            return None;
+        }
         aligned_median_split(&mut order, &centroids);
+        if stop() {
+            return None;
+        }
         let corners = order.par_iter().with_min_len(PAR_CHUNK).map(|&t| mesh.corners(t as usize)).collect();
         let mut position = vec![0; order.len()];
         for (k, &t) in order.iter().enumerate() {
@@ -112,8 +124,11 @@ impl TriangleBvh {
         let mut bvh =
             Self { origin, extent: (hi - lo).max(), nodes: Vec::new(), oriented: Vec::new(), order, position, corners };
         bvh.build_levels();
+        if stop() {
+            return None;
+        }
         bvh.fit_oriented_boxes();
-        bvh
+        Some(bvh)
     }
 
     /// Appends the leaf nodes (runs of 8 triangles in leaf order), then each level above, up to

@@ -183,8 +183,12 @@ fn unit(v: Vector3<f64>) -> Vector3<f64> {
 }
 
 impl PseudoNormals {
-    fn new(mesh: &Mesh) -> Self {
+    /// The normals of `mesh`, asking `stop` between the passes of the build: true gives up.
+    fn new_until(mesh: &Mesh, stop: &(dyn Fn() -> bool + Sync)) -> Option<Self> {
         let (tri_edges, edge_count) = edge_ids(&mesh.triangles);
+        if stop() {
+            return None;
+        }
         let corners = mesh
             .triangles
             .iter()
@@ -193,6 +197,9 @@ impl PseudoNormals {
         let (vertex_start, around_vertex) = grouped(mesh.vertices.len(), corners);
         let edges = tri_edges.iter().enumerate().flat_map(|(t, e)| e.iter().map(move |&e| (e as usize, t as u32)));
         let (edge_start, around_edge) = grouped(edge_count, edges);
+        if stop() {
+            return None;
+        }
         let mut normals = Self {
             face: Vec::new(),
             vertex: Vec::new(),
@@ -205,7 +212,7 @@ impl PseudoNormals {
             around_edge,
         };
         normals.update(mesh);
-        normals
+        Some(normals)
     }
 
     /// Recomputes every normal for the mesh's current vertices (same triangles).
@@ -285,9 +292,16 @@ impl PseudoNormals {
 impl SurfaceDistance {
     /// Builds the BVH. `mesh` must have at least one triangle (the loaders guarantee it).
     pub fn new(mesh: &Mesh) -> Self {
+        Self::new_until(mesh, &|| false).expect("never stopped")
+    }
+
+    /// [`Self::new`], asking `stop` between the passes of the build (a 4M-triangle scan takes
+    /// seconds, and a user's Ctrl-C must not wait for it): true gives up (`None`).
+    pub fn new_until(mesh: &Mesh, stop: &(dyn Fn() -> bool + Sync)) -> Option<Self> {
         let bounds = mesh.bounds().unwrap_or_default();
-        let (bvh, normals) = rayon::join(|| TriangleBvh::new(mesh), || PseudoNormals::new(mesh));
-        Self { mesh: mesh.clone(), bounds, bvh, normals, grid: None }
+        let (bvh, normals) =
+            rayon::join(|| TriangleBvh::new_until(mesh, stop), || PseudoNormals::new_until(mesh, stop));
+        Some(Self { mesh: mesh.clone(), bounds, bvh: bvh?, normals: normals?, grid: None })
     }
 
     /// Adds a clearance grid of about `cells` cells along the longest side of the bounds, built
@@ -447,6 +461,28 @@ mod tests {
         let (one, three) = (on(1), on(3));
         assert!(one.bvh == three.bvh, "the hierarchy depends on the thread count");
         assert!(one.normals == three.normals, "the normals depend on the thread count");
+    }
+
+    #[test]
+    fn a_stopped_build_gives_up_at_any_look_and_no_stop_changes_nothing() {
+        use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+        let m = crate::builtin::sphere(1.0, 120, 121);
+        let looks = AtomicUsize::new(0);
+        let built = SurfaceDistance::new_until(&m, &|| {
+            looks.fetch_add(1, Relaxed);
+            false
+        })
+        .unwrap();
+        let plain = SurfaceDistance::new(&m);
+        assert!(built.bvh == plain.bvh && built.normals == plain.normals);
+        let total = looks.load(Relaxed);
+        assert!(total >= 5, "{total} looks at the stop flag");
+        // Whichever look first says stop (the two halves of the build ask in any order), the
+        // build gives up.
+        for k in 1..=total {
+            let seen = AtomicUsize::new(0);
+            assert!(SurfaceDistance::new_until(&m, &|| seen.fetch_add(1, Relaxed) + 1 >= k).is_none(), "look {k}");
+        }
     }
 
     #[test]

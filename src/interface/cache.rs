@@ -208,6 +208,12 @@ impl InterfaceCache {
         self
     }
 
+    /// Whether the stop of [`Self::with_stop`] has been set: the work that prepares a run beside
+    /// its interface (a large target's surface) gives up too.
+    pub fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|c| c.is_cancelled())
+    }
+
     /// Also keeps interactions as files in `folder` (created when needed), for later processes.
     pub fn with_folder(mut self, folder: PathBuf) -> Self {
         self.folder = Some(folder);

@@ -59,6 +59,9 @@ pub enum PipelineError {
     Input(String),
     #[error("the demo's interface: {0}")]
     Interface(#[from] IbsError),
+    /// The interface cache's stop was set while the target was prepared.
+    #[error("stopped while the target was prepared (interrupted)")]
+    Stopped,
 }
 
 /// Wall-clock time of each phase, milliseconds.
@@ -239,7 +242,11 @@ impl Analogy {
         let mut objective = demo.objective.clone();
         objective.weights.itf = if v.itf { demo.objective.weights.itf } else { 0.0 };
         objective.weights.pen = if v.pen { demo.objective.weights.pen } else { 0.0 };
-        let mut setup = AnalogySetup::new(anchor.mesh, source, target, interaction, demo.interface.seed, &objective);
+        let mut setup =
+            AnalogySetup::new(anchor.mesh, source, target, interaction, demo.interface.seed, &objective, &|| {
+                cache.stopped()
+            })
+            .ok_or(PipelineError::Stopped)?;
         setup.select_points(v.points, demo.interface.seed);
         let hand = anchor.hand.map(|h| setup.hand(h));
         let mut warnings = Vec::new();

@@ -259,6 +259,10 @@ fn prepare(settings: &RunSettings, target: &Object, cache: &InterfaceCache) -> a
             let what = "it stopped while building the demo's IBS; nothing was written".into();
             return Err(Interrupted { step: None, what }.into());
         }
+        Err(dina::pipeline::PipelineError::Stopped) => {
+            let what = "it stopped while preparing the target; nothing was written".into();
+            return Err(Interrupted { step: None, what }.into());
+        }
         other => other?,
     };
     for w in analogy.warnings.iter().cloned().chain(cache.warnings()) {
