@@ -568,7 +568,8 @@ impl RunRecording {
         let marked: Vec<(usize, bool)> = if pivots.is_empty() { Vec::new() } else { held.clone() };
         angles.push(why::joints::held_markers(&hand.model, &marked, &pivots, view.radius() * 1.5));
         self.send(Message::Batch(angles));
-        if let Some(text) = why::joints::held_text(&hand.model, &held, analogy.options.variant.articulated_name()) {
+        let step = analogy.options.variant.articulated_name();
+        if let Some(text) = why::joints::held_text(&hand.model, &held, step) {
             self.send(view.dina_event(d.iterations, Level::Warn, text));
         }
         if o.landscape > 0 {
@@ -579,7 +580,7 @@ impl RunRecording {
             // the deformed hand): half the samples along each line.
             let dina = landscape(&probe, &d.pose.rigid, ranges, (o.landscape / 2).max(3) | 1);
             let mut batch = vec![Message::Clock(crate::recorder::Clock::Static)];
-            let title = format!("{}'s result (its articulation held)", analogy.options.variant.articulated_name());
+            let title = format!("{step}'s result (its articulation held)");
             batch.extend(why::landscape::messages("dina", &title, &dina));
             self.send(Message::Batch(batch));
         }
