@@ -1,7 +1,7 @@
 //! Benchmark: what each part of scoring costs, in process (medians of 7), for the built-in demo
 //! (RINA's rigid result and DINA's hand) and the rigid YCB marker in the mug against the banana:
 //! the demo's reference (the source's surface, its contact vertices, its penetration volume,
-//! its two descriptors), the target's samples, and for each result its surface, contact,
+//! its IBS at the scores' density and its two descriptors), the target's samples, and for each result its surface, contact,
 //! penetration volume, IBS and descriptors; then the scorer whole, as `Analogy::run` uses it
 //! (its reference computed, and kept beside the interface).
 //!
@@ -95,20 +95,24 @@ fn case(name: &str, demo: &Demo, target: &Object) {
     );
     row("penetration volume", time(|| penetration_volume(&source, &setup.anchor_surface, PENETRATION_VOXEL)));
     let d = &setup.demo;
-    row("our descriptor", time(|| ibs_descriptor(&d.ibs, &d.anchor_samples.points, &up, IBS_CLIP)));
+    // The scores' IBS: the demo's first n samples per object ([score] samples).
+    let n = analogy.demo.score.samples_of(d.anchor_samples.points.len());
+    let (da, ds) = (&d.anchor_samples.points[..n], &d.source_samples.points[..n.min(d.source_samples.points.len())]);
+    row(&format!("its IBS ({} + {} samples)", da.len(), ds.len()), time(|| compute_ibs(da, ds).unwrap()));
+    let demo_ibs = compute_ibs(da, ds).unwrap();
+    row("our descriptor", time(|| ibs_descriptor(&demo_ibs, da, &up, IBS_CLIP)));
     row(
         "Zhao's descriptor",
         time(|| {
             dina::metrics::zhao::descriptor(
-                &d.ibs,
-                &d.anchor_samples.points,
-                &d.source_samples.points,
+                &demo_ibs,
+                da,
+                ds,
                 &up,
                 &mut dina::sampling::rng(seed, dina::sampling::stream::ZHAO),
             )
         }),
     );
-    let n = d.anchor_samples.points.len();
     row(
         &format!("target samples ({n})"),
         time(|| {
@@ -130,12 +134,12 @@ fn case(name: &str, demo: &Demo, target: &Object) {
     };
     let pose = *outcome.rigid_pose();
     let rigid = setup.anchor.transformed(&pose.matrix());
-    let rigid_samples: Vec<_> = d.anchor_samples.points.iter().map(|p| pose.apply(p)).collect();
+    let rigid_samples: Vec<_> = da.iter().map(|p| pose.apply(p)).collect();
     result_parts("RINA's result", &rigid, &rigid_samples, &pose, &setup.target_surface, &target_samples, &up, seed);
     if let (Some(hand), Some(dina)) = (&analogy.hand, &outcome.dina) {
         let vertices = setup.articulated_objective(hand, 0.0).vertices(&dina.pose);
         let s = &d.anchor_samples;
-        let samples: Vec<_> = (0..s.points.len())
+        let samples: Vec<_> = (0..n)
             .map(|i| {
                 on_surface(
                     &hand.model.rest,
@@ -152,7 +156,7 @@ fn case(name: &str, demo: &Demo, target: &Object) {
     let placement = analogy.demo.anchor.transform();
     row(
         "Scorer::new, the demo's reference computed",
-        time(|| dina::evaluate::Scorer::new(setup, placement, seed, true, None)),
+        time(|| dina::evaluate::Scorer::new(setup, placement, n, seed, false, true, None)),
     );
     row("Scorer::new, the reference kept (in memory)", time(|| analogy.scorer(ScoreLevel::All)));
     let scorer = analogy.scorer(ScoreLevel::All).expect("scorer");

@@ -13,6 +13,7 @@ use crate::metrics::{
     PENETRATION_VOXEL,
 };
 use crate::objective::articulated::{on_surface, HandPose, SurfacePoint};
+use crate::sampling::SurfaceSamples;
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scores {
@@ -106,21 +107,74 @@ impl DemoReference {
     /// `anchor` (its surface, already prepared) and `source` as in the demo; `demo` their
     /// interaction; `up` the anchor's up axis in the demo's world; `zhao_seed` (when the IBS
     /// scores are wanted) draws the points of Zhao et al.'s descriptor.
+    /// `samples` the demo's samples of the scores' IBS ([`DemoSamples`]): when they are all
+    /// of its interface's, their IBS is the demo's own; else it is built (the demo's own if
+    /// that fails). The descriptors are left empty without `zhao_seed` (no IBS scores).
     pub fn new(
         anchor: &SurfaceDistance,
         source: &Mesh,
         demo: &Interaction,
         up: &Vector3<f64>,
         zhao_seed: Option<u64>,
+        samples: &DemoSamples,
     ) -> Self {
         let s = SurfaceDistance::new(source);
+        let built = (zhao_seed.is_some() && !samples.whole_interface)
+            .then(|| compute_ibs(&samples.anchor.points, &samples.source).ok())
+            .flatten();
+        let (ibs, a, o) = match &built {
+            Some(ibs) => (ibs, &samples.anchor.points[..], &samples.source[..]),
+            None => (&demo.ibs, &demo.anchor_samples.points[..], &demo.source_samples.points[..]),
+        };
         Self {
             contact: contact_vertices(&anchor.mesh().vertices, &s, CONTACT_THRESHOLD),
             penetration_cm3: interpenetration_cm3(anchor, &s),
-            descriptor: ibs_descriptor(&demo.ibs, &demo.anchor_samples.points, up, IBS_CLIP),
-            zhao: zhao_seed.map(|seed| {
-                zhao_descriptor(&demo.ibs, &demo.anchor_samples.points, &demo.source_samples.points, up, seed)
-            }),
+            descriptor: match zhao_seed {
+                Some(_) => ibs_descriptor(ibs, a, up, IBS_CLIP),
+                None => [Vec::new(), Vec::new()],
+            },
+            zhao: zhao_seed.map(|seed| zhao_descriptor(ibs, a, o, up, seed)),
+        }
+    }
+}
+
+/// The demo's samples the scores' IBS is built from ([`crate::demo::ScoreConfig`]): the first
+/// `n` per object of its interface's, or `n` drawn afresh on its anchor and source (a redraw).
+/// A result's anchor samples are these anchor samples riding on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoSamples {
+    pub anchor: SurfaceSamples,
+    pub source: Vec<Point3<f64>>,
+    /// Whether these are every one of the interface's samples (whose IBS is the demo's own).
+    pub whole_interface: bool,
+    /// The seed they were drawn from afresh, if they were.
+    pub fresh: Option<u64>,
+}
+
+impl DemoSamples {
+    /// `n` per object of `setup`'s demo: the interface's first, or drawn from `fresh`.
+    pub fn new(setup: &AnalogySetup, n: usize, fresh: Option<u64>) -> Self {
+        use crate::sampling::{rng, sample_surface, stream};
+        let d = &setup.demo;
+        if let Some(seed) = fresh {
+            return Self {
+                anchor: sample_surface(&setup.anchor, n, &mut rng(seed, stream::SCORE_ANCHOR)),
+                source: sample_surface(&setup.source, n, &mut rng(seed, stream::SCORE_SOURCE)).points,
+                whole_interface: false,
+                fresh,
+            };
+        }
+        let (a, o) = (&d.anchor_samples, &d.source_samples.points);
+        let (k, m) = (n.min(a.points.len()), n.min(o.len()));
+        Self {
+            anchor: SurfaceSamples {
+                points: a.points[..k].to_vec(),
+                triangle: a.triangle[..k].to_vec(),
+                barycentric: a.barycentric[..k].to_vec(),
+            },
+            source: o[..m].to_vec(),
+            whole_interface: k == a.points.len() && m == o.len(),
+            fresh,
         }
     }
 }
@@ -135,8 +189,9 @@ const REFERENCE_MAGIC: &[u8] = b"dina score reference 1\n";
 
 impl DemoReference {
     /// The key of the reference of the demo whose interface has key `interface`: that key, the
-    /// scoring code, and what else the reference depends on (the up axis, Zhao's seed).
-    pub fn key(interface: &[u8; 32], up: &Vector3<f64>, zhao_seed: Option<u64>) -> [u8; 32] {
+    /// scoring code, and what else the reference depends on (the up axis, Zhao's seed, the
+    /// demo's samples of its IBS: how many, and the seed of a redraw).
+    pub fn key(interface: &[u8; 32], up: &Vector3<f64>, zhao_seed: Option<u64>, samples: &DemoSamples) -> [u8; 32] {
         use sha2::{Digest, Sha256};
         let mut h = Sha256::new();
         h.update(REFERENCE_MAGIC);
@@ -150,6 +205,10 @@ impl DemoReference {
         }
         h.update([zhao_seed.is_some() as u8]);
         h.update(zhao_seed.unwrap_or(0).to_le_bytes());
+        h.update((samples.anchor.points.len() as u64).to_le_bytes());
+        h.update((samples.source.len() as u64).to_le_bytes());
+        h.update([samples.fresh.is_some() as u8]);
+        h.update(samples.fresh.unwrap_or(0).to_le_bytes());
         h.finalize().into()
     }
 
@@ -163,14 +222,12 @@ impl DemoReference {
         demo: &Interaction,
         up: &Vector3<f64>,
         zhao_seed: Option<u64>,
+        samples: &DemoSamples,
     ) -> Self {
-        let key = Self::key(store.interface_key(), up, zhao_seed);
-        let bytes = store.get_or_compute(
-            &key,
-            |b| Self::decode(&key, b).is_some(),
-            || Self::new(anchor, source, demo, up, zhao_seed).encode(&key),
-        );
-        Self::decode(&key, &bytes).unwrap_or_else(|| Self::new(anchor, source, demo, up, zhao_seed))
+        let key = Self::key(store.interface_key(), up, zhao_seed, samples);
+        let fresh = || Self::new(anchor, source, demo, up, zhao_seed, samples);
+        let bytes = store.get_or_compute(&key, |b| Self::decode(&key, b).is_some(), || fresh().encode(&key));
+        Self::decode(&key, &bytes).unwrap_or_else(fresh)
     }
 
     /// The reference as bytes: a header, `key`, its values (f64 as their bits: read back bit
@@ -318,10 +375,11 @@ pub fn score(
 }
 
 /// Scores the results of one analogy: the demo's reference and the target (sampled as densely
-/// as the demo, for the IBS), prepared once.
+/// as the demo's samples of the scores' IBS), prepared once.
 pub struct Scorer<'a> {
     setup: &'a AnalogySetup,
     pub reference: DemoReference,
+    samples: DemoSamples,
     target_samples: Vec<Point3<f64>>,
     up: Vector3<f64>,
     with_ibs: bool,
@@ -330,25 +388,31 @@ pub struct Scorer<'a> {
 
 impl<'a> Scorer<'a> {
     /// `placement` is the anchor's world placement in the demo (its +z the up axis); `with_ibs`
-    /// adds the IBS differences.
+    /// adds the IBS differences, their IBS built from `samples` per object (at most the
+    /// interface's) and `seed` drawing the target's samples and Zhao's points; `redraw` draws
+    /// the demo's samples afresh from `seed` too, instead of taking the interface's first.
     /// `store`, when given, keeps the demo's reference beside its interface
     /// ([`DemoReference::kept`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         setup: &'a AnalogySetup,
         placement: &Matrix4<f64>,
+        samples: usize,
         seed: u64,
+        redraw: bool,
         with_ibs: bool,
         store: Option<&crate::interface::cache::DerivedStore>,
     ) -> Self {
-        let n = setup.demo.anchor_samples.points.len().max(1);
+        let n = samples.min(setup.demo.anchor_samples.points.len()).max(1);
         let up = placement.fixed_view::<3, 3>(0, 0) * Vector3::z();
         let (anchor, source, demo, zhao) =
             (&setup.anchor_surface, &setup.source, &setup.demo, with_ibs.then_some(seed));
+        let samples = DemoSamples::new(setup, if with_ibs { n } else { 0 }, redraw.then_some(seed));
         Self {
             setup,
             reference: match store {
-                Some(store) => DemoReference::kept(store, anchor, source, demo, &up, zhao),
-                None => DemoReference::new(anchor, source, demo, &up, zhao),
+                Some(store) => DemoReference::kept(store, anchor, source, demo, &up, zhao, &samples),
+                None => DemoReference::new(anchor, source, demo, &up, zhao, &samples),
             },
             target_samples: if with_ibs {
                 crate::sampling::sample_surface(
@@ -360,6 +424,7 @@ impl<'a> Scorer<'a> {
             } else {
                 Vec::new()
             },
+            samples,
             up,
             with_ibs,
             seed,
@@ -375,20 +440,15 @@ impl<'a> Scorer<'a> {
     /// The anchor moved rigidly by `pose` (RINA's result).
     pub fn rigid(&self, pose: &RigidPose) -> Scores {
         let anchor = self.setup.anchor.transformed(&pose.matrix());
-        let samples: Vec<_> = if self.with_ibs {
-            self.setup.demo.anchor_samples.points.iter().map(|p| pose.apply(p)).collect()
-        } else {
-            Vec::new()
-        };
+        let samples: Vec<_> = self.samples.anchor.points.iter().map(|p| pose.apply(p)).collect();
         self.score(&anchor, &samples, pose)
     }
 
     /// The hand deformed and placed by `pose` (DINA's result), its samples riding on the skin.
     pub fn deformed(&self, hand: &HandSetup, pose: &HandPose) -> Scores {
         let vertices = self.setup.articulated_objective(hand, 0.0).vertices(pose);
-        let s = &self.setup.demo.anchor_samples;
-        let n = if self.with_ibs { s.points.len() } else { 0 };
-        let samples: Vec<_> = (0..n)
+        let s = &self.samples.anchor;
+        let samples: Vec<_> = (0..s.points.len())
             .map(|i| {
                 let p = SurfacePoint { triangle: s.triangle[i], barycentric: s.barycentric[i] };
                 on_surface(&hand.model.rest, &vertices, &p)
@@ -449,7 +509,15 @@ mod tests {
         };
         let (first, _cache) = prepare();
         let placement = first.demo.anchor.transform();
-        let fresh = Scorer::new(&first.setup, placement, first.demo.interface.seed, true, None);
+        let fresh = Scorer::new(
+            &first.setup,
+            placement,
+            first.demo.score.samples_of(first.setup.demo.anchor_samples.points.len()),
+            first.demo.interface.seed,
+            false,
+            true,
+            None,
+        );
         let kept = first.scorer(ScoreLevel::All).unwrap();
         let files = || {
             std::fs::read_dir(&folder)
@@ -489,5 +557,43 @@ mod tests {
         assert_eq!(fast.reference.contact, fresh.reference.contact);
         assert_eq!(files(), 2);
         let _ = std::fs::remove_dir_all(&folder);
+    }
+
+    /// The scores' IBS density (`score.samples`) and redraws (`score.redraw`) move the IBS
+    /// differences only: a density at or above the interface's is the demo's own IBS, a lower
+    /// one the IBS of the interface's first samples, a redraw that of samples drawn afresh (at
+    /// any density); contact and penetration are the same whatever either is.
+    #[test]
+    fn the_scores_density_and_redraws_move_only_the_ibs_differences() {
+        let demo = Demo::parse(BUILTIN_DEMO, std::path::Path::new("builtin:demo")).unwrap();
+        let turn = crate::geometry::Matrix4::new_rotation(Vector3::new(0.0, 0.0, 0.3));
+        let target = Object { mesh: MeshSource::Builtin("slim_can".into()), transform: turn };
+        let a = Analogy::prepare(&demo, &target, &Options::default(), &InterfaceCache::new(2)).unwrap();
+        let (d, placement, seed) = (&a.setup.demo, a.demo.anchor.transform(), a.demo.interface.seed);
+        let n = d.anchor_samples.points.len();
+        let scorer = |samples: usize, seed: u64, redraw: bool| {
+            Scorer::new(&a.setup, placement, samples, seed, redraw, true, None)
+        };
+        let full = scorer(n, seed, false);
+        assert!(full.samples.whole_interface);
+        assert_eq!(scorer(2 * n, seed, false).reference, full.reference, "above the interface's: its own");
+        let thin = scorer(n / 2, seed, false);
+        let (da, ds) = (&d.anchor_samples.points[..n / 2], &d.source_samples.points[..n / 2]);
+        let ibs = compute_ibs(da, ds).unwrap();
+        assert_eq!(thin.reference.descriptor, ibs_descriptor(&ibs, da, &full.up, IBS_CLIP));
+        let redrawn = crate::demo::ScoreConfig { samples: 0, redraw: 1 }.seed(seed);
+        assert_ne!(redrawn, seed);
+        assert_eq!(crate::demo::ScoreConfig::default().seed(seed), seed, "no redraw: the demo's seed");
+        let fresh = scorer(n, redrawn, true);
+        assert!(!fresh.samples.whole_interface && fresh.samples.anchor.points.len() == n);
+        assert_ne!(fresh.samples.anchor.points, d.anchor_samples.points);
+        let pose = RigidPose::identity_about(a.setup.frame.source);
+        let f = full.rigid(&pose);
+        for s in [thin.rigid(&pose), scorer(n, redrawn, false).rigid(&pose), fresh.rigid(&pose)] {
+            let others = |s: &Scores| (s.precision, s.recall, s.f1, s.penetration_cm3, s.dv_cm3);
+            assert_eq!(others(&s), others(&f));
+            assert!(s.ibs_difference.is_some() && s.ibs_difference != f.ibs_difference);
+            assert!(s.ibs_zhao.is_some() && s.ibs_zhao != f.ibs_zhao);
+        }
     }
 }

@@ -37,6 +37,10 @@ pub mod stream {
     pub const TARGET: u64 = 3;
     /// The target's samples of the scorer's IBS.
     pub const SCORE: u64 = 7;
+    /// The demo's anchor and source samples of the scorer's IBS, when they are drawn afresh
+    /// (`score.redraw`) rather than taken from its interface's.
+    pub const SCORE_ANCHOR: u64 = 9;
+    pub const SCORE_SOURCE: u64 = 10;
     /// Zhao et al.'s IBS descriptor's sample points: the demo's and every result's drawn alike,
     /// so that the same interaction gets the same descriptor.
     pub const ZHAO: u64 = 8;

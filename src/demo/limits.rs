@@ -171,6 +171,10 @@ pub fn check(demo: &Demo) -> Result<(), LimitError> {
     real("dina.lr_final_fraction", d.lr_final_fraction, 0.0, true, 1.0)?;
     real("dina.min_improvement", d.min_improvement, 0.0, false, 1.0)?;
     real("dina.regulariser", d.regulariser, 0.0, false, MAX_WEIGHT)?;
+    if demo.score.samples != 0 {
+        // 0 is "as the interface".
+        count("score.samples", demo.score.samples, crate::sampling::MIN_SAMPLES, MAX_SAMPLES)?;
+    }
     let (needed, largest) = memory_needed(demo);
     if needed > MAX_MEMORY {
         return Err(LimitError::Memory { largest, needed });
@@ -240,6 +244,8 @@ mod tests {
         refused(&|d| d.objective.pen_target_samples = 4_000_000_000, &["objective.pen_target_samples"]);
         refused(&|d| d.interface.samples = usize::MAX, &["interface.samples", "at most"]);
         refused(&|d| d.interface.samples = 10, &["interface.samples", "at least 50"]);
+        refused(&|d| d.score.samples = 10, &["score.samples", "at least 50"]);
+        refused(&|d| d.score.samples = usize::MAX, &["score.samples", "at most"]);
         refused(&|d| d.dina.iterations = 1_000_000_000, &["dina.iterations"]);
         refused(&|d| d.dina.starts = 0, &["dina.starts", "at least 1"]);
         refused(&|d| d.rina.translation_std = 1e308, &["rina.translation_std", "0 to 10"]);

@@ -165,6 +165,52 @@ impl Default for InterfaceConfig {
     }
 }
 
+/// How the results are scored against the demo (`[score]`). The IBS differences compare the
+/// demo's IBS with each result's, both built from `samples` samples per object: the demo's
+/// first `samples` interface samples, a result's anchor samples riding on it, and as many drawn
+/// on the target. The paper does not say how densely its scores' IBS is sampled;
+/// `docs/benchmark.md` ("How densely the scores sample") measures what the density moves.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreConfig {
+    /// Samples per object of the scores' IBS ([`DEFAULT_SCORE_SAMPLES`]); 0 or above the
+    /// demo's `interface.samples`: that, so that the scores reuse the demo's own IBS.
+    pub samples: usize,
+    /// The scores' own draws (the target's samples, Zhao et al.'s points): 0 draws them from the
+    /// demo's `interface.seed`, K > 0 afresh, a K-th time, for the same result. Scoring one
+    /// result with several redraws shows the scores' noise.
+    pub redraw: u64,
+}
+
+/// Samples per object of the scores' IBS by default: half the interface's 5000. The IBS
+/// differences it gives sit within their own noise of those at 5000 on the realistic set, and a
+/// result's IBS costs half as much (`docs/benchmark.md`, "How densely the scores sample").
+pub const DEFAULT_SCORE_SAMPLES: usize = 2500;
+
+impl Default for ScoreConfig {
+    fn default() -> Self {
+        Self { samples: DEFAULT_SCORE_SAMPLES, redraw: 0 }
+    }
+}
+
+impl ScoreConfig {
+    /// Samples per object of the scores' IBS for a demo of `interface` samples per object.
+    pub fn samples_of(&self, interface: usize) -> usize {
+        match self.samples {
+            0 => interface,
+            n => n.min(interface),
+        }
+    }
+
+    /// The seed of the scores' draws for a demo drawn from `seed`.
+    pub fn seed(&self, seed: u64) -> u64 {
+        match self.redraw {
+            0 => seed,
+            k => seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(17),
+        }
+    }
+}
+
 /// A demo: the interaction to reproduce and the method's settings. A serde type, so a run's
 /// replay plan ([`bundle`]) stores it as it is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -178,6 +224,8 @@ pub struct Demo {
     pub objective: ObjectiveConfig,
     pub rina: RinaSettings,
     pub dina: DinaSettings,
+    #[serde(default)]
+    pub score: ScoreConfig,
     /// The preset its method settings follow (`[method] preset`, or `dina run --preset`).
     #[serde(default)]
     pub preset: preset::Preset,

@@ -1,5 +1,5 @@
 //! Method settings given on top of a demo's: `SECTION.FIELD=VALUE`, with SECTION one of the demo
-//! file's `[interface]`, `[objective]`, `[rina]` or `[dina]` tables and VALUE a TOML value
+//! file's `[interface]`, `[objective]`, `[rina]`, `[dina]` or `[score]` tables and VALUE a TOML value
 //! (`dina.starts=3`, `objective.max_itf_points=2000`). The eval variants `NAME@KEY=VALUE,...`
 //! use them to compare settings on one benchmark. Checked as the demo file's own fields are.
 
@@ -17,7 +17,7 @@ pub enum OverrideError {
     NoField(String),
     #[error("'{text}': the value '{value}' is not a TOML value (a number, true/false or a quoted string)")]
     NotToml { text: String, value: String },
-    #[error("'{section}.{field}': no section '{section}'; the sections are interface, objective, rina, dina")]
+    #[error("'{section}.{field}': no section '{section}'; the sections are interface, objective, rina, dina, score")]
     NoSection { section: String, field: String },
     #[error("'{name}': no such setting; [{section}] has {}", .known.join(", "))]
     NoSetting { name: String, section: String, known: Vec<String> },
@@ -68,6 +68,7 @@ impl Override {
             "objective" => demo.objective = self.set(&demo.objective)?,
             "rina" => demo.rina = self.set(&demo.rina)?,
             "dina" => demo.dina = self.set(&demo.dina)?,
+            "score" => demo.score = self.set(&demo.score)?,
             s => return Err(OverrideError::NoSection { section: s.into(), field: self.field.clone() }),
         }
         // The check names this setting when it is the one outside its range; else says which.

@@ -119,6 +119,8 @@ struct RawDemo {
     #[serde(default)]
     rina: RinaSettings,
     dina: Option<DinaSettings>,
+    #[serde(default)]
+    score: super::ScoreConfig,
     method: Option<RawMethod>,
 }
 
@@ -150,6 +152,7 @@ impl Demo {
             objective: raw.objective,
             rina: raw.rina,
             dina: raw.dina.clone().unwrap_or_default(),
+            score: raw.score,
             preset: Default::default(),
         };
         if let Some(method) = &raw.method {

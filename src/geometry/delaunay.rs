@@ -191,13 +191,15 @@ impl Delaunay {
         let mut dt = Delaunay {
             points,
             n_input,
-            slots: vec![Slot::new(Tet { v, n: [NONE; 4] })],
+            // About 6.5 tets a point at the end (surface samples), so this seldom grows.
+            slots: Vec::with_capacity(7 * n_input + 16),
             free: Vec::new(),
             epoch: 0,
             edges: EdgeTable::default(),
             cavity: Vec::new(),
             boundary: Vec::new(),
         };
+        dt.slots.push(Slot::new(Tet { v, n: [NONE; 4] }));
         let mut last = 0u32;
         for i in 0..n_input {
             if i % 4096 == 0 && stop() {

@@ -159,7 +159,8 @@ fn closed_by(
     if stop() {
         return Err(IbsError::Stopped);
     }
-    edges.sort_unstable();
+    // Each (edge, tet) is listed once: the order is unique, whatever the thread count.
+    edges.par_sort_unstable();
     edges.dedup_by_key(|e| e.0);
     if stop() {
         return Err(IbsError::Stopped);
@@ -226,27 +227,38 @@ fn closed_by(
 
 /// Every anchor-source Delaunay edge, in (anchor, source) order as one key, with a tet around
 /// it (unsorted, repeated once per tet); `class` says Some(true) for an anchor vertex,
-/// Some(false) for a source vertex.
+/// Some(false) for a source vertex. In parallel over blocks of tet slots, in slot order.
 fn anchor_source_edges(
     dt: &Delaunay,
-    class: &dyn Fn(u32) -> Option<bool>,
+    class: &(dyn Fn(u32) -> Option<bool> + Sync),
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<(u64, u32)>, IbsError> {
-    let mut edges: Vec<(u64, u32)> = Vec::new();
-    for (k, (t, tet)) in dt.tets().enumerate() {
-        if k % STOP_EVERY == 0 && stop() {
-            return Err(IbsError::Stopped);
-        }
-        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
-            let (a, s) = match (class(tet.v[i]), class(tet.v[j])) {
-                (Some(true), Some(false)) => (tet.v[i], tet.v[j]),
-                (Some(false), Some(true)) => (tet.v[j], tet.v[i]),
-                _ => continue,
-            };
-            edges.push(((a as u64) << 32 | s as u64, t));
-        }
-    }
-    Ok(edges)
+    let blocks: Vec<Option<Vec<(u64, u32)>>> = (0..dt.slots().div_ceil(STOP_EVERY))
+        .into_par_iter()
+        .map(|b| {
+            if stop() {
+                return None;
+            }
+            let mut edges = Vec::new();
+            for t in (b * STOP_EVERY..((b + 1) * STOP_EVERY).min(dt.slots())).map(|t| t as u32) {
+                if !dt.is_alive(t) {
+                    continue;
+                }
+                let v = dt.tet(t).v;
+                for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+                    let (a, s) = match (class(v[i]), class(v[j])) {
+                        (Some(true), Some(false)) => (v[i], v[j]),
+                        (Some(false), Some(true)) => (v[j], v[i]),
+                        _ => continue,
+                    };
+                    edges.push(((a as u64) << 32 | s as u64, t));
+                }
+            }
+            Some(edges)
+        })
+        .collect();
+    let blocks: Option<Vec<_>> = blocks.into_iter().collect();
+    Ok(blocks.ok_or(IbsError::Stopped)?.concat())
 }
 
 /// The Voronoi face dual to Delaunay edge (a, b): the tetrahedra around the edge, in order,

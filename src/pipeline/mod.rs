@@ -421,10 +421,13 @@ impl Analogy {
     /// The scorer of this analogy's results (the demo's reference computed once).
     pub fn scorer(&self, level: ScoreLevel) -> Option<Scorer<'_>> {
         (level != ScoreLevel::None).then(|| {
+            let score = &self.demo.score;
             Scorer::new(
                 &self.setup,
                 self.demo.anchor.transform(),
-                self.demo.interface.seed,
+                score.samples_of(self.setup.demo.anchor_samples.points.len()),
+                score.seed(self.demo.interface.seed),
+                score.redraw != 0,
                 level == ScoreLevel::All,
                 self.store.as_ref(),
             )
