@@ -9,7 +9,8 @@
 //! (the common case: a demo used against many targets), and with `--no-cache` (computed every
 //! run). With `DINA_BASELINE_BIN=/path/to/older/dina`, the older binary runs the same cases
 //! interleaved with this one (same seeds, alternating), so both are measured side by side in
-//! one run on this machine of varying speed.
+//! one run on this machine of varying speed; the ratio of scores on to off is measured a second
+//! time with the two cases interleaved seed by seed (3 rounds of 7 seeds).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -93,9 +94,30 @@ fn main() {
         medians.push((median(new_ms), (!old_ms.is_empty()).then(|| median(old_ms))));
     }
     let (on, off) = (medians[0], medians[1]);
-    print!("built-in demo, scores on / off: {:.2}x [target <= 1.25x]", on.0 / off.0);
+    print!("built-in demo, scores on / off (the medians above): {:.2}x [target <= 1.25x]", on.0 / off.0);
     if let (Some(a), Some(b)) = (on.1, off.1) {
         print!("; baseline {:.2}x", a / b);
     }
     println!();
+    // The cases above run one after the other, so a drift of the machine's speed between them
+    // moves the ratio; here each seed runs scores on, then off, by each build in turn.
+    let builds: Vec<&str> = std::iter::once(new.as_str()).chain(baseline.as_deref()).collect();
+    let mut paired: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); builds.len()];
+    for _round in 0..3 {
+        for seed in 0..7 {
+            for (k, bin) in builds.iter().enumerate() {
+                paired[k].0.push(once(bin, &cases[0].1, seed).0);
+                paired[k].1.push(once(bin, &cases[1].1, seed).0);
+            }
+        }
+    }
+    for (k, (on, off)) in paired.into_iter().enumerate() {
+        let name = if k == 0 { "this build" } else { "baseline" };
+        println!(
+            "built-in demo, interleaved ({name}): scores on {:.0} ms, off {:.0} ms, {:.2}x [target <= 1.25x], 3 x 7 seeds",
+            median(on.clone()),
+            median(off.clone()),
+            median(on) / median(off)
+        );
+    }
 }
