@@ -1,9 +1,9 @@
 //! Benchmark: what each part of scoring costs, in process (medians of 7), for the built-in demo
 //! (RINA's rigid result and DINA's hand) and the rigid YCB marker in the mug against the banana:
 //! the demo's reference (the source's surface, its contact vertices, its penetration volume,
-//! its IBS at the scores' density and its two descriptors), the target's samples, and for each result its surface, contact,
-//! penetration volume, IBS and descriptors; then the scorer whole, as `Analogy::run` uses it
-//! (its reference computed, and kept beside the interface).
+//! its IBS at the scores' density and its two descriptors), the target's samples, and for each
+//! result its surface, contact, penetration volume, IBS and descriptors; then the scorer whole,
+//! as `Analogy::run` uses it (its reference computed, and kept beside the interface).
 //!
 //! `cargo bench --bench score`.
 
@@ -95,9 +95,11 @@ fn case(name: &str, demo: &Demo, target: &Object) {
     );
     row("penetration volume", time(|| penetration_volume(&source, &setup.anchor_surface, PENETRATION_VOXEL)));
     let d = &setup.demo;
-    // The scores' IBS: the demo's first n samples per object ([score] samples).
+    // The scores' IBS: the demo's first n samples per object ([score] samples), as the scorer
+    // takes them.
     let n = analogy.demo.score.samples_of(d.anchor_samples.points.len());
-    let (da, ds) = (&d.anchor_samples.points[..n], &d.source_samples.points[..n.min(d.source_samples.points.len())]);
+    let demo_samples = dina::evaluate::DemoSamples::new(setup, n, None);
+    let (da, ds) = (&demo_samples.anchor.points[..], &demo_samples.source[..]);
     row(&format!("its IBS ({} + {} samples)", da.len(), ds.len()), time(|| compute_ibs(da, ds).unwrap()));
     let demo_ibs = compute_ibs(da, ds).unwrap();
     row("our descriptor", time(|| ibs_descriptor(&demo_ibs, da, &up, IBS_CLIP)));
@@ -138,8 +140,8 @@ fn case(name: &str, demo: &Demo, target: &Object) {
     result_parts("RINA's result", &rigid, &rigid_samples, &pose, &setup.target_surface, &target_samples, &up, seed);
     if let (Some(hand), Some(dina)) = (&analogy.hand, &outcome.dina) {
         let vertices = setup.articulated_objective(hand, 0.0).vertices(&dina.pose);
-        let s = &d.anchor_samples;
-        let samples: Vec<_> = (0..n)
+        let s = &demo_samples.anchor;
+        let samples: Vec<_> = (0..s.points.len())
             .map(|i| {
                 on_surface(
                     &hand.model.rest,
