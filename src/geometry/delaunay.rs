@@ -70,6 +70,7 @@ impl DelaunayError {
     }
 }
 
+#[derive(Clone)]
 pub struct Delaunay {
     points: Vec<[f64; 3]>,
     n_input: usize,
@@ -103,7 +104,7 @@ impl Slot {
 /// Open-addressing table pairing the faces of new tets that share an edge of the cavity
 /// boundary; slots are invalidated by generation, so nothing is cleared between insertions.
 /// A slot holds its key, value and generation together: a probe reads one cache line.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct EdgeTable {
     slots: Vec<EdgeSlot>,
     gen: u32,
@@ -200,15 +201,74 @@ impl Delaunay {
             boundary: Vec::new(),
         };
         dt.slots.push(Slot::new(Tet { v, n: [NONE; 4] }));
-        let mut last = 0u32;
-        for i in 0..n_input {
-            if i % 4096 == 0 && stop() {
-                return Err(DelaunayError::Stopped);
-            }
-            last = dt.insert(i as u32, last).map_err(|e| e.renumbered(&order))?;
-        }
+        dt.insert_in(0, n_input, 0, stop).map_err(|e| e.renumbered(&order))?;
         dt.renumber(&order);
         Ok(dt)
+    }
+
+    /// This tetrahedralisation with `more` points inserted: vertex `input_len() + k` of the
+    /// result is `more[k]`, and the enclosing vertices follow them. The points must lie well
+    /// inside the enclosing tetrahedron (within a few diagonals of the first input's box); one
+    /// outside it is an [`DelaunayError::Internal`] error. The result is the Delaunay
+    /// tetrahedralisation of all the points, up to the choices among co-spherical ties (which
+    /// depend on the order of insertion) and the tets of the enclosure's region.
+    pub fn extended_until(&self, more: &[Point3<f64>], stop: &dyn Fn() -> bool) -> Result<Self, DelaunayError> {
+        if more.iter().any(|p| !p.coords.iter().all(|x| x.is_finite())) {
+            return Err(DelaunayError::NonFinite);
+        }
+        let (nb, nm) = (self.n_input, more.len());
+        let Some((lo, hi)) = crate::geometry::bounding_box(more) else { return Ok(self.clone()) };
+        let order = morton_order(more, &lo, &hi);
+        let mut dt = self.clone();
+        dt.points.extend(order.iter().map(|&i| [more[i].x, more[i].y, more[i].z]));
+        dt.slots.reserve(7 * nm);
+        let start = (0..dt.slots.len() as u32).rev().find(|&t| dt.is_alive(t)).ok_or(DelaunayError::Internal(0))?;
+        // Internal ids: the input, the four enclosing vertices, then `more` in insertion order;
+        // the result's: the input, `more` in its own order, then the enclosing vertices.
+        let to_result = |v: u32| -> u32 {
+            let v = v as usize;
+            (if v < nb {
+                v
+            } else if v < nb + 4 {
+                nb + nm + (v - nb)
+            } else {
+                nb + order[v - nb - 4]
+            }) as u32
+        };
+        dt.insert_in(nb + 4, nm, start, stop).map_err(|e| match e {
+            DelaunayError::Duplicate(i) => DelaunayError::Duplicate(to_result(i as u32) as usize),
+            DelaunayError::Internal(i) => DelaunayError::Internal(to_result(i as u32) as usize),
+            e => e,
+        })?;
+        for s in &mut dt.slots {
+            s.tet.v = s.tet.v.map(to_result);
+        }
+        let mut points = dt.points.clone();
+        for (v, p) in dt.points.iter().enumerate() {
+            points[to_result(v as u32) as usize] = *p;
+        }
+        dt.points = points;
+        dt.n_input = nb + nm;
+        Ok(dt)
+    }
+
+    /// Inserts the `count` points stored from internal id `first` on, in their order, the first
+    /// walk starting at tet `start`; asks `stop` every few thousand.
+    fn insert_in(
+        &mut self,
+        first: usize,
+        count: usize,
+        start: u32,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<(), DelaunayError> {
+        let mut last = start;
+        for k in 0..count {
+            if k % 4096 == 0 && stop() {
+                return Err(DelaunayError::Stopped);
+            }
+            last = self.insert((first + k) as u32, last)?;
+        }
+        Ok(())
     }
 
     /// Replaces internal (Morton) vertex ids by input indices.
@@ -498,7 +558,13 @@ mod tests {
     /// The empty-sphere property checked by brute force, plus mutual neighbour links and
     /// positive orientation.
     fn check(points: &[Point3<f64>]) {
-        let dt = Delaunay::new(points).unwrap();
+        check_dt(&Delaunay::new(points).unwrap(), points);
+    }
+
+    /// [`check`] of `dt`, a tetrahedralisation of `points`.
+    fn check_dt(dt: &Delaunay, points: &[Point3<f64>]) {
+        assert_eq!(dt.input_len(), points.len());
+        assert!(points.iter().enumerate().all(|(k, p)| dt.point(k as u32) == [p.x, p.y, p.z]));
         let mut count = 0;
         for (t, tet) in dt.tets() {
             count += 1;
@@ -544,6 +610,54 @@ mod tests {
             .chain([Point3::new(4.5, 4.5, 1.0)])
             .collect();
         check(&flat);
+    }
+
+    /// The tets away from the enclosure (circumradius below `r`) as sorted vertex quadruples.
+    fn inner_tets(dt: &Delaunay, r: f64) -> Vec<[u32; 4]> {
+        let mut tets: Vec<[u32; 4]> = dt
+            .tets()
+            .filter(|(t, tet)| {
+                let centre = dt.circumcenter(*t);
+                tet.v.iter().all(|&v| !dt.is_enclosing(v)) && (centre - Point3::from(dt.point(tet.v[0]))).norm() < r
+            })
+            .map(|(_, tet)| {
+                let mut v = tet.v;
+                v.sort_unstable();
+                v
+            })
+            .collect();
+        tets.sort_unstable();
+        tets
+    }
+
+    #[test]
+    fn an_extended_tetrahedralisation_is_delaunay_and_that_of_all_its_points() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let pts: Vec<Point3<f64>> = (0..500).map(|_| Point3::new(rng.random(), rng.random(), rng.random())).collect();
+        let base = Delaunay::new(&pts[..300]).unwrap();
+        let dt = base.extended_until(&pts[300..], &|| false).unwrap();
+        check_dt(&dt, &pts);
+        let whole = Delaunay::new(&pts).unwrap();
+        let (a, b) = (inner_tets(&dt, 0.5), inner_tets(&whole, 0.5));
+        assert!(a.len() > 2000, "{} inner tets", a.len());
+        assert_eq!(a, b, "the same tets as one built at once");
+        // The base is left as it was; nothing to add gives it back.
+        check_dt(&base, &pts[..300]);
+        assert_eq!(inner_tets(&base.extended_until(&[], &|| false).unwrap(), 0.5), inner_tets(&base, 0.5));
+    }
+
+    #[test]
+    fn extending_by_a_duplicate_or_a_far_point_is_an_error() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<Point3<f64>> = (0..50).map(|_| Point3::new(rng.random(), rng.random(), rng.random())).collect();
+        let base = Delaunay::new(&pts).unwrap();
+        let more = [Point3::new(0.5, 0.5, 0.5), pts[7]];
+        assert!(matches!(base.extended_until(&more, &|| false), Err(DelaunayError::Duplicate(_))));
+        let far = [Point3::new(1e6, 0.0, 0.0)];
+        assert!(matches!(base.extended_until(&far, &|| false), Err(DelaunayError::Internal(_))));
+        let nan = [Point3::new(f64::NAN, 0.0, 0.0)];
+        assert_eq!(base.extended_until(&nan, &|| false).err(), Some(DelaunayError::NonFinite));
+        assert_eq!(base.extended_until(&more[..1], &|| true).err(), Some(DelaunayError::Stopped));
     }
 
     #[test]

@@ -107,6 +107,75 @@ pub fn compute_ibs_near(anchor: &[Point3<f64>], source: &[Point3<f64>], clip: f6
     Ok(ibs)
 }
 
+/// A source's samples and a shell tetrahedralised once, for the IBS near an anchor that moves
+/// from one frame to the next: each [`IbsBase::ibs_near`] inserts into a copy only the anchor's
+/// samples within `2 clip` of the source's, where [`compute_ibs_near`] tetrahedralises both
+/// sides and the shell anew. The part of its IBS within `clip` of its generators is
+/// [`compute_ibs_near`]'s (the same corners; the faces' fans may differ), since the source
+/// samples it adds lie beyond `2 clip` of every anchor sample kept.
+pub struct IbsBase {
+    dt: Delaunay,
+    /// The source sample that each of the first base vertices is (after merging coincident
+    /// ones); the shell's vertices follow.
+    kept: Vec<u32>,
+    source: Vec<Point3<f64>>,
+    shell: Vec<Point3<f64>>,
+    clip: f64,
+    bounds: (Point3<f64>, Point3<f64>),
+}
+
+impl IbsBase {
+    /// `clip` as [`compute_ibs_near`]'s. The shell (a fifth as many points as the source) is a
+    /// sphere `4 clip` beyond the corners of the source's box, so that no corner of the IBS
+    /// within `clip` of an anchor sample kept (within `2 clip` of the source) depends on it.
+    pub fn new(source: &[Point3<f64>], clip: f64) -> Result<Self, IbsError> {
+        let Some((lo, hi)) = bounding_box(source) else { return Err(IbsError::NoSamples("source")) };
+        all_finite(&[], source)?;
+        if !(clip.is_finite() && clip > 0.0) {
+            return Err(IbsError::Voronoi(format!("the clip distance {clip} is not a positive length")));
+        }
+        let centre = nalgebra::center(&lo, &hi);
+        let shell =
+            super::shell::fibonacci_sphere(&centre, 0.5 * (hi - lo).norm() + 4.0 * clip, (source.len() / 5).max(4));
+        let all: Vec<Point3<f64>> = source.iter().chain(&shell).copied().collect();
+        let bounds = bounding_box(&all).expect("non-empty");
+        let diag = (bounds.1 - bounds.0).norm().max(f64::MIN_POSITIVE);
+        let rep = weld_map_until(&all, MERGE_EPS * diag, &|| false).ok_or(IbsError::Stopped)?;
+        let kept: Vec<u32> = (0..source.len()).filter(|&i| rep[i] == i).map(|i| i as u32).collect();
+        let generators: Vec<Point3<f64>> = kept
+            .iter()
+            .map(|&i| source[i as usize])
+            .chain((source.len()..all.len()).filter(|&i| rep[i] == i).map(|i| all[i]))
+            .collect();
+        let dt = Delaunay::new(&generators).map_err(voronoi_error)?;
+        Ok(Self { dt, kept, source: source.to_vec(), shell, clip, bounds })
+    }
+
+    /// The IBS between `anchor` and the base's source samples, its part within the clip of its
+    /// generators as [`compute_ibs_near`]'s; `pairs` index `anchor` and the source given to
+    /// [`Self::new`]. An anchor sample that coincides with another sample is an error (where
+    /// [`compute_ibs_near`] merges them).
+    pub fn ibs_near(&self, anchor: &[Point3<f64>]) -> Result<Ibs, IbsError> {
+        all_finite(anchor, &[])?;
+        let ka = super::near::within(anchor, &self.source, 2.0 * self.clip);
+        if ka.is_empty() {
+            return Ok(Ibs { shell: self.shell.clone(), ..Default::default() });
+        }
+        let more: Vec<Point3<f64>> = ka.iter().map(|&i| anchor[i]).collect();
+        let dt = self.dt.extended_until(&more, &|| false).map_err(voronoi_error)?;
+        let (nk, nb) = (self.kept.len(), self.dt.input_len());
+        let of = |v: u32| match v as usize {
+            v if v < nk => Generator::Source(self.kept[v]),
+            v if v < nb => Generator::Other,
+            v if v < nb + ka.len() => Generator::Anchor(ka[v - nb] as u32),
+            _ => Generator::Other,
+        };
+        let (lo, hi) = bounding_box(&more).expect("non-empty");
+        let diag = (self.bounds.1.sup(&hi) - self.bounds.0.inf(&lo)).norm().max(f64::MIN_POSITIVE);
+        from_delaunay(&dt, &of, anchor, &self.source, self.shell.clone(), diag, &|| false)
+    }
+}
+
 /// [`IbsError::NonFinite`] unless every sample's coordinates are finite.
 fn all_finite(anchor: &[Point3<f64>], source: &[Point3<f64>]) -> Result<(), IbsError> {
     match anchor.iter().chain(source).all(|p| p.coords.iter().all(|c| c.is_finite())) {
@@ -134,25 +203,45 @@ fn closed_by(
     let rep = weld_map_until(&all, MERGE_EPS * diag, stop).ok_or(IbsError::Stopped)?;
     let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
     let generators: Vec<Point3<f64>> = kept.iter().map(|&i| all[i]).collect();
-    let dt = Delaunay::new_until(&generators, stop).map_err(|e| match e {
+    let dt = Delaunay::new_until(&generators, stop).map_err(voronoi_error)?;
+    let of = |v: u32| match kept.get(v as usize) {
+        Some(&i) if i < na => Generator::Anchor(i as u32),
+        Some(&i) if i < na + ns => Generator::Source((i - na) as u32),
+        _ => Generator::Other,
+    };
+    from_delaunay(&dt, &of, anchor, source, shell, diag, stop)
+}
+
+/// What a Delaunay vertex stands for: an anchor or a source sample (its index among them), or
+/// neither (a point of the shell, a vertex of the enclosure).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Generator {
+    Anchor(u32),
+    Source(u32),
+    Other,
+}
+
+fn voronoi_error(e: crate::geometry::delaunay::DelaunayError) -> IbsError {
+    match e {
         crate::geometry::delaunay::DelaunayError::Stopped => IbsError::Stopped,
         e => IbsError::Voronoi(e.to_string()),
-    })?;
-    let class = |v: u32| -> Option<bool> {
-        // Some(true): anchor, Some(false): source, None: shell or enclosing vertex.
-        let i = *kept.get(v as usize)?;
-        if i < na {
-            Some(true)
-        } else if i < na + ns {
-            Some(false)
-        } else {
-            None
-        }
-    };
+    }
+}
 
+/// The IBS read off the Delaunay tetrahedralisation `dt` of the samples and the shell, `of`
+/// naming its vertices; `diag` the scene's size, for the tolerances.
+fn from_delaunay(
+    dt: &Delaunay,
+    of: &(dyn Fn(u32) -> Generator + Sync),
+    anchor: &[Point3<f64>],
+    source: &[Point3<f64>],
+    shell: Vec<Point3<f64>>,
+    diag: f64,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Ibs, IbsError> {
     let area_eps = 1e-14 * diag * diag;
     let tol = MERGE_EPS * diag;
-    let mut edges = anchor_source_edges(&dt, &class, stop)?;
+    let mut edges = anchor_source_edges(dt, of, stop)?;
     // Each phase after the Delaunay takes a second or more at a million samples on a busy
     // machine: the stop is asked between them and inside their loops, every STOP_EVERY items
     // of a sequential loop and at every face of the parallel one.
@@ -183,8 +272,9 @@ fn closed_by(
                 return None;
             }
             let (a, s) = ((key >> 32) as u32, key as u32);
-            let mut ring = ring_around_edge(&dt, t, a, s)?; // None: unbounded
-                                                            // Co-spherical neighbours share a circumcentre: drop the repeats.
+            let (Generator::Anchor(ai), Generator::Source(si)) = (of(a), of(s)) else { return None };
+            let mut ring = ring_around_edge(dt, t, a, s)?; // None: unbounded
+                                                           // Co-spherical neighbours share a circumcentre: drop the repeats.
             ring.dedup_by(|x, y| (centers[*x as usize] - centers[*y as usize]).norm() <= tol);
             while ring.len() > 1 && (centers[ring[0] as usize] - centers[ring[ring.len() - 1] as usize]).norm() <= tol {
                 ring.pop();
@@ -195,7 +285,7 @@ fn closed_by(
             let c = |k: usize| &centers[ring[k] as usize];
             let area: f64 = (1..ring.len() - 1).map(|k| triangle_area(c(0), c(k), c(k + 1))).sum();
             // Below this, a degenerate contact (co-spherical generators), not a real face.
-            (area > area_eps).then_some((a, s, ring))
+            (area > area_eps).then_some((ai, si, ring))
         })
         .collect();
     if stop() {
@@ -205,11 +295,10 @@ fn closed_by(
     // Assembly: one IBS vertex per circumcentre used, so neighbouring faces share corners.
     let mut ibs = Ibs { shell, ..Default::default() };
     let mut vertex_of = vec![u32::MAX; dt.slots()];
-    for (k, (a, s, ring)) in faces.into_iter().flatten().enumerate() {
+    for (k, (ai, si, ring)) in faces.into_iter().flatten().enumerate() {
         if k % STOP_EVERY == 0 && stop() {
             return Err(IbsError::Stopped);
         }
-        let (ai, si) = (kept[a as usize], kept[s as usize]);
         let ids: Vec<u32> = ring
             .iter()
             .map(|&t| {
@@ -220,17 +309,17 @@ fn closed_by(
                 vertex_of[t as usize]
             })
             .collect();
-        push_face(&mut ibs, &ids, &all[ai], &all[si], [ai as u32, (si - na) as u32]);
+        push_face(&mut ibs, &ids, &anchor[ai as usize], &source[si as usize], [ai, si]);
     }
     Ok(ibs)
 }
 
 /// Every anchor-source Delaunay edge, in (anchor, source) order as one key, with a tet around
-/// it (unsorted, repeated once per tet); `class` says Some(true) for an anchor vertex,
-/// Some(false) for a source vertex. In parallel over blocks of tet slots, in slot order.
+/// it (unsorted, repeated once per tet); `of` names the vertices. In parallel over blocks of
+/// tet slots, in slot order.
 fn anchor_source_edges(
     dt: &Delaunay,
-    class: &(dyn Fn(u32) -> Option<bool> + Sync),
+    of: &(dyn Fn(u32) -> Generator + Sync),
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<(u64, u32)>, IbsError> {
     let blocks: Vec<Option<Vec<(u64, u32)>>> = (0..dt.slots().div_ceil(STOP_EVERY))
@@ -246,9 +335,9 @@ fn anchor_source_edges(
                 }
                 let v = dt.tet(t).v;
                 for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
-                    let (a, s) = match (class(v[i]), class(v[j])) {
-                        (Some(true), Some(false)) => (v[i], v[j]),
-                        (Some(false), Some(true)) => (v[j], v[i]),
+                    let (a, s) = match (of(v[i]), of(v[j])) {
+                        (Generator::Anchor(_), Generator::Source(_)) => (v[i], v[j]),
+                        (Generator::Source(_), Generator::Anchor(_)) => (v[j], v[i]),
                         _ => continue,
                     };
                     edges.push(((a as u64) << 32 | s as u64, t));
@@ -390,5 +479,33 @@ mod tests {
         // Far apart, nothing is within the clip and the near IBS is empty.
         let far: Vec<_> = s.iter().map(|p| p + nalgebra::Vector3::new(5.0, 0.0, 0.0)).collect();
         assert!(compute_ibs_near(&a, &far, clip).unwrap().triangles.is_empty());
+    }
+
+    #[test]
+    fn an_ibs_on_a_base_has_the_near_corners_of_compute_ibs_near() {
+        let (noise, _) = clouds(3000);
+        let bumpy = |c: Point3<f64>, n: usize| -> Vec<Point3<f64>> {
+            let unit = crate::interface::shell::fibonacci_sphere(&Point3::origin(), 1.0, n);
+            unit.iter().zip(&noise).map(|(p, e)| c + p.coords * (1.0 + 0.02 * (e.x - 0.5))).collect()
+        };
+        let (s, clip) = (bumpy(Point3::new(2.1, 0.3, 0.0), 2500), 0.3);
+        let base = IbsBase::new(&s, clip).unwrap();
+        // The anchor in two frames, against the same base.
+        for shift in [0.0, 0.05] {
+            let a = bumpy(Point3::new(shift, 0.0, 0.02 * shift), 3000);
+            let (near, on_base) = (compute_ibs_near(&a, &s, clip).unwrap(), base.ibs_near(&a).unwrap());
+            assert!(on_base.pairs.iter().all(|p| (p[0] as usize) < a.len() && (p[1] as usize) < s.len()));
+            let close = |p: &Point3<f64>, q: &[Point3<f64>]| q.iter().any(|x| (x - p).norm() < 1e-9);
+            let (n_in, b_in) = (near_corners(&near, &a, 0.999 * clip), near_corners(&on_base, &a, 0.999 * clip));
+            let (n_all, b_all) = (near_corners(&near, &a, clip), near_corners(&on_base, &a, clip));
+            assert!(n_in.len() > 100, "{} corners within the clip", n_in.len());
+            assert!(n_in.iter().all(|p| close(p, &b_all)), "a corner of the near IBS is missing");
+            assert!(b_in.iter().all(|p| close(p, &n_all)), "the IBS on the base has a corner the near one has not");
+        }
+        // An anchor sample on a source sample is refused, not merged; far away, nothing is near.
+        assert!(base.ibs_near(&[s[3], Point3::new(1.5, 0.0, 0.0)]).is_err());
+        let far: Vec<_> = s.iter().map(|p| p - nalgebra::Vector3::new(5.0, 0.0, 0.0)).collect();
+        assert!(base.ibs_near(&far).unwrap().triangles.is_empty());
+        assert!(matches!(base.ibs_near(&[Point3::new(f64::NAN, 0.0, 0.0)]), Err(IbsError::NonFinite)));
     }
 }

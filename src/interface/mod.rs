@@ -9,7 +9,7 @@ pub mod near;
 pub mod shell;
 pub mod stored;
 
-pub use ibs::{compute_ibs, compute_ibs_near, Ibs, IbsError};
+pub use ibs::{compute_ibs, compute_ibs_near, Ibs, IbsBase, IbsError};
 pub use itf::{extract_itf, Itf};
 pub use shell::bounding_shell;
 

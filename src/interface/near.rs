@@ -19,7 +19,7 @@ pub fn near_each_other(a: &[Point3<f64>], b: &[Point3<f64>], reach: f64) -> (Vec
 }
 
 /// The indices of `points` within `reach` of some point of `others`.
-fn within(points: &[Point3<f64>], others: &[Point3<f64>], reach: f64) -> Vec<usize> {
+pub(super) fn within(points: &[Point3<f64>], others: &[Point3<f64>], reach: f64) -> Vec<usize> {
     let cell = |p: &Point3<f64>| -> [i64; 3] { [0, 1, 2].map(|k| (p[k] / reach).floor() as i64) };
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
     for (i, p) in others.iter().enumerate() {

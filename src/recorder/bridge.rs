@@ -13,12 +13,12 @@ use crate::distance::SurfaceDistance;
 use crate::geometry::order::{evenly_strided, evenly_strided_indices};
 use crate::geometry::pose::RigidPose;
 use crate::geometry::{Point3, Vector3};
-use crate::interface::compute_ibs_near;
+use crate::interface::{compute_ibs_near, Ibs, IbsBase};
 use crate::objective::articulated::{on_surface, SurfacePoint};
 use crate::optimise::{DinaSnapshot, Snapshot};
 use crate::pipeline::run::{Follower, RunError, RunEvent, Timeline};
 use crate::pipeline::{Analogy, Outcome};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// What the recording shows besides the optimiser's steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -133,6 +133,9 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
+    /// The target's samples tetrahedralised once, for the IBS at the iterations (built by the
+    /// first IBS job; `None` if that failed, and each then builds its own).
+    ibs_base: Arc<OnceLock<Option<IbsBase>>>,
     /// What the force arrows' evaluations learnt (they only make the next one cheaper).
     rina_hints: Option<crate::objective::Hints>,
     dina_hints: Option<crate::objective::articulated::ArticulatedHints>,
@@ -163,6 +166,7 @@ impl RunRecording {
             cancel: cancel.clone(),
             pending: Some(crossbeam::sync::WaitGroup::new()),
             dina_begun: false,
+            ibs_base: Arc::default(),
             rina_hints: None,
             dina_hints: None,
         };
@@ -273,8 +277,9 @@ impl RunRecording {
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
             let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
+            let base = self.ibs_base.clone();
             self.ibs_job(Box::new(move || {
-                compute_ibs_near(&a, &b, clip).ok().map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
+                iteration_ibs(&base, &a, &b, clip).map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -316,8 +321,9 @@ impl RunRecording {
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
             let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
+            let base = self.ibs_base.clone();
             self.ibs_job(Box::new(move || {
-                compute_ibs_near(&a, &b, clip).ok().map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
+                iteration_ibs(&base, &a, &b, clip).map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -616,6 +622,13 @@ fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
 }
 
 /// How far from the objects the recorded IBS reaches: a quarter of the target's size.
+/// The IBS near anchor samples `a` and the target's `b` at an iteration, on the run's base of
+/// the target's samples (made by the first call); [`compute_ibs_near`] where that cannot be.
+fn iteration_ibs(base: &OnceLock<Option<IbsBase>>, a: &[Point3<f64>], b: &[Point3<f64>], clip: f64) -> Option<Ibs> {
+    let base = base.get_or_init(|| IbsBase::new(b, clip).ok());
+    base.as_ref().and_then(|base| base.ibs_near(a).ok()).or_else(|| compute_ibs_near(a, b, clip).ok())
+}
+
 fn ibs_clip(setup: &AnalogySetup) -> f64 {
     0.25 * setup.target.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
 }
