@@ -64,6 +64,13 @@ fn an_evaluation_runs_through_the_library_and_resumes() {
     assert!(bad.is_empty());
     assert_eq!(records.len(), 4);
     assert!(records.values().all(|r| r.scores.is_some() && r.key.len() == 64));
+    // A line that is not UTF-8 is one bad line; the records around it still count.
+    let mut damaged = b"\xff\xfe not text\n".to_vec();
+    damaged.extend_from_slice(lines.replacen('\n', "\r\n", 1).as_bytes());
+    damaged.extend_from_slice(b"{\"key\": \xc3\x28}\n");
+    std::fs::write(dir.join("damaged.jsonl"), &damaged).unwrap();
+    let (kept, bad) = eval::read_records(&dir.join("damaged.jsonl"));
+    assert_eq!((kept.len(), bad), (4, vec![1, 6]));
     // A row per variant, in the manifest's order, each of both pairs.
     let rows = &finished.table.rows;
     assert_eq!(rows.iter().map(|r| r.variant.as_str()).collect::<Vec<_>>(), plan.variants);

@@ -261,6 +261,14 @@ fn demo_settings_that_mean_nothing_are_refused() {
     let demo = write(&d, "ok.toml", RIGID_DEMO);
     fails(&["run", &demo, "--target", m, "--ibs-samples", "0"], &["--ibs-samples"]);
     fails(&["itf", "--weld-tolerance", "0.001"], &["--weld-tolerance", "built-in"]);
+    fails(&["run", &demo, "--target", m, "--weld-tolerance", "0.001"], &["--weld-tolerance", "name none"]);
+    // The paper's variant sets the restarts after the flags: both given is refused.
+    fails(&["run", "--variant", "paper", "--restarts", "2"], &["--restarts", "rina.restarts", "paper preset"]);
+    // A transform that would place the meshes beyond floating point is refused by name.
+    let far = "1 0 0 1e308  0 1 0 0  0 0 1 0  0 0 0 1";
+    fails(&["run", "--target-transform", far], &["--target-transform", "entry 4", "1e308"]);
+    let huge = rigid_demo(&d, "huge.toml", "-0.054", "1e300");
+    fails(&["run", &huge, "--target", m], &["huge.toml", "source.transform", "entry 8", "1e300"]);
     let err = fails(&["run", &demo, "--target", m, "--seed", "-1"], &["--seed", "whole number"]);
     assert!(!err.contains("-- -1"), "{err}");
     // An output folder that does not exist is refused before the work, not after.

@@ -90,11 +90,17 @@ pub(super) fn repair_tail(path: &Path) -> Result<Option<String>, EvalError> {
 /// The records of a results file by key, one per job (a job run again, as it had failed,
 /// counts by its last record), and the numbers of the lines that are no record (from 1).
 pub fn read_records(path: &Path) -> (BTreeMap<String, Record>, Vec<usize>) {
-    let text = crate::text::read_text(path).unwrap_or_default();
+    // Line by line from the bytes: a line that is not UTF-8 is one bad line, not a file lost.
+    let bytes = std::fs::read(path).unwrap_or_default();
+    let lines = crate::text::strip_bom_bytes(&bytes).split(|&b| b == b'\n').map(std::str::from_utf8);
     let mut last: BTreeMap<String, Record> = BTreeMap::new();
     let mut bad = Vec::new();
-    for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        match serde_json::from_str::<Record>(line) {
+    for (n, line) in lines.enumerate().filter(|(_, l)| !matches!(l, Ok(l) if l.trim().is_empty())) {
+        let Ok(line) = line else {
+            bad.push(n + 1);
+            continue;
+        };
+        match serde_json::from_str::<Record>(line.trim_end_matches('\r')) {
             Ok(r) if r.scores.as_ref().is_none_or(plausible) => {
                 last.insert(r.key.clone(), r);
             }

@@ -18,6 +18,9 @@ pub enum TransformError {
     Count(usize),
     #[error("the 4x4 transform has a non-finite entry")]
     NonFinite,
+    /// `entry` counts from 1, row-major.
+    #[error("entry {entry} of the 4x4 transform is {value:e}: its entries must be within ±{MAX_ENTRY:e} (a million metres of translation, or a millionfold scale)")]
+    TooLarge { entry: usize, value: f64 },
     #[error("the last row of the 4x4 transform must be 0 0 0 1 (an affine map), found {x} {y} {z} {w}")]
     LastRow { x: f64, y: f64, z: f64, w: f64 },
     #[error("the 4x4 transform is not invertible (determinant of its 3x3 part is {det:e})")]
@@ -50,10 +53,18 @@ pub fn parse_matrix4(text: &str) -> Result<Matrix4<f64>, TransformError> {
     Ok(m)
 }
 
-/// Checks that `m` is a finite, invertible affine transform with last row `0 0 0 1`.
+/// The largest entry a transform may have: beyond any placement or change of units, and small
+/// enough that the placed meshes keep finite coordinates, squared distances and volumes.
+pub const MAX_ENTRY: f64 = 1e6;
+
+/// Checks that `m` is a finite, invertible affine transform with last row `0 0 0 1` and
+/// entries within [`MAX_ENTRY`].
 pub fn validate_affine(m: &Matrix4<f64>) -> Result<(), TransformError> {
     if m.iter().any(|v| !v.is_finite()) {
         return Err(TransformError::NonFinite);
+    }
+    if let Some(k) = (0..16).find(|&k| m[(k / 4, k % 4)].abs() > MAX_ENTRY) {
+        return Err(TransformError::TooLarge { entry: k + 1, value: m[(k / 4, k % 4)] });
     }
     let last = m.row(3);
     if last[0] != 0.0 || last[1] != 0.0 || last[2] != 0.0 || (last[3] - 1.0).abs() > 1e-12 {
@@ -117,6 +128,16 @@ mod tests {
         assert!(parse_matrix4("1 0 0").unwrap_err().to_string().contains("16 numbers"));
         assert!(parse_matrix4("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1").unwrap_err().to_string().contains("last row"));
         assert!(parse_matrix4("0 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("not invertible"));
+        // A translation or a scale beyond any placement would make the placed meshes NaN.
+        assert_eq!(
+            parse_matrix4("1 0 0 1e308 0 1 0 0 0 0 1 0 0 0 0 1"),
+            Err(TransformError::TooLarge { entry: 4, value: 1e308 })
+        );
+        assert_eq!(
+            parse_matrix4("1e300 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1"),
+            Err(TransformError::TooLarge { entry: 1, value: 1e300 })
+        );
+        assert!(parse_matrix4("1000 0 0 1e6 0 1000 0 -1e6 0 0 1000 0 0 0 0 1").is_ok());
         assert!(parse_matrix4("x 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("not a number"));
         assert!(parse_matrix4("nan 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1").unwrap_err().to_string().contains("non-finite"));
     }

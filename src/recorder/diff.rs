@@ -5,7 +5,7 @@
 //! losses differ, and holds the comparison as a document.
 
 use super::paths;
-use super::read::{read_with_chunks, ReadError, RecordingContents};
+use super::read::{read_with_chunks, Damage, ReadError, RecordingContents};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -33,6 +33,9 @@ pub struct Comparison {
     /// Provenance lines only in A, only in B (settings, inputs by hash, commit, command line).
     pub provenance_a: Vec<String>,
     pub provenance_b: Vec<String>,
+    /// How each recording is not whole, if it is not: only what it holds before the cut or the
+    /// damage is compared.
+    pub damage: (Option<Damage>, Option<Damage>),
 }
 
 impl Comparison {
@@ -57,6 +60,18 @@ impl Comparison {
                 self.differing, self.compared, f.step, f.entity, f.a, f.b
             ),
         };
+        for (who, damage) in [("A", &self.damage.0), ("B", &self.damage.1)] {
+            md += &match damage {
+                None => continue,
+                Some(Damage::CutShort(cut)) => format!(
+                    "- {who} is incomplete: it ends{} before the recording was closed (a copy or a write cut short, or its run killed); what it holds up to there is compared\n",
+                    cut.as_ref().map_or(String::new(), |c| format!(" mid-message ({c})"))
+                ),
+                Some(Damage::Corrupt(e)) => format!(
+                    "- {who} is damaged: it is full length, but a message in it cannot be read ({e}); what comes before it is compared, the rest is not\n"
+                ),
+            };
+        }
         let last = |s: Option<i64>| s.map_or("none".to_string(), |s| s.to_string());
         if self.last_step.0 != self.last_step.1 {
             md += &format!(
@@ -139,7 +154,14 @@ pub fn compare(a: &RecordingContents, b: &RecordingContents) -> Comparison {
     let (pa, pb) = (provenance(a), provenance(b));
     out.provenance_a = lines_missing(&pa, &pb);
     out.provenance_b = lines_missing(&pb, &pa);
+    out.damage = (a.damage(), b.damage());
     out
+}
+
+/// Whether `c` is a recording of `dina run` (its replay plan, or a loss series, survives).
+fn of_a_run(c: &RecordingContents) -> bool {
+    let loss = paths::absolute(paths::LOSS);
+    c.documents.contains_key(&paths::absolute(paths::REPLAY_PLAN)) || c.scalars.keys().any(|e| e.starts_with(&loss))
 }
 
 /// What of a run's recording the diff recording copies: the analogy's scene and the losses.
@@ -152,6 +174,11 @@ fn copied(entity: &str) -> bool {
 pub fn diff(a: &Path, b: &Path, out: Option<&Path>) -> Result<Comparison, DiffError> {
     let (ca, chunks_a) = read_with_chunks(a, copied)?;
     let (cb, chunks_b) = read_with_chunks(b, copied)?;
+    for (path, c) in [(a, &ca), (b, &cb)] {
+        if !of_a_run(c) {
+            return Err(DiffError::NotARun { path: path.display().to_string() });
+        }
+    }
     let comparison = compare(&ca, &cb);
     if let Some(out) = out {
         write(
@@ -170,6 +197,8 @@ pub enum DiffError {
     Read(#[from] ReadError),
     #[error("{path}: cannot write the diff recording ({reason})")]
     Write { path: String, reason: String },
+    #[error("{path}: holds no replay plan and no losses: it is not a recording of `dina run --record` (a recording of `dina itf` or `dina grasp`, of a library, a diff's, or one cut short before its first iteration); dina diff compares two recordings of `dina run`")]
+    NotARun { path: String },
 }
 
 /// The entity path of a copied chunk under `prefix`.
@@ -270,7 +299,27 @@ mod tests {
             c.scalars.insert(format!("/loss/{e}"), v.to_vec());
         }
         c.documents.insert(paths::absolute(paths::PROVENANCE), provenance.into());
+        c.closed = true;
         c
+    }
+
+    #[test]
+    fn a_recording_cut_short_or_damaged_is_said_so_and_one_of_no_run_is_refused() {
+        let losses: &[(&str, &[(i64, f64)])] = &[("restart_0/total", &[(0, 1.0), (1, 0.5)])];
+        let whole = contents(losses, "- seed: 1\n");
+        let mut cut = contents(losses, "- seed: 1\n");
+        cut.closed = false;
+        let mut damaged = contents(losses, "- seed: 1\n");
+        damaged.broken = Some("a bad chunk".into());
+        let md = |a: &RecordingContents, b: &RecordingContents| compare(a, b).markdown("a.rrd", "b.rrd");
+        assert!(!md(&whole, &whole).contains("incomplete") && !md(&whole, &whole).contains("damaged"));
+        assert!(md(&whole, &cut).contains("- B is incomplete: it ends before the recording was closed"));
+        assert!(md(&damaged, &whole)
+            .contains("- A is damaged: it is full length, but a message in it cannot be read (a bad chunk)"));
+        assert!(compare(&whole, &cut).identical(), "the values it holds are the same");
+        // Neither a replay plan nor a loss: not a recording of `dina run`.
+        assert!(of_a_run(&whole));
+        assert!(!of_a_run(&RecordingContents { closed: true, ..Default::default() }));
     }
 
     #[test]

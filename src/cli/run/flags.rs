@@ -210,6 +210,13 @@ impl MethodFlags {
                 "{flag} and --variant {}: both set {key}; give it once",
                 self.variant
             );
+            // The variant's preset is applied after the flags: it would override them unseen.
+            dina::demo::preset::check_clash(
+                variant.preset,
+                |k| given && k == key,
+                &format!("--variant {}", self.variant),
+            )
+            .map_err(|e| anyhow!("{flag}: {e}"))?;
         }
         let mut run = demo.clone();
         variant.apply(&mut run).map_err(|e| anyhow!("--variant {}: {}: {e}", self.variant, demo.path.display()))?;

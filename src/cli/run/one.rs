@@ -23,6 +23,17 @@ use std::time::Instant;
 
 /// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
 /// analogy has work to do.
+/// Whether the demo's meshes (its hand too, unless built in) or the target come from files,
+/// which `--weld-tolerance` applies to.
+fn has_mesh_file(demo: &Demo, target: Option<&Object>) -> bool {
+    let file = |o: &Object| !matches!(o.mesh, MeshSource::Builtin(_));
+    let anchor = match &demo.anchor {
+        dina::demo::Anchor::Rigid(o) => file(o),
+        dina::demo::Anchor::Hand(h) => !matches!(h.hand, dina::demo::HandSource::Builtin),
+    };
+    anchor || file(&demo.source) || target.is_some_and(file)
+}
+
 fn default_target_transform() -> Matrix4<f64> {
     let axis = nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 0.5));
     nalgebra::Isometry3::from_parts(
@@ -123,6 +134,9 @@ impl RunSettings {
             }
             None => (None, String::new()),
         };
+        if args.method.weld_tolerance.is_some() && !has_mesh_file(&demo, target.as_ref()) {
+            bail!("--weld-tolerance applies to mesh files; the demo and the target name none (give a demo or a --target with a mesh file)");
+        }
         let mut files = Files::default();
         files.demo(&demo).transform("--target-transform", args.target.target_transform.as_deref());
         if let Some(t) = &target {
