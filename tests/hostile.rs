@@ -192,6 +192,9 @@ fn merge_needs_results_files() {
         &["garbage.jsonl", "no dina eval records"],
     );
     fails(&["eval", "merge", "--out", o.to_str().unwrap()], &["give the results.jsonl files"]);
+    // --out names a folder: a file there is refused as `dina eval --out` refuses it.
+    let g = garbage.to_str().unwrap();
+    fails(&["eval", "merge", g, "--out", g], &["--out", "garbage.jsonl", "is a file, not a folder"]);
 }
 
 #[test]
@@ -262,6 +265,7 @@ fn demo_settings_that_mean_nothing_are_refused() {
     fails(&["run", &demo, "--target", m, "--ibs-samples", "0"], &["--ibs-samples"]);
     fails(&["itf", "--weld-tolerance", "0.001"], &["--weld-tolerance", "built-in"]);
     fails(&["run", &demo, "--target", m, "--weld-tolerance", "0.001"], &["--weld-tolerance", "name none"]);
+    fails(&["run", "--landscape", &demo], &["is not a number of samples", "put a demo file before --landscape"]);
     // The paper's variant sets the restarts after the flags: both given is refused.
     fails(&["run", "--variant", "paper", "--restarts", "2"], &["--restarts", "rina.restarts", "paper preset"]);
     // A transform that would place the meshes beyond floating point is refused by name.

@@ -40,6 +40,14 @@ fn obj_errors_name_their_line_and_continuations_are_read() {
     fails(&["itf", "--anchor", &bad_vertex, "--source", &bad_vertex], &["v.obj", "line 3", "not a number"]);
     let bad_face = write(&d, "f.obj", &TETRA.replacen("f 2 3 4", "f 2 3 four", 1));
     fails(&["itf", "--anchor", &bad_face, "--source", &bad_face], &["f.obj", "line 7", "face index"]);
+    for (name, face, expect) in [
+        ("far.obj", "f 2 3 9", "beyond the file's 4 vertices"),
+        ("uv.obj", "f 2 3/abc 4", "texture or normal index"),
+        ("big.obj", "f 2 3 99999999999999999999999", "too large"),
+    ] {
+        let file = write(&d, name, &TETRA.replacen("f 2 3 4", face, 1));
+        fails(&["itf", "--anchor", &file, "--source", &file], &[name, "line 7", expect]);
+    }
     let bad_normal = write(&d, "vn.obj", &format!("{TETRA}vn 0 0 one\n"));
     fails(&["itf", "--anchor", &bad_normal, "--source", &bad_normal], &["vn.obj", "line 9", "'vn'"]);
     // `\` goes on on the next line (the OBJ specification): a legal file.

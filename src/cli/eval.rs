@@ -124,6 +124,8 @@ fn print_table(table: &Table, out: &Path) {
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(EvalCommand::Merge { parts, out }) = &args.command {
+        // The folder's results.jsonl may be one of the parts (merged in place), not a part itself.
+        super::outputs::Files::default().folder_output("--out", out, [])?;
         let table = dina::eval::merge(parts, out, &Bars::default())?;
         print_table(&table, out);
         return Ok(());

@@ -63,6 +63,14 @@ pub fn weld_tolerance(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A `--landscape` sample count; its range is checked with the other settings. A word that is
+/// no number is most likely the demo file, read as the flag's value.
+pub fn landscape(text: &str) -> Result<usize, String> {
+    text.trim().parse::<usize>().map_err(|_| {
+        format!("'{text}' is not a number of samples: --landscape takes 0 or 3 to 101, or nothing (21); put a demo file before --landscape, or write --landscape=N")
+    })
+}
+
 /// A seed: a whole number from 0 to 2^64 - 1 (clap would otherwise read `-1` as a flag).
 pub fn seed(text: &str) -> Result<u64, String> {
     text.trim().parse::<u64>().map_err(|_| format!("'{text}': a seed is a whole number from 0 to {}", u64::MAX))

@@ -452,15 +452,29 @@ mod tests {
         (0..ibs.vertices.len()).filter(|&v| seen[v]).map(|v| ibs.vertices[v]).collect()
     }
 
+    /// `n` points on a bumpy sphere of radius about 1 centred at `c` (the bumps keep the samples
+    /// off one common sphere, a degenerate diagram).
+    fn bumpy(c: Point3<f64>, n: usize) -> Vec<Point3<f64>> {
+        let (noise, _) = clouds(n);
+        let unit = crate::interface::shell::fibonacci_sphere(&Point3::origin(), 1.0, n);
+        unit.iter().zip(&noise).map(|(p, e)| c + p.coords * (1.0 + 0.02 * (e.x - 0.5))).collect()
+    }
+
+    /// Asserts that the corners just inside `clip` of their anchor sample in each IBS are within
+    /// it in the other (a corner on the clip's edge may fall either side by rounding); returns
+    /// how many `x` has.
+    fn same_near_corners(x: &Ibs, y: &Ibs, anchor: &[Point3<f64>], clip: f64) -> usize {
+        let close = |p: &Point3<f64>, q: &[Point3<f64>]| q.iter().any(|x| (x - p).norm() < 1e-9);
+        let (x_in, y_in) = (near_corners(x, anchor, 0.999 * clip), near_corners(y, anchor, 0.999 * clip));
+        let (x_all, y_all) = (near_corners(x, anchor, clip), near_corners(y, anchor, clip));
+        assert!(x_in.iter().all(|p| close(p, &y_all)), "a corner of the first IBS is missing from the second");
+        assert!(y_in.iter().all(|p| close(p, &x_all)), "the second IBS has a corner the first has not");
+        x_in.len()
+    }
+
     #[test]
     fn the_near_ibs_has_the_corners_of_the_full_one_within_the_clip() {
-        // Two bumpy spheres of radius about 1 a gap of 0.1 apart, clipped at 0.3: most samples
-        // are far. (The bumps keep the samples off one common sphere, a degenerate diagram.)
-        let (noise, _) = clouds(3000);
-        let bumpy = |c: Point3<f64>, n: usize| -> Vec<Point3<f64>> {
-            let unit = crate::interface::shell::fibonacci_sphere(&Point3::origin(), 1.0, n);
-            unit.iter().zip(&noise).map(|(p, e)| c + p.coords * (1.0 + 0.02 * (e.x - 0.5))).collect()
-        };
+        // Two bumpy spheres a gap of 0.1 apart, clipped at 0.3: most samples are far.
         let (a, s) = (bumpy(Point3::origin(), 3000), bumpy(Point3::new(2.1, 0.3, 0.0), 2500));
         let clip = 0.3;
         let full = compute_ibs(&a, &s).unwrap();
@@ -468,14 +482,8 @@ mod tests {
         let (ka, ks) = crate::interface::near::near_each_other(&a, &s, 2.0 * clip);
         assert!(ka.len() < a.len() / 3 && ks.len() < s.len() / 3, "the test's clip leaves most samples out");
         assert!(near.pairs.iter().all(|p| (p[0] as usize) < a.len() && (p[1] as usize) < s.len()));
-        // Corners just inside the clip in one are within the clip in the other (a corner on the
-        // clip's edge may fall either side by rounding).
-        let close = |p: &Point3<f64>, q: &[Point3<f64>]| q.iter().any(|x| (x - p).norm() < 1e-9);
-        let (f_in, n_in) = (near_corners(&full, &a, 0.999 * clip), near_corners(&near, &a, 0.999 * clip));
-        let (f_all, n_all) = (near_corners(&full, &a, clip), near_corners(&near, &a, clip));
-        assert!(f_in.len() > 100, "{} corners within the clip", f_in.len());
-        assert!(f_in.iter().all(|p| close(p, &n_all)), "a corner of the full IBS is missing");
-        assert!(n_in.iter().all(|p| close(p, &f_all)), "the near IBS has a corner the full one has not");
+        let corners = same_near_corners(&full, &near, &a, clip);
+        assert!(corners > 100, "{corners} corners within the clip");
         // Far apart, nothing is within the clip and the near IBS is empty.
         let far: Vec<_> = s.iter().map(|p| p + nalgebra::Vector3::new(5.0, 0.0, 0.0)).collect();
         assert!(compute_ibs_near(&a, &far, clip).unwrap().triangles.is_empty());
@@ -483,11 +491,6 @@ mod tests {
 
     #[test]
     fn an_ibs_on_a_base_has_the_near_corners_of_compute_ibs_near() {
-        let (noise, _) = clouds(3000);
-        let bumpy = |c: Point3<f64>, n: usize| -> Vec<Point3<f64>> {
-            let unit = crate::interface::shell::fibonacci_sphere(&Point3::origin(), 1.0, n);
-            unit.iter().zip(&noise).map(|(p, e)| c + p.coords * (1.0 + 0.02 * (e.x - 0.5))).collect()
-        };
         let (s, clip) = (bumpy(Point3::new(2.1, 0.3, 0.0), 2500), 0.3);
         let base = IbsBase::new(&s, clip).unwrap();
         // The anchor in two frames, against the same base.
@@ -495,12 +498,8 @@ mod tests {
             let a = bumpy(Point3::new(shift, 0.0, 0.02 * shift), 3000);
             let (near, on_base) = (compute_ibs_near(&a, &s, clip).unwrap(), base.ibs_near(&a).unwrap());
             assert!(on_base.pairs.iter().all(|p| (p[0] as usize) < a.len() && (p[1] as usize) < s.len()));
-            let close = |p: &Point3<f64>, q: &[Point3<f64>]| q.iter().any(|x| (x - p).norm() < 1e-9);
-            let (n_in, b_in) = (near_corners(&near, &a, 0.999 * clip), near_corners(&on_base, &a, 0.999 * clip));
-            let (n_all, b_all) = (near_corners(&near, &a, clip), near_corners(&on_base, &a, clip));
-            assert!(n_in.len() > 100, "{} corners within the clip", n_in.len());
-            assert!(n_in.iter().all(|p| close(p, &b_all)), "a corner of the near IBS is missing");
-            assert!(b_in.iter().all(|p| close(p, &n_all)), "the IBS on the base has a corner the near one has not");
+            let corners = same_near_corners(&near, &on_base, &a, clip);
+            assert!(corners > 100, "{corners} corners within the clip");
         }
         // An anchor sample on a source sample is refused, not merged; far away, nothing is near.
         assert!(base.ibs_near(&[s[3], Point3::new(1.5, 0.0, 0.0)]).is_err());

@@ -180,6 +180,7 @@ fn read_obj_in_order(path: &Path) -> Result<RawMesh, MeshError> {
 /// and `vn` records hold numbers, so that it finds the line of any error tobj reports.
 fn parse_obj_in_order(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
     let (mut vertices, mut faces, mut short) = (Vec::new(), Vec::new(), ShortFaces::default());
+    let total = statements(text).filter(|(_, s)| s.split_whitespace().next() == Some("v")).count();
     for (line, statement) in statements(text) {
         let bad = |what: &str| parse_error(path, "OBJ", format!("line {line}: {what}"));
         let mut words = statement.split_whitespace();
@@ -202,14 +203,24 @@ fn parse_obj_in_order(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
             Some("f") => {
                 let idx: Vec<u64> = words
                     .map(|w| {
-                        let i: i64 = w
-                            .split('/')
-                            .next()
-                            .unwrap_or("")
-                            .parse()
-                            .map_err(|_| bad("a face index is not a number"))?;
+                        let mut parts = w.split('/');
+                        let i: i64 = parts.next().unwrap_or("").parse().map_err(|e: std::num::ParseIntError| {
+                            use std::num::IntErrorKind::{NegOverflow, PosOverflow};
+                            match e.kind() {
+                                PosOverflow | NegOverflow => bad(&format!("the face index {w} is too large")),
+                                _ => bad("a face index is not a number"),
+                            }
+                        })?;
+                        if parts.any(|p| !p.is_empty() && p.parse::<i64>().is_err()) {
+                            return Err(bad(&format!("'{w}': a face's texture or normal index is not a number")));
+                        }
                         let resolved = if i < 0 { vertices.len() as i64 + i } else { i - 1 };
-                        u64::try_from(resolved).map_err(|_| bad("a face index is 0 or before the first vertex"))
+                        let resolved =
+                            u64::try_from(resolved).map_err(|_| bad("a face index is 0 or before the first vertex"))?;
+                        match resolved < total as u64 {
+                            true => Ok(resolved),
+                            false => Err(bad(&format!("the face index {i} is beyond the file's {total} vertices"))),
+                        }
                     })
                     .collect::<Result<_, _>>()?;
                 if idx.len() < 3 {

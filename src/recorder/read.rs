@@ -6,8 +6,9 @@ use std::path::Path;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("{path}: cannot open the recording ({source})")]
-    Open { path: String, source: std::io::Error },
+    /// `io` is not the error's source, so that a chain of errors does not say it twice.
+    #[error("{path}: cannot open the recording ({io}); give the path of a recording written by `dina run --record`")]
+    Open { path: String, io: std::io::Error },
     #[error("{path}: not a readable Rerun recording: it does not begin as an .rrd file does; give a file written by `dina run --record`")]
     NotARecording { path: String },
     #[error("{path}: not a readable Rerun recording ({detail})")]
@@ -85,7 +86,7 @@ pub fn read_with_chunks(
     keep: impl Fn(&str) -> bool,
 ) -> Result<(RecordingContents, Vec<re_chunk::Chunk>), ReadError> {
     let name = path.display().to_string();
-    let open = |source| ReadError::Open { path: name.clone(), source };
+    let open = |io| ReadError::Open { path: name.clone(), io };
     let mut file = std::fs::File::open(path).map_err(open)?;
     let (head, closed) = frame(&mut file).map_err(open)?;
     if &head != RRD_MAGIC {

@@ -142,7 +142,7 @@ pub struct RecordFlags {
     /// about N/2 per side; at DINA's result half of N. Off by default: it costs
     /// 6 N + 12 + (N/2)^2 objective evaluations per result, about as much as the rest of the
     /// recording. 0 (none) or 3 to 101.
-    #[arg(long, num_args = 0..=1, conflicts_with = "demos")]
+    #[arg(long, num_args = 0..=1, conflicts_with = "demos", value_parser = inputs::landscape)]
     pub landscape: Option<Option<usize>>,
     /// The view the recording opens on (the others are a tab away).
     #[arg(long, value_enum, default_value_t = OpenOn::Analogy, conflicts_with = "demos")]
