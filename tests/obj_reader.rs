@@ -60,7 +60,11 @@ fn hostile_files_give_the_same_clear_errors() {
         ("bad-number.obj", "v 0 0 0\nv 1 0 zero\nv 0 1 0\nf 1 2 3\n".to_string(), Some("line 2")),
         ("zero-index.obj", format!("{tri}f 0 1 2\n"), Some("line 4")),
         ("too-far-back.obj", format!("{tri}f -4 1 2\n"), Some("line 4")),
-        ("out-of-range.obj", format!("{tri}f 1 2 9\n"), Some("vertex")),
+        (
+            "out-of-range.obj",
+            format!("{tri}f 1 2 9\n"),
+            Some("line 4: the face index 9 is beyond the file's 3 vertices"),
+        ),
         ("nan.obj", format!("{tri}v nan 0 0\nf 1 2 4\n"), Some("line 4")),
         ("short.obj", format!("{tri}f 1 2\n"), Some("fewer than 3")),
         ("lines.obj", format!("{tri}l 1 2 3\n"), Some("polyline")),
