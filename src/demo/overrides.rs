@@ -17,6 +17,8 @@ pub enum OverrideError {
     NoField(String),
     #[error("'{text}': the value '{value}' is not a TOML value (a number, true/false or a quoted string)")]
     NotToml { text: String, value: String },
+    #[error("'{text}': {value} is beyond any whole number a setting can take (at most {}, and each setting's range is smaller)", i64::MAX)]
+    TooLarge { text: String, value: String },
     #[error("'{section}.{field}': no section '{section}'; the sections are interface, objective, rina, dina, score")]
     NoSection { section: String, field: String },
     #[error("'{name}': no such setting; [{section}] has {}", .known.join(", "))]
@@ -54,7 +56,14 @@ impl Override {
         let value = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
             .ok()
             .and_then(|mut t| t.remove("v"))
-            .ok_or_else(|| OverrideError::NotToml { text: text.into(), value: value.into() })?;
+            .ok_or_else(|| {
+                let digits = value.trim().trim_start_matches(['+', '-']);
+                let whole = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
+                match whole && digits.parse::<u128>().map_or(true, |v| v > i64::MAX as u128) {
+                    true => OverrideError::TooLarge { text: text.into(), value: value.trim().into() },
+                    false => OverrideError::NotToml { text: text.into(), value: value.into() },
+                }
+            })?;
         let o = Self { section: section.into(), field: field.into(), value };
         // Checked once against the defaults, so a typo fails before any run.
         o.apply(&mut builtin())?;
@@ -141,6 +150,8 @@ mod tests {
             ("dina.start=3", "no such setting"),
             ("dina.starts=0", "at least 1"),
             ("dina.starts=three", "not a TOML value"),
+            ("score.samples=18446744073709551616", "beyond any whole number"),
+            ("dina.starts=0123", "not a TOML value"),
             ("dina.starts=1.5", "dina.starts"),
             ("hand.starts=1", "no section"),
             ("starts=1", "name the section"),
