@@ -129,6 +129,10 @@ fn eval_refuses_duplicates_and_bad_manifests_before_any_job() {
     for (body, expect) in [
         (format!("seeds = [0, 0]\nvariants = [\"rina\"]\n{PAIR}"), "seed 0 is listed twice"),
         (format!("variants = [\"rina\", \"rina\"]\n{PAIR}"), "'rina' is listed twice"),
+        (
+            format!("variants = [\"rina@score.samples=100\", \"rina@score.samples=+100\"]\n{PAIR}"),
+            "'rina@score.samples=100' and 'rina@score.samples=+100' are the same variant",
+        ),
         (format!("variants = [\"rina\"]\n{PAIR}{PAIR}"), "pairs 0 and 1 are the same"),
         (format!("seeds = []\nvariants = [\"rina\"]\n{PAIR}"), "seeds = []"),
         (format!("variants = [\"rina\"]\n{PAIR}scale = -1\n"), "scale = -1"),

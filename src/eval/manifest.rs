@@ -137,6 +137,8 @@ pub enum ManifestProblem {
     SeedTwice(String),
     #[error("variant '{0}' is listed twice; each variant runs once")]
     VariantTwice(String),
+    #[error("variants '{0}' and '{1}' are the same variant, written two ways; each variant runs once")]
+    SameVariants(String, String),
     #[error("pair {pair}: scale = {scale}; it must be a positive number")]
     PairScale { pair: usize, scale: f64 },
     #[error("pairs {first} and {second} are the same (demo, target and scale); each pair runs once")]
@@ -188,6 +190,13 @@ fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestPr
     }
     if let Some(v) = duplicate(names.to_vec()) {
         return Err(ManifestProblem::VariantTwice(v));
+    }
+    // The same settings written two ways (`=100`, `=+100`) would run the same jobs twice.
+    let parsed: Vec<_> = names.iter().map(|n| variant(n).ok()).collect();
+    for (k, v) in parsed.iter().enumerate().filter_map(|(k, v)| Some((k, v.as_ref()?))) {
+        if let Some(j) = parsed[..k].iter().position(|w| w.as_ref() == Some(v)) {
+            return Err(ManifestProblem::SameVariants(names[j].clone(), names[k].clone()));
+        }
     }
     for (k, p) in manifest.pair.iter().enumerate() {
         if let Some(s) = p.scale {
