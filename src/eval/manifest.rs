@@ -192,9 +192,9 @@ fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestPr
         return Err(ManifestProblem::VariantTwice(v));
     }
     // The same settings written two ways (`=100`, `=+100`) would run the same jobs twice.
-    let parsed: Vec<_> = names.iter().map(|n| variant(n).ok()).collect();
-    for (k, v) in parsed.iter().enumerate().filter_map(|(k, v)| Some((k, v.as_ref()?))) {
-        if let Some(j) = parsed[..k].iter().position(|w| w.as_ref() == Some(v)) {
+    let parsed = names.iter().map(|n| variant(n)).collect::<Result<Vec<_>, _>>()?;
+    for (k, v) in parsed.iter().enumerate() {
+        if let Some(j) = parsed[..k].iter().position(|w| w == v) {
             return Err(ManifestProblem::SameVariants(names[j].clone(), names[k].clone()));
         }
     }

@@ -139,15 +139,11 @@ impl IbsBase {
             super::shell::fibonacci_sphere(&centre, 0.5 * (hi - lo).norm() + 4.0 * clip, (source.len() / 5).max(4));
         let all: Vec<Point3<f64>> = source.iter().chain(&shell).copied().collect();
         let bounds = bounding_box(&all).expect("non-empty");
-        let diag = (bounds.1 - bounds.0).norm().max(f64::MIN_POSITIVE);
-        let rep = weld_map_until(&all, MERGE_EPS * diag, &|| false).ok_or(IbsError::Stopped)?;
-        let kept: Vec<u32> = (0..source.len()).filter(|&i| rep[i] == i).map(|i| i as u32).collect();
-        let generators: Vec<Point3<f64>> = kept
-            .iter()
-            .map(|&i| source[i as usize])
-            .chain((source.len()..all.len()).filter(|&i| rep[i] == i).map(|i| all[i]))
-            .collect();
+        let distinct = distinct(&all, (bounds.1 - bounds.0).norm(), &|| false)?;
+        let generators: Vec<Point3<f64>> = distinct.iter().map(|&i| all[i]).collect();
         let dt = Delaunay::new(&generators).map_err(voronoi_error)?;
+        // `distinct` is ascending: the source's samples come first.
+        let kept = distinct.into_iter().take_while(|&i| i < source.len()).map(|i| i as u32).collect();
         Ok(Self { dt, kept, source: source.to_vec(), shell, clip, bounds })
     }
 
@@ -200,8 +196,7 @@ fn closed_by(
         return Err(IbsError::Stopped);
     }
     // Coincident samples: the first one (anchor before source before shell) stands for all.
-    let rep = weld_map_until(&all, MERGE_EPS * diag, stop).ok_or(IbsError::Stopped)?;
-    let kept: Vec<usize> = (0..all.len()).filter(|&i| rep[i] == i).collect();
+    let kept = distinct(&all, diag, stop)?;
     let generators: Vec<Point3<f64>> = kept.iter().map(|&i| all[i]).collect();
     let dt = Delaunay::new_until(&generators, stop).map_err(voronoi_error)?;
     let of = |v: u32| match kept.get(v as usize) {
@@ -210,6 +205,14 @@ fn closed_by(
         _ => Generator::Other,
     };
     from_delaunay(&dt, &of, anchor, source, shell, diag, stop)
+}
+
+/// The indices (ascending) of the points of `all` that stand for their coincident ones (closer
+/// than [`MERGE_EPS`] of the scene's size `diag`): the first of each, as Delaunay vertices must
+/// be distinct.
+fn distinct(all: &[Point3<f64>], diag: f64, stop: &(dyn Fn() -> bool + Sync)) -> Result<Vec<usize>, IbsError> {
+    let rep = weld_map_until(all, MERGE_EPS * diag.max(f64::MIN_POSITIVE), stop).ok_or(IbsError::Stopped)?;
+    Ok((0..all.len()).filter(|&i| rep[i] == i).collect())
 }
 
 /// What a Delaunay vertex stands for: an anchor or a source sample (its index among them), or

@@ -120,13 +120,8 @@ fn lines_missing(a: &str, b: &str) -> Vec<String> {
 /// Compares two recordings' contents: the loss series (`loss/...`) at the steps both recorded,
 /// and the provenance documents.
 pub fn compare(a: &RecordingContents, b: &RecordingContents) -> Comparison {
-    let loss = paths::absolute(paths::LOSS);
     let series = |c: &RecordingContents| -> BTreeMap<String, BTreeMap<i64, f64>> {
-        c.scalars
-            .iter()
-            .filter(|(e, _)| e.starts_with(&loss))
-            .map(|(e, v)| (e.clone(), v.iter().copied().collect()))
-            .collect()
+        c.scalars.iter().filter(|(e, _)| is_loss(e)).map(|(e, v)| (e.clone(), v.iter().copied().collect())).collect()
     };
     let (sa, sb) = (series(a), series(b));
     let mut out = Comparison::default();
@@ -158,10 +153,14 @@ pub fn compare(a: &RecordingContents, b: &RecordingContents) -> Comparison {
     out
 }
 
+/// Whether the scalars at `entity` are a loss series (under `loss/`).
+fn is_loss(entity: &str) -> bool {
+    entity.starts_with(&paths::absolute(paths::LOSS))
+}
+
 /// Whether `c` is a recording of `dina run` (its replay plan, or a loss series, survives).
 fn of_a_run(c: &RecordingContents) -> bool {
-    let loss = paths::absolute(paths::LOSS);
-    c.documents.contains_key(&paths::absolute(paths::REPLAY_PLAN)) || c.scalars.keys().any(|e| e.starts_with(&loss))
+    c.documents.contains_key(&paths::absolute(paths::REPLAY_PLAN)) || c.scalars.keys().any(|e| is_loss(e))
 }
 
 /// What of a run's recording the diff recording copies: the analogy's scene and the losses.
