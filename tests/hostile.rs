@@ -357,6 +357,32 @@ fn cut_and_empty_recordings_are_told_apart_from_whole_ones() {
 }
 
 #[test]
+fn two_recordings_joined_end_to_end_are_refused_not_read_as_one() {
+    let d = scratch("replay-joined");
+    let demo = write(&d, "ok.toml", RIGID_DEMO);
+    let record = |name: &str, seed: &str| {
+        let rec = d.join(name);
+        let args = ["run", &demo, "--target", "builtin:mug", "--seed", seed, "--ibs-every", "0"];
+        let out = dina(&[&args[..], &["--record", rec.to_str().unwrap()]].concat());
+        assert!(out.status.success(), "{}", text(&out).1);
+        std::fs::read(&rec).unwrap()
+    };
+    let (a, b) = (record("a.rrd", "1"), record("b.rrd", "2"));
+    let joined = d.join("joined.rrd");
+    std::fs::write(&joined, [a, b].concat()).unwrap();
+    // Read as one, the two runs' losses would interleave and the replay claim a difference.
+    let err = fails(&["replay", joined.to_str().unwrap()], &["joined.rrd", "more than one recording"]);
+    assert!(!err.contains("differs"), "{err}");
+    let out = d.join("diff.rrd");
+    let a = d.join("a.rrd");
+    fails(
+        &["diff", joined.to_str().unwrap(), a.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        &["more than one recording"],
+    );
+    assert!(!out.exists(), "nothing is written for a refused input");
+}
+
+#[test]
 fn an_interrupted_run_says_so_in_its_output() {
     let d = scratch("interrupt");
     let json = d.join("r.json");

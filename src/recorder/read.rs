@@ -13,6 +13,10 @@ pub enum ReadError {
     NotARecording { path: String },
     #[error("{path}: not a readable Rerun recording ({detail})")]
     Decode { path: String, detail: String },
+    /// Two runs' files joined into one (`cat a.rrd b.rrd` makes such a file, and the viewer
+    /// opens it as two recordings): read as one, their losses would interleave.
+    #[error("{path}: holds more than one recording ({first} and {second}), as files joined end to end do; give the recording of one run")]
+    Several { path: String, first: String, second: String },
 }
 
 /// What `dina replay` needs from a recording.
@@ -100,6 +104,7 @@ pub fn read_with_chunks(
     let mut out = RecordingContents { closed, ..Default::default() };
     let mut kept = Vec::new();
     let mut read_any = false;
+    let mut recording: Option<re_log_types::StoreId> = None;
     for msg in decoder {
         let msg = match msg {
             Ok(m) => m,
@@ -114,6 +119,14 @@ pub fn read_with_chunks(
         let re_log_types::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
         if store.kind() != re_log_types::StoreKind::Recording {
             continue;
+        }
+        match &recording {
+            None => recording = Some(store.clone()),
+            Some(first) if *first != store => {
+                let id = |s: &re_log_types::StoreId| s.recording_id().to_string();
+                return Err(ReadError::Several { path: name, first: id(first), second: id(&store) });
+            }
+            Some(_) => {}
         }
         let chunk = match re_chunk::Chunk::from_arrow_msg(&arrow) {
             Ok(c) => c,
