@@ -69,10 +69,22 @@ fn direction(flag: &str, text: &str) -> anyhow::Result<Vector3<f64>> {
         .map(|w| w.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .map_err(|_| anyhow!("{flag}: '{text}' is not three numbers x,y,z"))?;
-    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) || Vector3::new(v[0], v[1], v[2]).norm() == 0.0 {
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) || v.iter().all(|&x| x == 0.0) {
         bail!("{flag}: '{text}' must be three finite numbers x,y,z, not all zero");
     }
-    Ok(Vector3::new(v[0], v[1], v[2]))
+    Ok(within_range(Vector3::new(v[0], v[1], v[2])))
+}
+
+/// A direction scaled so that its length neither overflows nor underflows: only its direction
+/// is used, and `1e200,1e200,0` (whose squares are infinite) or `1e-200,1e-200,0` (whose
+/// squares are 0) mean `1,1,0`. Everyday directions are returned as they are.
+fn within_range(v: Vector3<f64>) -> Vector3<f64> {
+    let largest = v.amax();
+    if (1e-100..=1e100).contains(&largest) {
+        v
+    } else {
+        v / largest
+    }
 }
 
 pub fn run(args: GraspArgs) -> anyhow::Result<()> {
@@ -326,4 +338,21 @@ fn record(r: Recorder, posed: &Mesh, mesh: &Mesh, surface: &SurfaceDistance, com
     });
     r.finish()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn directions_of_any_magnitude_are_their_direction() {
+        let unit = Vector3::new(1.0, 1.0, 0.0).normalize();
+        for text in ["1,1,0", "1e200,1e200,0", "1e-200,1e-200,0", "1e-320,1e-320,0", "1.7e308,1.7e308,0"] {
+            let d = direction("--from", text).unwrap().normalize();
+            assert!((d - unit).norm() < 1e-12, "{text}: {d:?}");
+        }
+        assert_eq!(direction("--from", "2,1,0").unwrap(), Vector3::new(2.0, 1.0, 0.0));
+        assert!(direction("--from", "0,0,0").is_err());
+        assert!(direction("--from", "0,-0,0").is_err());
+    }
 }
