@@ -229,7 +229,35 @@ fn surfaces(
         let loaded = load_mesh(&path, DEFAULT_WELD_TOLERANCE)?;
         surfaces.insert(u.clone(), SurfaceDistance::new(&loaded.mesh));
     }
+    if surfaces.is_empty() && uid.is_none() {
+        return Err(no_meshes(sequence, library));
+    }
     Ok(surfaces)
+}
+
+/// The error when the library holds the mesh of none of the objects the sequence places: no
+/// frame can touch anything, and it is the `--objects` folder (another sequence's library, or
+/// a wrong folder) that is to be changed, not the frame, hand or object.
+fn no_meshes(sequence: &Sequence, library: &ObjectLibrary) -> anyhow::Error {
+    let placed: std::collections::BTreeSet<&String> = sequence.frames.iter().flat_map(|f| f.objects.keys()).collect();
+    if placed.is_empty() {
+        return anyhow!(
+            "{}: its dynamic_objects.csv places no object: there is nothing for a hand to touch; give a sequence with objects",
+            sequence.dir.display()
+        );
+    }
+    let wanted: Vec<String> = placed
+        .iter()
+        .map(|u| match library.name(u) {
+            name if name == **u => format!("{u}.glb"),
+            name => format!("{name} ({u}.glb)"),
+        })
+        .collect();
+    anyhow!(
+        "--objects {}: holds the mesh of none of the objects the sequence places: {}; give the object library of this sequence's HOT3D release (UID.glb files and instance.json)",
+        library.dir.display(),
+        wanted.join(", ")
+    )
 }
 
 /// The error when no frame matches what the user fixed: it says what was fixed.

@@ -1,0 +1,20 @@
+//! Hostile input, third round: captured inputs and flags a user can get wrong, each case through
+//! the binary, as a user would meet it (`DINA_TEST_BIN` runs them against another `dina` binary).
+
+mod common;
+
+use common::binary::fails;
+
+#[test]
+fn an_object_library_without_the_sequences_meshes_is_blamed_on_objects() {
+    let Some(data) = common::shared_data() else { return };
+    let quest = data.join("captured/hot3d/Quest3/P0002_273c2819");
+    // A folder that holds none of the sequence's UID.glb meshes: the sequence folder itself.
+    let (seq, out) = (quest.display().to_string(), common::scratch("sweep-library").join("demo.toml"));
+    let err = fails(
+        &["import", "hot3d", &seq, "--objects", &seq, "-o", &out.display().to_string()],
+        &["--objects", "holds the mesh of none of the objects", "265826671143948.glb", "object library"],
+    );
+    assert!(!err.contains("choose with --frame"), "{err}");
+    assert!(!out.exists());
+}
