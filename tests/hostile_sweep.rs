@@ -18,3 +18,34 @@ fn an_object_library_without_the_sequences_meshes_is_blamed_on_objects() {
     assert!(!err.contains("choose with --frame"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn pca_components_for_a_hand_that_has_none_is_refused() {
+    let Some(data) = common::shared_data() else { return };
+    let hot3d = data.join("captured/hot3d");
+    let dir = common::scratch("sweep-pca");
+    let (demo, keypoints) = (dir.join("demo.toml"), dir.join("kp.json"));
+    let s = |p: &std::path::Path| p.display().to_string();
+    let seq = s(&hot3d.join("Quest3/P0002_273c2819"));
+    let objects = s(&hot3d.join("object_library"));
+    let out = common::binary::dina(&[
+        "import",
+        "hot3d",
+        &seq,
+        "--objects",
+        &objects,
+        "-o",
+        &s(&demo),
+        "--keypoints",
+        &s(&keypoints),
+    ]);
+    assert!(out.status.success(), "{}", common::binary::text(&out).1);
+    let fitted = dir.join("fit.toml");
+    for hand in ["builtin", &s(&data.join("captured/umetrack/generic_hand_model.json"))] {
+        fails(
+            &["fit", "--keypoints", &s(&keypoints), "--hand", hand, "--pca-components", "5", "-o", &s(&fitted)],
+            &["--pca-components 5", "only for a MANO"],
+        );
+        assert!(!fitted.exists());
+    }
+}

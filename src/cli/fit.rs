@@ -38,9 +38,9 @@ pub struct FitArgs {
     /// A MANO hand's shape: up to 10 comma-separated betas.
     #[arg(long, allow_hyphen_values = true)]
     betas: Option<String>,
-    /// A MANO hand's PCA pose space size (1 to 45).
-    #[arg(long, default_value_t = dina::hand::mano::DEFAULT_COMPONENTS)]
-    pca_components: usize,
+    /// A MANO hand's PCA pose space size (1 to 45) [default: 15].
+    #[arg(long)]
+    pca_components: Option<usize>,
     /// The keypoints: a keypoints/1 JSON file.
     #[arg(long)]
     keypoints: PathBuf,
@@ -168,8 +168,14 @@ impl Given {
         }
         let side = side(args, &keypoints)?;
         let (hand, anchor_lines) = hand_source(args)?;
-        if args.betas.is_some() && !matches!(hand, HandSource::Mano { .. }) {
-            bail!("--betas: only for a MANO (.pkl) hand");
+        // Another hand has neither: the flags would be ignored, and the fit not be what was asked.
+        if !matches!(hand, HandSource::Mano { .. }) {
+            if args.betas.is_some() {
+                bail!("--betas: only for a MANO (.pkl) hand");
+            }
+            if let Some(n) = args.pca_components {
+                bail!("--pca-components {n}: only for a MANO (.pkl) hand (--hand {} has joint angles)", args.hand);
+            }
         }
         let (anchor, model) = super::inputs::hand_at_rest(hand, side, &args.hand)?;
         let (object_name, object_mesh, object_transform) = object(args, &keypoints)?;
@@ -223,22 +229,14 @@ fn hand_source(args: &FitArgs) -> anyhow::Result<(HandSource, String)> {
                 betas.len() <= 10 && betas.iter().all(|b| b.is_finite()),
                 "--betas: at most 10 finite numbers (MANO's shape)"
             );
-            anyhow::ensure!(
-                (1..=45).contains(&args.pca_components),
-                "--pca-components {}: MANO has 1 to 45",
-                args.pca_components
-            );
+            let components = args.pca_components.unwrap_or(dina::hand::mano::DEFAULT_COMPONENTS);
+            anyhow::ensure!((1..=45).contains(&components), "--pca-components {components}: MANO has 1 to 45");
             let lines = format!(
                 "betas = [{}]\npca_components = {}\n",
                 betas.iter().map(|b| format!("{b}")).collect::<Vec<_>>().join(", "),
-                args.pca_components
+                components
             );
-            let source = HandSource::Mano {
-                path: PathBuf::from(p),
-                betas,
-                components: args.pca_components,
-                space: Default::default(),
-            };
+            let source = HandSource::Mano { path: PathBuf::from(p), betas, components, space: Default::default() };
             (source, lines)
         }
         p => bail!("--hand: '{p}' is neither builtin, a hand .json file (skinned-hand/1 or UmeTrack) nor a MANO .pkl"),
