@@ -49,3 +49,30 @@ fn pca_components_for_a_hand_that_has_none_is_refused() {
         assert!(!fitted.exists());
     }
 }
+
+#[test]
+fn a_manifest_scale_beyond_a_transforms_is_refused_before_any_job() {
+    let dir = common::scratch("sweep-scale");
+    let demo = std::env::current_dir().unwrap().join("tests/demos/builtin_mug_on_rack.toml");
+    let out = dir.join("out");
+    for (entry, scale, expect) in [
+        ("pair", "1e300", "pair 0: scale = 1e300"),
+        ("pair", "1e-300", "pair 0: scale = 1e-300"),
+        ("library", "1e7", "library 0: scale = 1e7"),
+    ] {
+        let body = match entry {
+            "pair" => format!(
+                "variants = [\"rina\"]\n[[pair]]\ndemo = \"{}\"\ntarget = \"builtin:tall_mug\"\nscale = {scale}\n",
+                demo.display()
+            ),
+            _ => format!(
+                "[[library]]\ndemos = [\"{}\"]\ntarget = \"builtin:tall_mug\"\nscale = {scale}\n",
+                demo.display()
+            ),
+        };
+        let m = common::binary::write(&dir, "m.toml", &body);
+        fails(&["eval", &m, "--out", &out.display().to_string()], &["m.toml", expect, "1e-4 to 1e6"]);
+        let results = out.join("results.jsonl");
+        assert!(!results.exists() || std::fs::read_to_string(&results).unwrap().is_empty(), "{scale}: no job ran");
+    }
+}

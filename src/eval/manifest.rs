@@ -75,6 +75,17 @@ const MAX_SEEDS: usize = 10_000;
 const MAX_VARIANTS: usize = 256;
 const MAX_JOBS: usize = 1_000_000;
 
+/// The range of a target's `scale`: that of a transform's scale (entries within
+/// [`MAX_ENTRY`](crate::geometry::transform::MAX_ENTRY), a determinant of at least 1e-12), so
+/// that the scaled target keeps finite coordinates, squared distances and volumes.
+const MIN_SCALE: f64 = 1e-4;
+const MAX_SCALE: f64 = crate::geometry::transform::MAX_ENTRY;
+
+/// Whether a target's `scale` is usable.
+fn scale_ok(scale: f64) -> bool {
+    (MIN_SCALE..=MAX_SCALE).contains(&scale)
+}
+
 /// A checked manifest: what an evaluation runs. Its files (demos, targets) are read when the
 /// evaluation starts ([`super::Evaluation::prepare`]).
 #[derive(Debug)]
@@ -139,11 +150,11 @@ pub enum ManifestProblem {
     VariantTwice(String),
     #[error("variants '{0}' and '{1}' are the same variant, written two ways; each variant runs once")]
     SameVariants(String, String),
-    #[error("pair {pair}: scale = {scale}; it must be a positive number")]
+    #[error("pair {pair}: scale = {scale:e}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)")]
     PairScale { pair: usize, scale: f64 },
     #[error("pairs {first} and {second} are the same (demo, target and scale); each pair runs once")]
     SamePairs { first: usize, second: usize },
-    #[error("library {library}: scale = {scale}; it must be a positive number")]
+    #[error("library {library}: scale = {scale:e}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)")]
     LibraryScale { library: usize, scale: f64 },
 }
 
@@ -179,7 +190,7 @@ fn check_counts(manifest: &Manifest, names: &[String]) -> Result<(), ManifestPro
     Ok(())
 }
 
-/// No seed, variant or pair twice, and every scale a positive number.
+/// No seed, variant or pair twice, and every scale within its range.
 fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestProblem> {
     let duplicate = |items: Vec<String>| {
         let mut seen = std::collections::BTreeSet::new();
@@ -200,7 +211,7 @@ fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestPr
     }
     for (k, p) in manifest.pair.iter().enumerate() {
         if let Some(s) = p.scale {
-            if !(s > 0.0 && s.is_finite()) {
+            if !scale_ok(s) {
                 return Err(ManifestProblem::PairScale { pair: k, scale: s });
             }
         }
@@ -212,7 +223,7 @@ fn check_entries(manifest: &Manifest, names: &[String]) -> Result<(), ManifestPr
     }
     for (j, l) in manifest.library.iter().enumerate() {
         if let Some(s) = l.scale {
-            if !(s > 0.0 && s.is_finite()) {
+            if !scale_ok(s) {
                 return Err(ManifestProblem::LibraryScale { library: j, scale: s });
             }
         }
