@@ -14,6 +14,7 @@ use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
 use std::borrow::Cow;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The parts of a glTF file that do not shape the geometry: left out before the JSON is read,
@@ -41,6 +42,11 @@ const APPEARANCE_EXTENSIONS: [&str; 7] = [
     "KHR_animation_pointer",
 ];
 
+/// The most vertices, and triangles, the scene may place: far beyond any scanned object (YCB's
+/// have 16 000 triangles, HOT3D's some 100 000), and about 3 GB once read and cleaned. Nodes may
+/// place one mesh many times, so a small file could otherwise ask for any amount of memory.
+const MAX_PLACED: usize = 1 << 25;
+
 const GLB_MAGIC: &[u8; 4] = b"glTF";
 const CHUNK_JSON: u32 = 0x4E4F_534A;
 const CHUNK_BIN: u32 = 0x004E_4942;
@@ -54,6 +60,11 @@ pub(super) fn read_gltf(path: &Path) -> Result<RawMesh, MeshError> {
 /// [`read_gltf`] of a file's bytes: `path` names it in messages, and its folder is where
 /// buffers given by a relative URI are read from.
 pub(super) fn read_gltf_bytes(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+    read_gltf_placing(path, bytes, MAX_PLACED)
+}
+
+/// [`read_gltf_bytes`] with at most `max_placed` vertices and triangles placed.
+fn read_gltf_placing(path: &Path, bytes: &[u8], max_placed: usize) -> Result<RawMesh, MeshError> {
     let (text, bin) = if bytes.starts_with(GLB_MAGIC) {
         split_glb(path, bytes)?
     } else {
@@ -85,11 +96,45 @@ pub(super) fn read_gltf_bytes(path: &Path, bytes: &[u8]) -> Result<RawMesh, Mesh
         ));
     }
     let mut buffers = Buffers { path, root: &root, bin, loaded: vec![None; root.buffers.len()] };
+    // Each mesh is read once, however many nodes place it, and the placed total is known
+    // before any of it is made.
+    let mut meshes: BTreeMap<usize, Vec<Part>> = BTreeMap::new();
+    for &(m, _) in &placed {
+        if let std::collections::btree_map::Entry::Vacant(e) = meshes.entry(m) {
+            e.insert(read_mesh(path, &root, &mut buffers, m)?);
+        }
+    }
+    within_placed(path, &placed, &meshes, max_placed)?;
     let mut raw = RawMesh { vertices: Vec::new(), faces: Vec::new(), warnings: Vec::new() };
-    for (mesh, world) in &placed {
-        append_mesh(path, &root, &mut buffers, *mesh, world, &mut raw)?;
+    for (m, world) in &placed {
+        place(path, &meshes[m], world, &mut raw)?;
     }
     Ok(raw)
+}
+
+/// Checks that the scene's placements of `meshes` add up to at most `max` vertices and
+/// triangles, so that the memory the placed mesh takes is bounded whatever the nodes ask.
+fn within_placed(
+    path: &Path,
+    placed: &[(usize, Matrix4<f64>)],
+    meshes: &BTreeMap<usize, Vec<Part>>,
+    max: usize,
+) -> Result<(), MeshError> {
+    let sum = |count: fn(&Part) -> usize| {
+        placed.iter().flat_map(|(m, _)| &meshes[m]).map(count).fold(0usize, usize::saturating_add)
+    };
+    let (vertices, triangles) = (sum(|p| p.positions.len()), sum(|p| p.triangles.len()));
+    if vertices <= max && triangles <= max {
+        return Ok(());
+    }
+    Err(unusable(
+        path,
+        format!(
+            "its scene places {vertices} vertices and {triangles} triangles ({} placements of its {} meshes), more than dina reads (at most {max} of each); export the object alone, each mesh placed once",
+            placed.len(),
+            meshes.len()
+        ),
+    ))
 }
 
 fn parse_error(path: &Path, detail: impl std::fmt::Display) -> MeshError {
@@ -306,18 +351,18 @@ fn local_transform(path: &Path, this: &str, node: &json::Node) -> Result<Matrix4
     Ok(Matrix4::new_translation(&Vector3::from(t)) * r * Matrix4::new_nonuniform_scaling(&Vector3::from(s)))
 }
 
-/// Appends the triangles of mesh `m` under `world` to `raw` (its vertices after those already
-/// there; winding flipped where `world` mirrors).
-fn append_mesh(
-    path: &Path,
-    root: &json::Root,
-    buffers: &mut Buffers,
-    m: usize,
-    world: &Matrix4<f64>,
-    raw: &mut RawMesh,
-) -> Result<(), MeshError> {
+/// A primitive of a mesh as stored: where it is (for messages), its positions and its
+/// triangles (indices into its positions, checked).
+struct Part {
+    at: String,
+    positions: Vec<[f32; 3]>,
+    triangles: Vec<[u64; 3]>,
+}
+
+/// The triangle primitives of mesh `m`, read and checked.
+fn read_mesh(path: &Path, root: &json::Root, buffers: &mut Buffers, m: usize) -> Result<Vec<Part>, MeshError> {
     let mesh = &root.meshes[m];
-    let mirrors = crate::geometry::transform::is_mirroring(world);
+    let mut parts = Vec::with_capacity(mesh.primitives.len());
     for (p, primitive) in mesh.primitives.iter().enumerate() {
         let at = format!("{} primitive {p}", named("mesh", m, mesh.name.as_deref()));
         let mode = match primitive.mode {
@@ -356,6 +401,16 @@ fn append_mesh(
             ));
         }
         let triangles = triangles(&indices, mode).map_err(|e| parse_error(path, format!("{at}: {e}")))?;
+        parts.push(Part { at, positions, triangles });
+    }
+    Ok(parts)
+}
+
+/// Appends a mesh's `parts` under `world` to `raw` (its vertices after those already there;
+/// winding flipped where `world` mirrors).
+fn place(path: &Path, parts: &[Part], world: &Matrix4<f64>, raw: &mut RawMesh) -> Result<(), MeshError> {
+    let mirrors = crate::geometry::transform::is_mirroring(world);
+    for Part { at, positions, triangles } in parts {
         let offset = raw.vertices.len() as u64;
         for (k, q) in positions.iter().enumerate() {
             let p = crate::geometry::transform::apply(world, &Point3::from(q.map(f64::from)));
@@ -366,7 +421,7 @@ fn append_mesh(
             }
             raw.vertices.push(p);
         }
-        raw.faces.extend(triangles.into_iter().map(|[a, b, c]| {
+        raw.faces.extend(triangles.iter().map(|&[a, b, c]| {
             let [a, b, c] = [a + offset, b + offset, c + offset];
             if mirrors {
                 [a, c, b]
@@ -987,6 +1042,27 @@ mod tests {
         assert!(
             e.contains("mesh 0 ('indexed') primitive 0: index 0 (0-based) refers to vertex 9 but the primitive has 4"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn a_mesh_placed_by_many_nodes_is_refused_past_the_bound() {
+        // The indexed tetrahedron placed by 1000 nodes: 4000 vertices from a file of a few kB.
+        let mut doc = document(None);
+        doc["nodes"] = json!((0..1000).map(|k| json!({"translation": [k, 0, 0], "mesh": 0})).collect::<Vec<_>>());
+        doc["scenes"] = json!([{"nodes": (0..1000).collect::<Vec<_>>()}]);
+        doc["scene"] = json!(0);
+        let bytes = glb(&doc, &bin());
+        let path = Path::new("many.glb");
+        let all = read_gltf_placing(path, &bytes, 4000).unwrap();
+        assert_eq!(all.vertices.len(), 4000);
+        let Err(err) = read_gltf_placing(path, &bytes, 1000).map(|_| ()) else { panic!("should be refused") };
+        let err = err.to_string();
+        assert!(
+            err.contains("many.glb")
+                && err.contains("places 4000 vertices and 4000 triangles (1000 placements of its 1 meshes)")
+                && err.contains("at most 1000 of each"),
+            "{err}"
         );
     }
 
