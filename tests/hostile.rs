@@ -135,7 +135,7 @@ fn eval_refuses_duplicates_and_bad_manifests_before_any_job() {
         ),
         (format!("variants = [\"rina\"]\n{PAIR}{PAIR}"), "pairs 0 and 1 are the same"),
         (format!("seeds = []\nvariants = [\"rina\"]\n{PAIR}"), "seeds = []"),
-        (format!("variants = [\"rina\"]\n{PAIR}scale = -1\n"), "scale = -1e0"),
+        (format!("variants = [\"rina\"]\n{PAIR}scale = -1\n"), "scale = -1"),
     ] {
         let m = manifest(&d, &body);
         fails(&["eval", &m, "--out", o], &["m.toml", expect]);

@@ -81,6 +81,15 @@ const MAX_JOBS: usize = 1_000_000;
 const MIN_SCALE: f64 = 1e-4;
 const MAX_SCALE: f64 = crate::geometry::transform::MAX_ENTRY;
 
+/// A scale as a user would write it: `-1` as `-1`, `1e300` as `1e300` (not 301 digits).
+fn shown(scale: f64) -> String {
+    if scale == 0.0 || (1e-3..1e7).contains(&scale.abs()) {
+        format!("{scale}")
+    } else {
+        format!("{scale:e}")
+    }
+}
+
 /// Whether a target's `scale` is usable.
 fn scale_ok(scale: f64) -> bool {
     (MIN_SCALE..=MAX_SCALE).contains(&scale)
@@ -150,11 +159,11 @@ pub enum ManifestProblem {
     VariantTwice(String),
     #[error("variants '{0}' and '{1}' are the same variant, written two ways; each variant runs once")]
     SameVariants(String, String),
-    #[error("pair {pair}: scale = {scale:e}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)")]
+    #[error("pair {pair}: scale = {}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)", shown(*.scale))]
     PairScale { pair: usize, scale: f64 },
     #[error("pairs {first} and {second} are the same (demo, target and scale); each pair runs once")]
     SamePairs { first: usize, second: usize },
-    #[error("library {library}: scale = {scale:e}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)")]
+    #[error("library {library}: scale = {}; it must be a number from {MIN_SCALE:e} to {MAX_SCALE:e} (a ten-thousandth to a millionfold, as a transform's scale)", shown(*.scale))]
     LibraryScale { library: usize, scale: f64 },
 }
 
