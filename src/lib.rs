@@ -15,7 +15,8 @@
 //! 6. Runs: [`pipeline`] (one analogy, written once, and its run loop), [`eval`] (the paper's
 //!    evaluation over a manifest of pairs and variants: jobs, resume, shards, tables), then
 //!    `recorder` (the only code that talks to Rerun, in its own thread; the `viewer` feature),
-//!    [`export`] (JSON) and [`plots`] (SVG).
+//!    [`export`] (JSON), [`plots`] (SVG) and [`outputs`] (where a command writes, checked
+//!    against its inputs before any work).
 //!
 //! Names follow the paper: IBS, ITF, RINA, DINA, L_ITF, L_PEN, O_a (anchor), O_s (source), O_t
 //! (target).
@@ -40,6 +41,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod objective;
 pub mod optimise;
+pub mod outputs;
 pub mod parallel;
 pub mod pipeline;
 pub mod plots;

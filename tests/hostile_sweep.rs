@@ -76,3 +76,17 @@ fn a_manifest_scale_beyond_a_transforms_is_refused_before_any_job() {
         assert!(!results.exists() || std::fs::read_to_string(&results).unwrap().is_empty(), "{scale}: no job ran");
     }
 }
+
+#[test]
+fn an_output_named_as_another_kind_of_file_leaves_that_file_as_it_is() {
+    let dir = common::scratch("sweep-names");
+    let s = |p: &std::path::Path| p.display().to_string();
+    let recording = dir.join("earlier.rrd");
+    std::fs::write(&recording, b"an earlier run's recording").unwrap();
+    fails(&["run", "--score", "none", "--output", &s(&recording)], &["earlier.rrd", "writes JSON", "ending in .json"]);
+    let demo = dir.join("demo.toml");
+    std::fs::write(&demo, "# a demo\n").unwrap();
+    fails(&["run", "--score", "none", "--record", &s(&demo)], &["demo.toml", "a Rerun recording", "ending in .rrd"]);
+    assert_eq!(std::fs::read(&recording).unwrap(), b"an earlier run's recording");
+    assert_eq!(std::fs::read_to_string(&demo).unwrap(), "# a demo\n");
+}

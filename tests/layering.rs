@@ -15,7 +15,7 @@ const LAYERS: &[&[&str]] = &[
     &["hand", "interface", "metrics"],
     &["settings", "demo", "grasp", "capture"],
     &["objective", "analogy", "optimise", "evaluate"],
-    &["pipeline", "eval", "recorder", "export", "plots"],
+    &["pipeline", "eval", "recorder", "export", "plots", "outputs"],
 ];
 
 /// Every `.rs` file under `dir`, in no particular order.

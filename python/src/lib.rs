@@ -246,17 +246,14 @@ fn run<'py>(
             "record: this build of the dina package has no recorder (it was built without the `record` feature, which `pip install ./python` turns on)",
         ));
     }
-    if let Some(p) = &record {
-        let folder = p.parent().filter(|f| !f.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !folder.is_dir() {
-            return Err(error(format!(
-                "record {}: the folder {} does not exist; create it first",
-                p.display(),
-                folder.display()
-            )));
-        }
-    }
     let target = Object { mesh, transform };
+    // The recording is checked as `dina run --record` is: never over the demo's files or the
+    // target, and a file that can be written.
+    if let Some(p) = &record {
+        let mut files = dina::outputs::Files::default();
+        files.demo(&d).object("target", &target).output("record", Some(p), dina::outputs::Written::Recording);
+        files.check().map_err(|e| error(e.to_string()))?;
+    }
     let options = Options { variant, score, ..Options::default() };
     // With `threads`, the preparation and the optimisers run on a pool of their own; the calling
     // thread (outside it) follows the optimisers, as the CLI's main thread does.
@@ -407,8 +404,11 @@ fn eval<'py>(
     let report = EvalReport { print: progress, ..EvalReport::default() };
     let finished = py
         .detach(|| {
-            let plan = dina::eval::Plan::load(&manifest)?;
-            dina::eval::run(&plan, &shard.folder(&out), &settings, &dina::cancel::Cancel::new(), &report)
+            let plan = dina::eval::Plan::load(&manifest).map_err(|e| e.to_string())?;
+            let out = shard.folder(&out);
+            // As `dina eval` checks them: no file written in `out` is an input.
+            dina::eval::check_files(&plan, &out, []).map_err(|e| e.to_string())?;
+            dina::eval::run(&plan, &out, &settings, &dina::cancel::Cancel::new(), &report).map_err(|e| e.to_string())
         })
         .map_err(error)?;
     let rows = pyo3::types::PyList::empty(py);

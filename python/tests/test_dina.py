@@ -242,6 +242,23 @@ def test_errors_are_dina_errors_with_the_cli_messages(tmp_path):
         dina.Demo("builtin:rack", "builtin:mug", pose={"index1_flex": 3})
 
 
+def test_record_never_writes_over_an_input(tmp_path):
+    # The recording is checked as `dina run --record` is: the target's file, the demo file and a
+    # name of another kind are refused before any work, and each file is left as it was.
+    v, f = dina.builtin_mesh("slim_can")
+    target = tmp_path / "can.ply"
+    write_ply(target, v, f)
+    demo_file = tmp_path / "demo.toml"
+    demo_file.write_text((REPO / "tests" / "demos" / "builtin_mug_on_rack.toml").read_text())
+    demo = dina.Demo.load(demo_file)
+    before = {p: p.read_bytes() for p in (target, demo_file)}
+    for record, words in [(target, "target"), (demo_file, "demo file"), (tmp_path / "run.json", "ending in .rrd")]:
+        with pytest.raises(dina.DinaError, match=words):
+            dina.run(demo, str(target), record=record, score="none")
+    assert {p: p.read_bytes() for p in before} == before
+    assert not (tmp_path / "run.json").exists()
+
+
 def test_mano_hand_from_a_stand_in_model_file(tmp_path):
     # A file of MANO_RIGHT.pkl's layout made of random numbers (tests/mano/make_fake_mano.py,
     # as the Rust MANO tests make it): Hand.load reads it, and the run reports MANO's parameters.
@@ -290,6 +307,19 @@ def test_eval_runs_a_manifest_and_resumes(tmp_path):
         dina.eval(manifest, tmp_path / "out", shard="3/2")
     with pytest.raises(dina.DinaError, match="cannot read the manifest"):
         dina.eval(tmp_path / "absent.toml", tmp_path / "out")
+
+
+def test_eval_never_writes_over_its_manifest(tmp_path):
+    # As `dina eval` refuses it: a manifest kept where the evaluation writes its table.
+    out = tmp_path / "out"
+    out.mkdir()
+    manifest = out / "table.md"
+    manifest.write_text(_eval_manifest(tmp_path).read_text())
+    before = manifest.read_text()
+    with pytest.raises(dina.DinaError, match="the manifest"):
+        dina.eval(manifest, out)
+    assert manifest.read_text() == before
+    assert not (out / "results.jsonl").exists()
 
 
 def test_eval_writes_the_table_the_cli_writes(tmp_path):

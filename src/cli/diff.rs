@@ -18,7 +18,11 @@ pub struct DiffArgs {
 
 pub fn run(args: DiffArgs) -> anyhow::Result<()> {
     let mut files = super::outputs::Files::default();
-    files.input("the recording A", &args.a).input("the recording B", &args.b).output("-o", args.output.as_deref());
+    files.input("the recording A", &args.a).input("the recording B", &args.b).output(
+        "-o",
+        args.output.as_deref(),
+        super::outputs::Written::Recording,
+    );
     files.check()?;
     let comparison = dina::recorder::diff::diff(&args.a, &args.b, args.output.as_deref())?;
     print!("{}", comparison.markdown(&args.a.display().to_string(), &args.b.display().to_string()));

@@ -5,7 +5,6 @@
 use super::interrupted;
 use anyhow::{anyhow, bail};
 use clap::{Args, Subcommand};
-use dina::demo::MeshSource;
 use dina::eval::{Counts, EvalError, EvalOutput, Evaluation, Plan, Progress, Settings, Stage, Table};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -139,7 +138,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         eprintln!("SLURM array task {task}: shard {} of {}, results in {}", shard.index, shard.count, out.display());
     }
     let recorded = Recorded::checked(&plan, &args.record_pairs, &args.record_variants)?;
-    check_files(&plan, &out, &recorded)?;
+    dina::eval::check_files(&plan, &out, recorded.names(&plan.seeds))?;
     let settings = Settings { shard, keep_meshes: args.keep_meshes, no_cache: args.no_cache };
     let bars = Bars::default();
     let evaluation = Evaluation::prepare(&plan, &out, &settings, &bars).map_err(command_error)?;
@@ -267,27 +266,4 @@ fn report_failures(finished: &EvalOutput) -> anyhow::Result<()> {
         finished.records.len(),
         finished.results.display()
     )
-}
-
-/// `--out`'s files (the results, the tables, the recorded pairs) against the manifest and the
-/// demo files and targets it names, before the work.
-fn check_files(plan: &Plan, out: &Path, recorded: &Recorded) -> anyhow::Result<()> {
-    let mut files = super::outputs::Files::default();
-    files.input("the manifest", &plan.path);
-    for (k, p) in plan.pairs.iter().enumerate() {
-        files.input(format!("pair {k}'s demo"), &plan.base.join(&p.demo));
-        if let Ok(MeshSource::File(t)) = MeshSource::parse(&p.target, &plan.base) {
-            files.input(format!("pair {k}'s target"), &t);
-        }
-    }
-    for (j, l) in plan.libraries.iter().enumerate() {
-        if let Ok(MeshSource::File(t)) = MeshSource::parse(&l.target, &plan.base) {
-            files.input(format!("library {j}'s target"), &t);
-        }
-    }
-    let mut names: Vec<String> =
-        ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
-    names.extend(recorded.names(&plan.seeds));
-    files.folder_output("--out", out, names)?;
-    files.check()
 }

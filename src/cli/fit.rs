@@ -186,7 +186,7 @@ impl Given {
             .hand("--hand", &anchor.hand)
             .object(if args.object.is_some() { "--object" } else { "the object the keypoints file names" }, &source)
             .transform("--object-transform", args.object_transform.as_deref())
-            .output("--output", Some(&args.output))
+            .output("--output", Some(&args.output), super::outputs::Written::Demo)
             .check()?;
         let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
         for w in mesh_warnings {

@@ -159,8 +159,8 @@ impl Setup {
             .object("--object", &object)
             .transform("--object-transform", args.object_transform.as_deref())
             .transform("--hand-transform", args.hand_transform.as_deref())
-            .output("--output", Some(&args.output))
-            .output("--record", args.record.as_deref())
+            .output("--output", Some(&args.output), super::outputs::Written::Demo)
+            .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
             .check()?;
         let clearance_mm = args.clearance_mm.unwrap_or(if args.grasp == GraspType::Wrap { 1.0 } else { 3.0 });
         anyhow::ensure!(

@@ -3,7 +3,7 @@
 //! written as a demo file.
 
 use super::inputs::name_in_file;
-use super::outputs::Files;
+use super::outputs::{Files, Written};
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use dina::capture::contact::{touches, Touch};
@@ -375,7 +375,10 @@ impl<'a> Chosen<'a> {
 
     /// The demo text with the UmeTrack hand, posed at `angles`, once the files are checked.
     fn umetrack_demo(&self, files: &mut Files, angles: Vec<f64>, comment: &str, widen: bool) -> anyhow::Result<String> {
-        files.output("--output", Some(self.output)).output("--keypoints", self.args.keypoints.as_deref()).check()?;
+        files
+            .output("--output", Some(self.output), Written::Demo)
+            .output("--keypoints", self.args.keypoints.as_deref(), Written::Json)
+            .check()?;
         let names: Vec<String> = self.model.dofs.iter().map(|d| d.name.clone()).collect();
         let captured = UmetrackPose { wrist: self.pose.wrist, joint_angles: angles };
         let profile = name_in_file(&self.sequence.profile.display().to_string(), self.out_dir);
@@ -402,8 +405,8 @@ impl<'a> Chosen<'a> {
         files
             .input("the sequence's MANO trajectory", &self.args.sequence.join("mano_hand_pose_trajectory.jsonl"))
             .input("the MANO model", &model_path)
-            .output("--output", Some(self.output))
-            .output("--keypoints", self.args.keypoints.as_deref())
+            .output("--output", Some(self.output), Written::Demo)
+            .output("--keypoints", self.args.keypoints.as_deref(), Written::Json)
             .check()?;
         let model = name_in_file(&model_path.display().to_string(), self.out_dir);
         let hand = CapturedHand::Mano { model: &model, pose: &mano };

@@ -109,8 +109,8 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     files
         .transform("--anchor-transform", args.anchor_transform.as_deref())
         .transform("--source-transform", args.source_transform.as_deref())
-        .output("--export", args.export.as_deref())
-        .output("--record", args.record.as_deref())
+        .output("--export", args.export.as_deref(), super::outputs::Written::Json)
+        .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
         .check()?;
     let t_load = Instant::now();
     let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;

@@ -17,7 +17,7 @@ mod import;
 mod inputs;
 mod interrupt;
 mod itf;
-mod outputs;
+use dina::outputs;
 mod replay;
 mod run;
 

@@ -168,7 +168,10 @@ impl Drop for TempFolder {
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let r = args.recording.display().to_string();
     let mut files = super::outputs::Files::default();
-    files.input("the recording", &args.recording).output("--record", args.record.as_deref()).check()?;
+    files
+        .input("the recording", &args.recording)
+        .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
+        .check()?;
     match std::fs::metadata(&args.recording) {
         Ok(m) if m.is_dir() => bail!("{r}: is a folder; give a recording (.rrd) made by `dina run --record`"),
         Ok(m) if !m.is_file() => bail!("{r}: not a regular file (a FIFO or a device); give a recording (.rrd) file"),

@@ -35,7 +35,7 @@ pub use shard::Shard;
 pub use table::{Row, Table};
 
 use crate::cancel::Cancel;
-use crate::demo::{Demo, Object};
+use crate::demo::{Demo, MeshSource, Object};
 use crate::interface::cache::InterfaceCache;
 use inputs::{InputError, LibraryInputs, PairFiles, PairInputs};
 use jobs::{LibraryJob, PairJob};
@@ -184,6 +184,33 @@ impl EvalOutput {
     pub fn failed(&self) -> Vec<&Record> {
         self.records.iter().filter(|r| r.scores.is_none()).collect()
     }
+}
+
+/// The files an evaluation writes in `out` (the results, the tables, and the `recorded` pairs'
+/// recordings, by name) checked against the manifest and the demo files and targets it names,
+/// before the work: none is an input, and each can be written.
+pub fn check_files(plan: &Plan, out: &Path, recorded: impl IntoIterator<Item = String>) -> anyhow::Result<()> {
+    let mut files = crate::outputs::Files::default();
+    files.input("the manifest", &plan.path);
+    for (k, p) in plan.pairs.iter().enumerate() {
+        files.input(format!("pair {k}'s demo"), &plan.base.join(&p.demo));
+        if let Ok(MeshSource::File(t)) = MeshSource::parse(&p.target, &plan.base) {
+            files.input(format!("pair {k}'s target"), &t);
+        }
+    }
+    for (j, l) in plan.libraries.iter().enumerate() {
+        for d in l.demos.iter().map(|d| plan.base.join(d)).filter(|d| d.is_file()) {
+            files.input(format!("library {j}'s demo"), &d);
+        }
+        if let Ok(MeshSource::File(t)) = MeshSource::parse(&l.target, &plan.base) {
+            files.input(format!("library {j}'s target"), &t);
+        }
+    }
+    let mut names: Vec<String> =
+        ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
+    names.extend(recorded);
+    files.folder_output("--out", out, names)?;
+    files.check()
 }
 
 /// Runs the evaluation of `plan` in the folder `out` (made if absent): prepares it, runs the

@@ -3,7 +3,7 @@
 //! one analogy's iterations (refused beside `--demos`, whose results have no iterations).
 
 use super::super::inputs;
-use super::super::outputs::Files;
+use super::super::outputs::{Files, Written};
 use anyhow::anyhow;
 use clap::Args;
 use dina::demo::Demo;
@@ -229,10 +229,10 @@ impl RunArgs {
     pub fn add_outputs(&self, files: &mut Files) {
         let o = &self.outputs;
         files
-            .output("--output", o.output.as_deref())
+            .output("--output", o.output.as_deref(), Written::Json)
             .mesh_output("--output-mesh", o.output_mesh.as_deref())
             .mesh_output("--output-mesh-rina", o.output_mesh_rina.as_deref())
             .mesh_output("--output-target", o.output_target.as_deref())
-            .output("--record", self.recording.record.as_deref());
+            .output("--record", self.recording.record.as_deref(), Written::Recording);
     }
 }

@@ -1,11 +1,13 @@
-//! Where the commands write, checked before any work. Each output must be a file that can be
+//! Where the commands (and the Python package's `record=`) write, checked before any work. Each output must be a file that can be
 //! written (not a folder, a FIFO or a device, in a folder that exists and takes new files), and
 //! it must be none of the command's inputs (the files a demo names included) and no other of its
 //! outputs, however the paths are spelled: symlinks, `..` and hard links name the same file.
+//! A file's name must not say it is of another kind than the one written there (JSON into
+//! `a.rrd` would replace a recording with text, and no viewer would open it again).
 
+use crate::demo::{Anchor, Demo, HandSource, MeshSource, Object};
+use crate::mesh::write::check_format;
 use anyhow::{anyhow, bail};
-use dina::demo::{Anchor, Demo, HandSource, MeshSource, Object};
-use dina::mesh::write::check_format;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 
@@ -57,9 +59,72 @@ fn special_kind(m: &std::fs::Metadata) -> Option<&'static str> {
     .find_map(|(is, kind)| is.then_some(kind))
 }
 
+/// What an output file holds, so that its name can be checked against it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Written {
+    /// A JSON document (`dina run --output`, `dina itf --export`, keypoints).
+    Json,
+    /// A demo file (TOML).
+    Demo,
+    /// A Rerun recording.
+    Recording,
+}
+
+impl Written {
+    fn name(self) -> &'static str {
+        match self {
+            Written::Json => "JSON",
+            Written::Demo => "a demo (TOML)",
+            Written::Recording => "a Rerun recording",
+        }
+    }
+
+    fn extension(self) -> &'static str {
+        match self {
+            Written::Json => "json",
+            Written::Demo => "toml",
+            Written::Recording => "rrd",
+        }
+    }
+}
+
+/// The kinds of file that dina reads or writes, by extension: an output named so holds that
+/// kind or is refused. Other names (none, `.txt`, `.out`) take any output.
+const KNOWN_EXTENSIONS: [(&str, &str); 15] = [
+    ("rrd", "a Rerun recording"),
+    ("json", "a JSON file"),
+    ("jsonl", "a JSON lines file"),
+    ("toml", "a TOML file (a demo or manifest)"),
+    ("obj", "a mesh"),
+    ("ply", "a mesh"),
+    ("stl", "a mesh"),
+    ("glb", "a mesh"),
+    ("gltf", "a mesh"),
+    ("npz", "a NumPy archive"),
+    ("npy", "a NumPy array"),
+    ("pkl", "a pickle (a MANO model)"),
+    ("csv", "a CSV table"),
+    ("svg", "an image"),
+    ("png", "an image"),
+];
+
+/// Refuses an output whose name says it is a kind of file other than the one written there.
+fn named_as(flag: &str, path: &Path, written: Written) -> anyhow::Result<()> {
+    let Some(ext) = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) else { return Ok(()) };
+    match KNOWN_EXTENSIONS.iter().find(|(e, _)| *e == ext) {
+        Some((e, kind)) if *e != written.extension() => bail!(
+            "{flag} {}: a .{e} name says {kind}, but {flag} writes {}; give a path ending in .{}",
+            path.display(),
+            written.name(),
+            written.extension()
+        ),
+        _ => Ok(()),
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
-    File,
+    File(Written),
     /// A mesh file: its extension must be a format dina writes.
     Mesh,
     /// A file a folder output (`--output-all`, `eval --out`) may write: checked against the
@@ -136,8 +201,9 @@ impl Files {
         self.object(format!("the source mesh {file} names"), &demo.source)
     }
 
-    pub fn output(&mut self, flag: &str, path: Option<&Path>) -> &mut Self {
-        self.add_output(flag, path, Kind::File)
+    /// An output file holding `written`.
+    pub fn output(&mut self, flag: &str, path: Option<&Path>, written: Written) -> &mut Self {
+        self.add_output(flag, path, Kind::File(written))
     }
 
     /// An output mesh (.obj, .ply).
@@ -199,7 +265,10 @@ impl Files {
         }
         for (flag, path, kind) in &self.outputs {
             match kind {
-                Kind::File => writable(flag, path)?,
+                Kind::File(written) => {
+                    named_as(flag, path, *written)?;
+                    writable(flag, path)?;
+                }
                 Kind::Mesh => {
                     writable(flag, path)?;
                     check_format(path).map_err(|e| anyhow!("{flag}: {e}"))?;
@@ -255,7 +324,7 @@ fn writable(flag: &str, path: &Path) -> anyhow::Result<()> {
 /// The mesh a skinned-hand/1 file names, resolved as `dina::hand::file` loads it (relative to
 /// the file); `None` when the file cannot be read (its loading reports that).
 fn skinned_mesh(json: &Path) -> Option<PathBuf> {
-    dina::hand::file::named_mesh(json).ok().flatten()
+    crate::hand::file::named_mesh(json).ok().flatten()
 }
 
 /// `[anchor.mano] file` of a demo file, relative to the demo file as the demo reads it.
@@ -279,7 +348,7 @@ mod tests {
 
     fn clash(input: &Path, output: &Path) -> Option<String> {
         let mut f = Files::default();
-        f.input("--target", input).output("--output", Some(output));
+        f.input("--target", input).output("--output", Some(output), Written::Json);
         f.check().err().map(|e| e.to_string())
     }
 
@@ -295,7 +364,7 @@ mod tests {
             assert!(e.contains("--output") && e.contains("--target") && e.contains("another path"), "{e}");
         }
         assert_eq!(std::fs::read_to_string(&input).unwrap(), "v 0 0 0\n");
-        assert_eq!(clash(&input, &d.join("other.obj")), None);
+        assert_eq!(clash(&input, &d.join("other.json")), None);
     }
 
     #[test]
@@ -304,12 +373,20 @@ mod tests {
         // A dangling symlink writes its target: the same new file as the target's own name.
         std::os::unix::fs::symlink("new.json", d.join("sub/../dangling.json")).unwrap();
         let mut f = Files::default();
-        f.output("--output", Some(&d.join("new.json"))).output("--record", Some(&d.join("sub/../dangling.json")));
+        f.output("--output", Some(&d.join("new.json")), Written::Json).output(
+            "--record",
+            Some(&d.join("sub/../dangling.json")),
+            Written::Recording,
+        );
         let e = f.check().unwrap_err().to_string();
         assert!(e.contains("--output") && e.contains("--record") && e.contains("its own path"), "{e}");
         assert!(!d.join("new.json").exists());
         let mut f = Files::default();
-        f.output("--output", Some(&d.join("a.json"))).output("--record", Some(&d.join("b.rrd")));
+        f.output("--output", Some(&d.join("a.json")), Written::Json).output(
+            "--record",
+            Some(&d.join("b.rrd")),
+            Written::Recording,
+        );
         f.check().unwrap();
         assert!(!d.join("a.json").exists() && !d.join("b.rrd").exists(), "the probe leaves nothing");
     }
@@ -319,7 +396,7 @@ mod tests {
         let d = scratch("kinds");
         let refused = |path: &Path, words: &[&str]| {
             let mut f = Files::default();
-            f.output("--output", Some(path));
+            f.output("--output", Some(path), Written::Json);
             let e = f.check().unwrap_err().to_string();
             for w in words {
                 assert!(e.contains(w), "{}: {e} should say {w:?}", path.display());
@@ -331,5 +408,33 @@ mod tests {
         refused(Path::new("/dev/full"), &["character device", "not a regular file"]);
         std::fs::write(d.join("file"), "").unwrap();
         refused(&d.join("file/x.json"), &["is not a folder"]);
+    }
+
+    #[test]
+    fn an_output_named_as_another_kind_of_file_is_refused_and_left_as_it_is() {
+        let d = scratch("names");
+        std::fs::write(d.join("run.rrd"), "a recording").unwrap();
+        for (path, written, words) in [
+            (d.join("run.rrd"), Written::Json, [".rrd name says a Rerun recording", "writes JSON", "ending in .json"]),
+            (
+                d.join("demo.TOML"),
+                Written::Recording,
+                [".toml name says a TOML", "a Rerun recording", "ending in .rrd"],
+            ),
+            (d.join("mesh.obj"), Written::Demo, [".obj name says a mesh", "a demo (TOML)", "ending in .toml"]),
+        ] {
+            let mut f = Files::default();
+            f.output("--out", Some(&path), written);
+            let e = f.check().unwrap_err().to_string();
+            assert!(words.iter().all(|w| e.contains(w)), "{e}");
+        }
+        assert_eq!(std::fs::read_to_string(d.join("run.rrd")).unwrap(), "a recording");
+        for (name, written) in
+            [("a.json", Written::Json), ("b.RRD", Written::Recording), ("c", Written::Demo), ("d.txt", Written::Json)]
+        {
+            let mut f = Files::default();
+            f.output("--out", Some(&d.join(name)), written);
+            f.check().unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
     }
 }
