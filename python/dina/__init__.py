@@ -372,6 +372,16 @@ def itf(demo: Demo) -> Interface:
     return Interface(_dina.itf(demo._native))
 
 
+def _whole(name: str, value: Optional[int], low: int, high: int) -> None:
+    """A count or seed given as a whole number in [low, high], or a DinaError that names it."""
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise DinaError(f"{name} = {value!r}: must be a whole number from {low} to {high}")
+    if not low <= int(value) <= high:
+        raise DinaError(f"{name} = {value}: must be from {low} to {high}")
+
+
 def run(
     demo: Demo,
     target_vertices: MeshLike,
@@ -396,6 +406,8 @@ def run(
     analogy on its own pool of that many threads (default: all cores); results do not depend
     on it. Loader warnings are issued as Python warnings and kept in ``Result.warnings``."""
     given = _as_mesh("target", target_vertices, target_faces)
+    _whole("seed", seed, 0, 2**64 - 1)
+    _whole("threads", threads, 1, 2**32 - 1)
     if target_name is None:
         target_name = given if isinstance(given, str) else "target (given as arrays)"
     raw = _dina.run(

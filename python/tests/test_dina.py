@@ -238,6 +238,9 @@ def test_errors_are_dina_errors_with_the_cli_messages(tmp_path):
         dina.run(demo, v, f, target_transform=np.eye(3))
     with pytest.raises(dina.DinaError, match="does not exist"):
         dina.run(demo, v, f, record=tmp_path / "no" / "x.rrd")
+    for name, value in [("seed", -1), ("seed", 2**64), ("seed", 1.5), ("threads", -1), ("threads", True)]:
+        with pytest.raises(dina.DinaError, match=f"{name} = "):
+            dina.run(demo, v, f, **{name: value})
     with pytest.raises(dina.DinaError, match="pose"):
         dina.Demo("builtin:rack", "builtin:mug", pose={"index1_flex": 3})
 
