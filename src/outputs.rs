@@ -1,9 +1,10 @@
-//! Where the commands (and the Python package's `record=`) write, checked before any work. Each output must be a file that can be
-//! written (not a folder, a FIFO or a device, in a folder that exists and takes new files), and
-//! it must be none of the command's inputs (the files a demo names included) and no other of its
-//! outputs, however the paths are spelled: symlinks, `..` and hard links name the same file.
-//! A file's name must not say it is of another kind than the one written there (JSON into
-//! `a.rrd` would replace a recording with text, and no viewer would open it again).
+//! Where the commands (and the Python package's `record=` and `eval`) write, checked before
+//! any work. Each output must be a file that can be written (not a folder, a FIFO or a device,
+//! in a folder that exists and takes new files), and it must be none of the command's inputs
+//! (the files a demo names included) and no other of its outputs, however the paths are
+//! spelled: symlinks, `..` and hard links name the same file. A file's name must not say it is
+//! of another kind than the one written there (JSON into `a.rrd` would replace a recording with
+//! text, and no viewer would open it again).
 
 use crate::demo::{Anchor, Demo, HandSource, MeshSource, Object};
 use crate::mesh::write::check_format;
@@ -90,7 +91,7 @@ impl Written {
 
 /// The kinds of file that dina reads or writes, by extension: an output named so holds that
 /// kind or is refused. Other names (none, `.txt`, `.out`) take any output.
-const KNOWN_EXTENSIONS: [(&str, &str); 15] = [
+const KNOWN_EXTENSIONS: &[(&str, &str)] = &[
     ("rrd", "a Rerun recording"),
     ("json", "a JSON file"),
     ("jsonl", "a JSON lines file"),
@@ -187,18 +188,29 @@ impl Files {
     pub fn demo(&mut self, demo: &Demo) -> &mut Self {
         let file = demo.path.display().to_string();
         self.input(format!("the demo file {file}"), &demo.path);
-        match &demo.anchor {
-            Anchor::Rigid(o) => {
-                self.object(format!("the anchor mesh {file} names"), o);
-            }
-            Anchor::Hand(h) => {
-                self.hand(&format!("the hand {file} names"), &h.hand);
-            }
-        }
         if let Some(pose) = mano_pose_file(&demo.path) {
             self.input(format!("the MANO pose file {file} names"), &pose);
         }
-        self.object(format!("the source mesh {file} names"), &demo.source)
+        self.named_by(demo, &format!(" {file} names"))
+    }
+
+    /// The files a demo made in memory names (its `path` only a name): its anchor (mesh, or
+    /// hand files) and its source.
+    pub fn demo_in_memory(&mut self, demo: &Demo) -> &mut Self {
+        self.named_by(demo, " of the demo")
+    }
+
+    /// A demo's anchor and source files, each described as "the anchor mesh{named}".
+    fn named_by(&mut self, demo: &Demo, named: &str) -> &mut Self {
+        match &demo.anchor {
+            Anchor::Rigid(o) => {
+                self.object(format!("the anchor mesh{named}"), o);
+            }
+            Anchor::Hand(h) => {
+                self.hand(&format!("the hand{named}"), &h.hand);
+            }
+        }
+        self.object(format!("the source mesh{named}"), &demo.source)
     }
 
     /// An output file holding `written`.

@@ -377,7 +377,7 @@ def _whole(name: str, value: Optional[int], low: int, high: int) -> None:
     if value is None:
         return
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise DinaError(f"{name} = {value!r}: must be a whole number from {low} to {high}")
+        raise DinaError(f"{name} = {value!r}: must be an int from {low} to {high}")
     if not low <= int(value) <= high:
         raise DinaError(f"{name} = {value}: must be from {low} to {high}")
 
@@ -407,7 +407,7 @@ def run(
     on it. Loader warnings are issued as Python warnings and kept in ``Result.warnings``."""
     given = _as_mesh("target", target_vertices, target_faces)
     _whole("seed", seed, 0, 2**64 - 1)
-    _whole("threads", threads, 1, 2**32 - 1)
+    _whole("threads", threads, 1, 2**64 - 1)
     if target_name is None:
         target_name = given if isinstance(given, str) else "target (given as arrays)"
     raw = _dina.run(

@@ -79,6 +79,8 @@ fn transform(what: &str, rows: Option<Vec<f64>>) -> PyResult<Matrix4<f64>> {
 #[pyclass(name = "Demo", module = "dina._dina", frozen)]
 struct PyDemo {
     demo: Demo,
+    /// Read from the file at `demo.path` (else made in memory, `path` only its name).
+    from_file: bool,
 }
 
 #[pymethods]
@@ -112,7 +114,7 @@ impl PyDemo {
             let o = Override::parse(s).map_err(|e| error(format!("setting {s}: {e}")))?;
             o.apply(&mut demo).map_err(|e| error(format!("setting {s}: {e}")))?;
         }
-        Ok(PyDemo { demo })
+        Ok(PyDemo { demo, from_file: self.from_file })
     }
 
     fn __repr__(&self) -> String {
@@ -134,7 +136,7 @@ impl PyDemo {
 #[pyfunction]
 fn load_demo(py: Python<'_>, path: PathBuf) -> PyResult<PyDemo> {
     let demo = py.detach(|| Demo::load(&path)).map_err(error)?;
-    Ok(PyDemo { demo })
+    Ok(PyDemo { demo, from_file: true })
 }
 
 /// Parses demo text (a demo file's TOML) named `path` (relative mesh paths are taken from its
@@ -154,7 +156,7 @@ fn parse_demo(text: &str, path: PathBuf, meshes: Vec<(String, Vec<u8>, Vec<u8>)>
             (other, _) => return Err(error(format!("no object '{other}' in a demo (anchor or source)"))),
         }
     }
-    Ok(PyDemo { demo })
+    Ok(PyDemo { demo, from_file: false })
 }
 
 /// A built-in object's mesh (`dina run --target builtin:NAME`), as (vertices, faces) bytes.
@@ -248,10 +250,15 @@ fn run<'py>(
     }
     let target = Object { mesh, transform };
     // The recording is checked as `dina run --record` is: never over the demo's files or the
-    // target, and a file that can be written.
+    // target, and a file that can be written. A demo made in memory has a name, not a file.
     if let Some(p) = &record {
         let mut files = dina::outputs::Files::default();
-        files.demo(&d).object("target", &target).output("record", Some(p), dina::outputs::Written::Recording);
+        if demo.from_file {
+            files.demo(&d);
+        } else {
+            files.demo_in_memory(&d);
+        }
+        files.object("target", &target).output("record", Some(p), dina::outputs::Written::Recording);
         files.check().map_err(|e| error(e.to_string()))?;
     }
     let options = Options { variant, score, ..Options::default() };
@@ -407,7 +414,7 @@ fn eval<'py>(
             let plan = dina::eval::Plan::load(&manifest).map_err(|e| e.to_string())?;
             let out = shard.folder(&out);
             // As `dina eval` checks them: no file written in `out` is an input.
-            dina::eval::check_files(&plan, &out, []).map_err(|e| e.to_string())?;
+            dina::eval::check_files(&plan, &out, "out", []).map_err(|e| e.to_string())?;
             dina::eval::run(&plan, &out, &settings, &dina::cancel::Cancel::new(), &report).map_err(|e| e.to_string())
         })
         .map_err(error)?;

@@ -260,6 +260,15 @@ def test_record_never_writes_over_an_input(tmp_path):
             dina.run(demo, str(target), record=record, score="none")
     assert {p: p.read_bytes() for p in before} == before
     assert not (tmp_path / "run.json").exists()
+    # A demo made in memory has a name, not a file: a recording at that name is no input.
+    import tomllib
+
+    placed = tomllib.loads(demo_file.read_text())["source"]["transform"]
+    rec = tmp_path / "mugrun.rrd"
+    made = dina.Demo("builtin:rack", "builtin:mug", source_transform=np.array(placed), name=str(rec))
+    for _ in range(2):
+        dina.run(made, str(target), record=rec, score="none")
+    assert rec.stat().st_size > 0
 
 
 def test_mano_hand_from_a_stand_in_model_file(tmp_path):

@@ -3,6 +3,7 @@
 //! both runs ([`dina::recorder::diff`]).
 
 use clap::Args;
+use dina::outputs::{Files, Written};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -17,11 +18,11 @@ pub struct DiffArgs {
 }
 
 pub fn run(args: DiffArgs) -> anyhow::Result<()> {
-    let mut files = super::outputs::Files::default();
+    let mut files = Files::default();
     files.input("the recording A", &args.a).input("the recording B", &args.b).output(
         "-o",
         args.output.as_deref(),
-        super::outputs::Written::Recording,
+        Written::Recording,
     );
     files.check()?;
     let comparison = dina::recorder::diff::diff(&args.a, &args.b, args.output.as_deref())?;

@@ -6,6 +6,7 @@ use super::interrupted;
 use anyhow::{anyhow, bail};
 use clap::{Args, Subcommand};
 use dina::eval::{Counts, EvalError, EvalOutput, Evaluation, Plan, Progress, Settings, Stage, Table};
+use dina::outputs::Files;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -124,7 +125,7 @@ fn print_table(table: &Table, out: &Path) {
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(EvalCommand::Merge { parts, out }) = &args.command {
         // The folder's results.jsonl may be one of the parts (merged in place), not a part itself.
-        super::outputs::Files::default().folder_output("--out", out, [])?;
+        Files::default().folder_output("--out", out, [])?;
         let table = dina::eval::merge(parts, out, &Bars::default())?;
         print_table(&table, out);
         return Ok(());
@@ -138,7 +139,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         eprintln!("SLURM array task {task}: shard {} of {}, results in {}", shard.index, shard.count, out.display());
     }
     let recorded = Recorded::checked(&plan, &args.record_pairs, &args.record_variants)?;
-    dina::eval::check_files(&plan, &out, recorded.names(&plan.seeds))?;
+    dina::eval::check_files(&plan, &out, "--out", recorded.names(&plan.seeds))?;
     let settings = Settings { shard, keep_meshes: args.keep_meshes, no_cache: args.no_cache };
     let bars = Bars::default();
     let evaluation = Evaluation::prepare(&plan, &out, &settings, &bars).map_err(command_error)?;

@@ -17,6 +17,7 @@ use dina::hand::HandModel;
 use dina::hand::Side;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::mesh::Mesh;
+use dina::outputs::{Files, Written};
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -180,13 +181,13 @@ impl Given {
         let (anchor, model) = super::inputs::hand_at_rest(hand, side, &args.hand)?;
         let (object_name, object_mesh, object_transform) = object(args, &keypoints)?;
         let source = dina::demo::Object { mesh: object_mesh.clone(), transform: object_transform };
-        let mut files = super::outputs::Files::default();
+        let mut files = Files::default();
         files
             .input("--keypoints", &args.keypoints)
             .hand("--hand", &anchor.hand)
             .object(if args.object.is_some() { "--object" } else { "the object the keypoints file names" }, &source)
             .transform("--object-transform", args.object_transform.as_deref())
-            .output("--output", Some(&args.output), super::outputs::Written::Demo)
+            .output("--output", Some(&args.output), Written::Demo)
             .check()?;
         let (mesh, mesh_warnings) = source.mesh(DEFAULT_WELD_TOLERANCE)?;
         for w in mesh_warnings {

@@ -14,6 +14,7 @@ use dina::hand::kinematics::posed_mesh;
 use dina::hand::{HandModel, Side};
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
 use dina::mesh::Mesh;
+use dina::outputs::{Files, Written};
 use dina::recorder::scene::{mesh_message, ANCHOR_COLOR, SOURCE_COLOR};
 use dina::recorder::{paths, Clock, Layout, Message, Recorder, Sink};
 use std::path::{Path, PathBuf};
@@ -153,14 +154,14 @@ impl Setup {
             mesh: MeshSource::parse(&args.object, Path::new("")).map_err(|e| anyhow!("--object: {e}"))?,
             transform: inputs::transform("--object-transform", args.object_transform.as_deref())?,
         };
-        let mut files = super::outputs::Files::default();
+        let mut files = Files::default();
         files
             .hand("--hand", &anchor.hand)
             .object("--object", &object)
             .transform("--object-transform", args.object_transform.as_deref())
             .transform("--hand-transform", args.hand_transform.as_deref())
-            .output("--output", Some(&args.output), super::outputs::Written::Demo)
-            .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
+            .output("--output", Some(&args.output), Written::Demo)
+            .output("--record", args.record.as_deref(), Written::Recording)
             .check()?;
         let clearance_mm = args.clearance_mm.unwrap_or(if args.grasp == GraspType::Wrap { 1.0 } else { 3.0 });
         anyhow::ensure!(

@@ -3,7 +3,6 @@
 //! written as a demo file.
 
 use super::inputs::name_in_file;
-use super::outputs::{Files, Written};
 use anyhow::{anyhow, bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use dina::capture::contact::{touches, Touch};
@@ -13,6 +12,7 @@ use dina::distance::SurfaceDistance;
 use dina::geometry::Matrix4;
 use dina::hand::{HandModel, Side};
 use dina::mesh::load::{load_mesh, DEFAULT_WELD_TOLERANCE};
+use dina::outputs::{Files, Written};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -8,6 +8,7 @@ use dina::distance::SurfaceDistance;
 use dina::export::interface_json;
 use dina::interface::{ibs_clearance, Interaction, InterfaceSettings};
 use dina::mesh::{load::DEFAULT_WELD_TOLERANCE, Mesh};
+use dina::outputs::{Files, Written};
 use dina::recorder::{paths, scene, Layout, Message, Recorder, Sink};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -100,7 +101,7 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
         bail!("--weld-tolerance applies to mesh files; the built-in demo has none (give --anchor and --source)");
     }
     let weld_tolerance = args.weld_tolerance.unwrap_or(DEFAULT_WELD_TOLERANCE);
-    let mut files = super::outputs::Files::default();
+    let mut files = Files::default();
     for (flag, path) in [("--anchor", &args.anchor), ("--source", &args.source)] {
         if let Some(p) = path {
             files.input(flag, p);
@@ -109,8 +110,8 @@ pub fn run(args: ItfArgs) -> anyhow::Result<()> {
     files
         .transform("--anchor-transform", args.anchor_transform.as_deref())
         .transform("--source-transform", args.source_transform.as_deref())
-        .output("--export", args.export.as_deref(), super::outputs::Written::Json)
-        .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
+        .output("--export", args.export.as_deref(), Written::Json)
+        .output("--record", args.record.as_deref(), Written::Recording)
         .check()?;
     let t_load = Instant::now();
     let anchor_transform = inputs::transform("--anchor-transform", args.anchor_transform.as_deref())?;

@@ -17,7 +17,6 @@ mod import;
 mod inputs;
 mod interrupt;
 mod itf;
-use dina::outputs;
 mod replay;
 mod run;
 

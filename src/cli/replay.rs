@@ -6,6 +6,7 @@ use super::run::{execute, RunSettings};
 use anyhow::{anyhow, bail};
 use clap::Args;
 use dina::demo::bundle::Bundle;
+use dina::outputs::{Files, Written};
 use dina::recorder::bridge::{result_report, LossSample};
 use dina::recorder::paths;
 use dina::recorder::read::{Damage, RecordingContents};
@@ -167,10 +168,10 @@ impl Drop for TempFolder {
 
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let r = args.recording.display().to_string();
-    let mut files = super::outputs::Files::default();
+    let mut files = Files::default();
     files
         .input("the recording", &args.recording)
-        .output("--record", args.record.as_deref(), super::outputs::Written::Recording)
+        .output("--record", args.record.as_deref(), Written::Recording)
         .check()?;
     match std::fs::metadata(&args.recording) {
         Ok(m) if m.is_dir() => bail!("{r}: is a folder; give a recording (.rrd) made by `dina run --record`"),

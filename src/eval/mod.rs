@@ -188,8 +188,15 @@ impl EvalOutput {
 
 /// The files an evaluation writes in `out` (the results, the tables, and the `recorded` pairs'
 /// recordings, by name) checked against the manifest and the demo files and targets it names,
-/// before the work: none is an input, and each can be written.
-pub fn check_files(plan: &Plan, out: &Path, recorded: impl IntoIterator<Item = String>) -> anyhow::Result<()> {
+/// before the work: none is an input, and each can be written. `out_flag` names `out` in the
+/// errors. [`run`] leaves this to its callers (the CLI, the Python package), which check all
+/// their outputs at once.
+pub fn check_files(
+    plan: &Plan,
+    out: &Path,
+    out_flag: &str,
+    recorded: impl IntoIterator<Item = String>,
+) -> anyhow::Result<()> {
     let mut files = crate::outputs::Files::default();
     files.input("the manifest", &plan.path);
     for (k, p) in plan.pairs.iter().enumerate() {
@@ -209,7 +216,7 @@ pub fn check_files(plan: &Plan, out: &Path, recorded: impl IntoIterator<Item = S
     let mut names: Vec<String> =
         ["results.jsonl", "results.jsonl.torn", "table.md", "table.csv"].map(String::from).to_vec();
     names.extend(recorded);
-    files.folder_output("--out", out, names)?;
+    files.folder_output(out_flag, out, names)?;
     files.check()
 }
 

@@ -3,12 +3,12 @@
 //! one analogy's iterations (refused beside `--demos`, whose results have no iterations).
 
 use super::super::inputs;
-use super::super::outputs::{Files, Written};
 use anyhow::anyhow;
 use clap::Args;
 use dina::demo::Demo;
 use dina::evaluate::ScoreLevel;
 use dina::mesh::load::DEFAULT_WELD_TOLERANCE;
+use dina::outputs::{Files, Written};
 use dina::pipeline::Options;
 use std::path::PathBuf;
 

@@ -120,7 +120,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 /// each other, before the work. `--output-all` may write `RANK_NAME.json` and `.obj` for any
 /// rank of any demo.
 fn check_files(args: &RunArgs, demos: &[Listed], target: &MeshSource) -> anyhow::Result<()> {
-    let mut files = crate::cli::outputs::Files::default();
+    let mut files = dina::outputs::Files::default();
     for listed in demos {
         match listed {
             Ok(demo) => files.demo(demo),

@@ -4,10 +4,10 @@
 use super::flags::RunArgs;
 use super::print::print_report;
 use crate::cli::inputs;
-use crate::cli::outputs::Files;
 use crate::cli::{interrupted, Interrupted};
 use anyhow::{anyhow, bail, Context};
 use dina::demo::{Demo, MeshSource, Object, BUILTIN_DEMO};
+use dina::outputs::Files;
 
 use dina::geometry::{Matrix4, Vector3};
 use dina::interface::cache::{default_folder, InterfaceCache};
