@@ -59,9 +59,10 @@ impl Override {
             .ok_or_else(|| {
                 let digits = value.trim().trim_start_matches(['+', '-']);
                 let whole = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
-                match whole && digits.parse::<u128>().map_or(true, |v| v > i64::MAX as u128) {
-                    true => OverrideError::TooLarge { text: text.into(), value: value.trim().into() },
-                    false => OverrideError::NotToml { text: text.into(), value: value.into() },
+                if whole && digits.parse::<u128>().map_or(true, |v| v > i64::MAX as u128) {
+                    OverrideError::TooLarge { text: text.into(), value: value.trim().into() }
+                } else {
+                    OverrideError::NotToml { text: text.into(), value: value.into() }
                 }
             })?;
         let o = Self { section: section.into(), field: field.into(), value };

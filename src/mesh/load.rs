@@ -217,9 +217,10 @@ fn parse_obj_in_order(path: &Path, text: &str) -> Result<RawMesh, MeshError> {
                         let resolved = if i < 0 { vertices.len() as i64 + i } else { i - 1 };
                         let resolved =
                             u64::try_from(resolved).map_err(|_| bad("a face index is 0 or before the first vertex"))?;
-                        match resolved < total as u64 {
-                            true => Ok(resolved),
-                            false => Err(bad(&format!("the face index {i} is beyond the file's {total} vertices"))),
+                        if resolved < total as u64 {
+                            Ok(resolved)
+                        } else {
+                            Err(bad(&format!("the face index {i} is beyond the file's {total} vertices")))
                         }
                     })
                     .collect::<Result<_, _>>()?;

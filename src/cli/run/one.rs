@@ -21,8 +21,6 @@ use dina::recorder::Sink;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
-/// analogy has work to do.
 /// Whether the demo's meshes (its hand too, unless built in) or the target come from files,
 /// which `--weld-tolerance` applies to.
 fn has_mesh_file(demo: &Demo, target: Option<&Object>) -> bool {
@@ -34,6 +32,8 @@ fn has_mesh_file(demo: &Demo, target: Option<&Object>) -> bool {
     anchor || file(&demo.source) || target.is_some_and(file)
 }
 
+/// Where the built-in target goes by default: turned 50 degrees and moved 30 cm, so that the
+/// analogy has work to do.
 fn default_target_transform() -> Matrix4<f64> {
     let axis = nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 0.5));
     nalgebra::Isometry3::from_parts(
