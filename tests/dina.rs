@@ -187,3 +187,66 @@ fn dinas_force_arrows_sum_to_its_rigid_gradient_and_its_landscape_passes_through
         }
     }
 }
+
+/// An observer that asks for the forces every `every`-th iteration and keeps the snapshots.
+struct KeepForces {
+    every: usize,
+    rina: std::sync::Mutex<Vec<dina::optimise::Snapshot>>,
+    dina: std::sync::Mutex<Vec<dina::optimise::DinaSnapshot>>,
+}
+
+impl dina::optimise::Observer for KeepForces {
+    fn rina_iteration(&self, s: dina::optimise::Snapshot) {
+        self.rina.lock().unwrap().push(s);
+    }
+    fn dina_iteration(&self, s: dina::optimise::DinaSnapshot) {
+        self.dina.lock().unwrap().push(s);
+    }
+    fn wants_forces(&self, iteration: usize) -> bool {
+        iteration.is_multiple_of(self.every)
+    }
+}
+
+/// `a` and `b` are the same points' shares of the gradient, up to the rounding of a nearest
+/// point found from the previous iteration's hint instead of from scratch.
+fn same_forces(a: &[dina::objective::PointForce], b: &[dina::objective::PointForce], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: how many");
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(x.term == y.term && x.at == y.at, "{what}, force {k}: {x:?} vs {y:?}");
+        assert!(
+            (x.gradient - y.gradient).norm() <= 1e-12 * y.gradient.norm().max(1.0),
+            "{what}, force {k}: {x:?} vs {y:?}"
+        );
+    }
+}
+
+#[test]
+fn the_forces_the_optimisers_hand_over_are_their_objectives_at_the_snapshots_pose() {
+    let c = case(|s| s.transformed(&random_rigid(2)), 1, &InterfaceCache::default());
+    let hand = c.hand.as_ref().unwrap();
+    let keep = KeepForces { every: 7, rina: Default::default(), dina: Default::default() };
+    let rina = c.rina(3, &keep);
+    c.dina(&rina.best().pose, &keep).expect("a hand demo");
+    let (rina_snapshots, dina_snapshots) = (keep.rina.into_inner().unwrap(), keep.dina.into_inner().unwrap());
+    let rigid = c.setup.objective();
+    let mut with = 0;
+    for s in &rina_snapshots {
+        let what = format!("restart {} iteration {}", s.restart, s.iteration);
+        assert_eq!(s.forces.is_some(), s.iteration % 7 == 0, "{what}");
+        if let Some(f) = &s.forces {
+            same_forces(f, &rigid.forces(&s.pose), &what);
+            with += 1;
+        }
+    }
+    let articulated = c.dina_objective(hand);
+    for s in &dina_snapshots {
+        let what = format!("DINA iteration {}", s.iteration);
+        assert_eq!(s.forces.is_some(), s.iteration % 7 == 0, "{what}");
+        if let Some(f) = &s.forces {
+            assert!(!f.is_empty(), "{what}");
+            same_forces(f, &articulated.forces(&s.pose), &what);
+            with += 1;
+        }
+    }
+    assert!(with > 10 && !dina_snapshots.is_empty(), "only {with} snapshots with forces");
+}

@@ -61,6 +61,8 @@ struct Watch {
     done: bool,
     results: bool,
     ended_ok: Option<bool>,
+    /// For each `Optimised` event: how many steps came before it, and whether it held DINA's.
+    optimised: Vec<(usize, bool)>,
 }
 
 impl Follower for Watch {
@@ -69,6 +71,7 @@ impl Follower for Watch {
         match event {
             RunEvent::RestartBegins(..) => self.begins += 1,
             RunEvent::RestartEnds(_) => self.ends += 1,
+            RunEvent::Optimised(o) => self.optimised.push((self.steps.len(), o.dina.is_some())),
             e => {
                 self.steps.push(timeline.event_step(e).unwrap());
                 self.restarts.push(match e {
@@ -127,6 +130,8 @@ fn followers_see_every_step_in_order_and_change_nothing() {
     let first_dina = watch.restarts.iter().position(|r| r.is_none()).unwrap();
     assert!(watch.restarts[first_dina..].iter().all(|r| r.is_none()), "a RINA step after DINA began");
     assert!(watch.done && watch.results && watch.ended_ok == Some(true));
+    // The unscored outcome once, after every step.
+    assert_eq!(watch.optimised, [(watch.steps.len(), true)]);
     assert_eq!(finished.interrupted_at, None);
     let report: serde_json::Value = serde_json::from_str(&finished.report_json).unwrap();
     assert_eq!(report["interrupted"], false);
@@ -145,6 +150,7 @@ fn a_cancelled_run_stops_at_a_step_and_keeps_the_best_reached() {
     // Stopped long before the 1200 iterations of RINA alone.
     assert!(watch.steps.len() <= 10 + IN_FLIGHT, "{} steps after a cancel at 10", watch.steps.len());
     assert!(finished.outcome.dina.is_none());
+    assert_eq!(watch.optimised, [(watch.steps.len(), false)]);
     assert!(finished.report.interrupted);
     assert!(finished.outcome.rina.best().terms.total.is_finite());
 }

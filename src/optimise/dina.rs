@@ -137,7 +137,11 @@ pub fn run_dina(
         if observer.should_stop() {
             break;
         }
-        let eval = objective.evaluate(&pose, &mut hints);
+        let mut forces = observer.wants_forces(it).then(Vec::new);
+        let eval = match &mut forces {
+            Some(f) => objective.evaluate_with(&pose, &mut hints, |p| f.push(p)),
+            None => objective.evaluate(&pose, &mut hints),
+        };
         iterations = it + 1;
         start_terms.get_or_insert(eval.terms);
         if eval.terms.total < best.0 {
@@ -152,6 +156,7 @@ pub fn run_dina(
             terms: eval.terms,
             itf_distance: eval.itf_distance,
             vertices: eval.vertices,
+            forces,
         });
         if it - last_improvement.1 >= settings.patience || it + 1 >= settings.iterations {
             break;

@@ -4,7 +4,7 @@
 
 use crate::geometry::pose::RigidPose;
 use crate::objective::articulated::HandPose;
-use crate::objective::LossTerms;
+use crate::objective::{LossTerms, PointForce};
 
 /// One iteration of one RINA restart.
 #[derive(Clone, Debug)]
@@ -15,6 +15,9 @@ pub struct Snapshot {
     pub terms: LossTerms,
     /// d(T p, O_t) for every ITF point.
     pub itf_distance: Vec<f64>,
+    /// Each point's pull and push at `pose`, from the evaluation the optimiser stepped on, when
+    /// the observer asked for them ([`Observer::wants_forces`]); `None` otherwise.
+    pub forces: Option<Vec<PointForce>>,
 }
 
 /// Why a restart stopped before its last iteration.
@@ -75,6 +78,8 @@ pub struct DinaSnapshot {
     pub itf_distance: Vec<f64>,
     /// The deformed hand's vertices, world coordinates.
     pub vertices: Vec<crate::geometry::Point3<f64>>,
+    /// As [`Snapshot::forces`], on the deformed hand.
+    pub forces: Option<Vec<PointForce>>,
 }
 
 /// Something that watches the optimisation, both phases.
@@ -83,6 +88,9 @@ pub trait Observer: Sync {
     fn rina_iteration(&self, _snapshot: Snapshot) {}
     fn restart_ends(&self, _result: &RestartResult) {}
     fn dina_iteration(&self, _snapshot: DinaSnapshot) {}
+    /// Both phases are done (the deformable one `None` when it did not run), before their
+    /// results are scored: what shows the results can be made while the scores are.
+    fn optimised(&self, _rina: &super::rina::RinaResult, _deformed: Option<&super::dina::ArticulatedResult>) {}
     /// Asked before every iteration: true stops all work where it is (an interrupted run); the
     /// result is then the best of what was reached.
     fn should_stop(&self) -> bool {
@@ -92,6 +100,12 @@ pub trait Observer: Sync {
     /// keeping them for later.
     fn wants_iterations(&self) -> bool {
         true
+    }
+    /// Whether iteration `iteration`'s snapshot (of a RINA restart or of DINA) should carry each
+    /// point's share of the gradient: the optimiser hands over what its own evaluation computed,
+    /// so the force arrows cost no evaluation of their own.
+    fn wants_forces(&self, _iteration: usize) -> bool {
+        false
     }
 }
 
@@ -135,5 +149,8 @@ impl Observer for Buffered<'_> {
     }
     fn wants_iterations(&self) -> bool {
         self.inner.wants_iterations()
+    }
+    fn wants_forces(&self, iteration: usize) -> bool {
+        self.inner.wants_forces(iteration)
     }
 }

@@ -246,7 +246,11 @@ impl RestartState {
 
     fn step(&mut self, objective: &RigidObjective, settings: &RinaSettings, observer: &dyn Observer) {
         let it = self.iteration;
-        let eval = objective.evaluate(&self.pose, &mut self.hints);
+        let mut forces = observer.wants_forces(it).then(Vec::new);
+        let eval = match &mut forces {
+            Some(f) => objective.evaluate_with(&self.pose, &mut self.hints, |p| f.push(p)),
+            None => objective.evaluate(&self.pose, &mut self.hints),
+        };
         self.iteration += 1;
         if eval.terms.total < self.best.0 {
             self.best = (eval.terms.total, self.pose, eval.terms, it);
@@ -264,6 +268,7 @@ impl RestartState {
             pose: self.pose,
             terms: eval.terms,
             itf_distance: eval.itf_distance,
+            forces,
         });
         if it + 1 >= settings.iterations {
             self.stop(StopReason::Finished);

@@ -479,6 +479,7 @@ impl Analogy {
             },
         );
         timings.dina = dina_ms;
+        observer.optimised(&rina, dina.as_ref());
         let t2 = Instant::now();
         let dina_scores = match (&scorer, &self.hand, &dina) {
             (Some(s), Some(h), Some(d)) => Some(s.deformed(h, &d.pose)),

@@ -9,6 +9,8 @@ use super::report::Report;
 use super::{Analogy, Outcome};
 use crate::cancel::Cancel;
 use crate::geometry::pose::RigidPose;
+use crate::optimise::dina::ArticulatedResult;
+use crate::optimise::rina::RinaResult;
 use crate::optimise::{DinaSnapshot, Observer, RestartResult, Snapshot};
 use crossbeam::channel::{bounded, Sender};
 use std::time::Instant;
@@ -22,6 +24,9 @@ pub enum RunEvent {
     RestartEnds(RestartResult),
     /// One iteration of the deformable step (of the start DINA keeps).
     DinaIteration(DinaSnapshot),
+    /// Both phases are done and their results are being scored: the outcome so far, without
+    /// scores, timings or warnings ([`Observer::optimised`]).
+    Optimised(Box<Outcome>),
 }
 
 /// The run's one timeline, `step`: restart K owns steps K * iterations .. (K + 1) * iterations,
@@ -52,7 +57,7 @@ impl Timeline {
         match event {
             RunEvent::RinaIteration(s) => Some(self.step(s.restart, s.iteration)),
             RunEvent::DinaIteration(s) => Some(self.dina_step(s.iteration)),
-            RunEvent::RestartBegins(..) | RunEvent::RestartEnds(_) => None,
+            RunEvent::RestartBegins(..) | RunEvent::RestartEnds(_) | RunEvent::Optimised(_) => None,
         }
     }
 }
@@ -74,6 +79,12 @@ pub trait Follower {
     /// event: the optimisers then stop at their next iteration and the run fails.
     fn failure(&self) -> Option<String> {
         None
+    }
+    /// The force arrows this follower shows: every K-th iteration's snapshot (of each restart
+    /// and of DINA) then carries each point's pull and push, from the optimiser's own evaluation
+    /// (0: none).
+    fn forces_every(&self) -> usize {
+        0
     }
     /// The optimisers have stopped (finished, interrupted or failed).
     fn optimiser_done(&mut self) {}
@@ -131,11 +142,16 @@ struct Forward<'a> {
     tx: Sender<RunEvent>,
     cancel: &'a Cancel,
     halt: &'a Cancel,
+    /// Each follower's [`Follower::forces_every`] that is not 0.
+    forces_every: &'a [usize],
 }
 
 impl Observer for Forward<'_> {
     fn should_stop(&self) -> bool {
         self.cancel.is_cancelled() || self.halt.is_cancelled()
+    }
+    fn wants_forces(&self, iteration: usize) -> bool {
+        self.forces_every.iter().any(|&k| iteration.is_multiple_of(k))
     }
     fn restart_begins(&self, restart: usize, pose: &RigidPose) {
         let _ = self.tx.send(RunEvent::RestartBegins(restart, *pose));
@@ -148,6 +164,16 @@ impl Observer for Forward<'_> {
     }
     fn dina_iteration(&self, snapshot: DinaSnapshot) {
         let _ = self.tx.send(RunEvent::DinaIteration(snapshot));
+    }
+    fn optimised(&self, rina: &RinaResult, deformed: Option<&ArticulatedResult>) {
+        let _ = self.tx.send(RunEvent::Optimised(Box::new(Outcome {
+            rina: rina.clone(),
+            dina: deformed.cloned(),
+            rina_scores: None,
+            dina_scores: None,
+            timings: Default::default(),
+            warnings: Vec::new(),
+        })));
     }
 }
 
@@ -204,11 +230,12 @@ fn optimise(
     let halt = Cancel::new();
     let timeline = Timeline::of(analogy);
     let mut last_step = 0;
+    let forces_every: Vec<usize> = followers.iter().map(|f| f.forces_every()).filter(|&k| k > 0).collect();
     let outcome = std::thread::scope(|s| {
         let worker = std::thread::Builder::new().name("dina-optimiser".into()).spawn_scoped(s, {
-            let halt = &halt;
+            let (halt, forces_every) = (&halt, &forces_every);
             move || {
-                let forward = Forward { tx, cancel, halt };
+                let forward = Forward { tx, cancel, halt, forces_every };
                 match pool {
                     Some(p) => p.install(|| analogy.run(&forward)),
                     None => analogy.run(&forward),
@@ -290,7 +317,7 @@ impl Follower for Progress {
             RunEvent::RestartEnds(r) => {
                 self.bar.set_message(format!("restart {} done: {:.4}", r.restart, r.terms.total))
             }
-            RunEvent::RestartBegins(..) => {}
+            RunEvent::RestartBegins(..) | RunEvent::Optimised(_) => {}
         }
     }
     fn optimiser_done(&mut self) {

@@ -23,9 +23,11 @@ use std::sync::{Arc, OnceLock};
 /// What the recording shows besides the optimiser's steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RecordOptions {
-    /// The IBS of the current interaction every K-th iteration (0: never).
+    /// The IBS of the current interaction every K-th iteration (0: never, the default: neither
+    /// L_ITF nor L_PEN uses it, and each costs about a hundred optimiser iterations). The IBS of
+    /// the results is always recorded.
     pub ibs_every: usize,
-    /// Samples per object of that IBS.
+    /// Samples per object of the recorded IBS, at the iterations and at the results.
     pub ibs_samples: usize,
     /// Record every K-th iteration (1: all).
     pub record_every: usize,
@@ -41,7 +43,7 @@ pub struct RecordOptions {
 impl Default for RecordOptions {
     fn default() -> Self {
         Self {
-            ibs_every: 20,
+            ibs_every: 0,
             ibs_samples: 1200,
             record_every: 1,
             forces_every: 10,
@@ -84,7 +86,7 @@ impl Follower for LossLog {
                 self.keep(&|t| paths::restart_loss(s.restart, t), step, &s.terms);
             }
             RunEvent::DinaIteration(s) => self.keep(&paths::dina_loss, self.timeline.dina_step(s.iteration), &s.terms),
-            RunEvent::RestartBegins(..) | RunEvent::RestartEnds(_) => {}
+            RunEvent::RestartBegins(..) | RunEvent::RestartEnds(_) | RunEvent::Optimised(_) => {}
         }
     }
 }
@@ -136,9 +138,8 @@ pub struct RunRecording {
     /// The target's samples tetrahedralised once, for the IBS at the iterations (built by the
     /// first IBS job; `None` if that failed, and each then builds its own).
     ibs_base: Arc<OnceLock<Option<IbsBase>>>,
-    /// What the force arrows' evaluations learnt (they only make the next one cheaper).
-    rina_hints: Option<crate::objective::Hints>,
-    dina_hints: Option<crate::objective::articulated::ArticulatedHints>,
+    /// The cameras on the results, once they are shown (`None` before).
+    cameras: Option<Vec<(&'static str, super::Eye)>>,
 }
 
 impl RunRecording {
@@ -167,8 +168,7 @@ impl RunRecording {
             pending: Some(crossbeam::sync::WaitGroup::new()),
             dina_begun: false,
             ibs_base: Arc::default(),
-            rina_hints: None,
-            dina_hints: None,
+            cameras: None,
         };
         recording.setup(analogy);
         Ok(recording)
@@ -267,12 +267,10 @@ impl RunRecording {
             return;
         }
         self.send(view.iteration(s));
-        if o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every) {
-            let objective = setup.objective();
-            let hints = self.rina_hints.get_or_insert_with(|| crate::objective::Hints::new(&objective));
-            let mut forces = Vec::new();
-            objective.evaluate_with(&s.pose, hints, |f| forces.push(f));
-            self.forces(view.clock_at(s.restart, s.iteration), &forces);
+        if let Some(forces) =
+            s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
+        {
+            self.forces(view.clock_at(s.restart, s.iteration), forces);
         }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, (restart, iteration)) = (view.clone(), ibs_clip(setup), (s.restart, s.iteration));
@@ -310,13 +308,10 @@ impl RunRecording {
         let mut angles = vec![self.view.dina_clock_at(s.iteration)];
         angles.extend(super::why::joints::angles(&hand.model, &s.pose.articulation));
         self.send(Message::Batch(angles));
-        if o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every) {
-            let objective = analogy.dina_objective(hand);
-            let hints =
-                self.dina_hints.get_or_insert_with(|| crate::objective::articulated::ArticulatedHints::new(&objective));
-            let mut forces = Vec::new();
-            objective.evaluate_with(&s.pose, hints, |f| forces.push(f));
-            self.forces(self.view.dina_clock_at(s.iteration), &forces);
+        if let Some(forces) =
+            s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
+        {
+            self.forces(self.view.dina_clock_at(s.iteration), forces);
         }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
             let (view, clip, iteration) = (self.view.clone(), ibs_clip(setup), s.iteration);
@@ -364,11 +359,28 @@ impl Follower for RunRecording {
                 }
             }
             RunEvent::RestartEnds(r) => self.restart_ends(r),
+            RunEvent::Optimised(unscored) => self.show_results(analogy, unscored),
         }
     }
 
     fn failure(&self) -> Option<String> {
         self.recorder.as_ref().and_then(|r| r.failure())
+    }
+
+    /// The iterations recorded with their arrows: every `record_every`-th that is also a
+    /// `forces_every`-th, that is every lcm-th.
+    fn forces_every(&self) -> usize {
+        let (a, b) = (self.options.record_every, self.options.forces_every);
+        if a == 0 || b == 0 {
+            return 0;
+        }
+        let gcd = |mut x: usize, mut y: usize| {
+            while y != 0 {
+                (x, y) = (y, x % y);
+            }
+            x
+        };
+        a / gcd(a, b) * b
     }
 
     fn optimiser_done(&mut self) {
@@ -383,11 +395,13 @@ impl Follower for RunRecording {
         if let Some(step) = interrupted_at {
             self.log(restarts, 0, Level::Warn, format!("interrupted at step {step}"));
         }
-        let mut cameras = self.record_results(analogy, outcome);
-        self.record_why(analogy, outcome);
-        let bounds = analogy.setup.target.bounds().unwrap_or_default();
-        cameras.push((paths::RESTARTS, super::why::restarts::eye(outcome.rina.restarts.len(), bounds)));
-        self.send(Message::Cameras(cameras));
+        if self.cameras.is_none() {
+            self.show_results(analogy, outcome);
+        }
+        self.send(document(paths::SCORES, scores_markdown(outcome, analogy.options.variant.articulated_name())));
+        if let Some(cameras) = self.cameras.take() {
+            self.send(Message::Cameras(cameras));
+        }
     }
 
     fn end(&mut self, end: Result<&str, &RunError>) -> Result<(), crate::pipeline::run::FollowerError> {
@@ -405,6 +419,16 @@ impl Follower for RunRecording {
 }
 
 impl RunRecording {
+    /// Everything the recording shows of the results but their scores, and the cameras on
+    /// them (sent with the scores): from the outcome before it is scored, while it is.
+    fn show_results(&mut self, analogy: &Analogy, outcome: &Outcome) {
+        let mut cameras = self.record_results(analogy, outcome);
+        self.record_why(analogy, outcome);
+        let bounds = analogy.setup.target.bounds().unwrap_or_default();
+        cameras.push((paths::RESTARTS, super::why::restarts::eye(outcome.rina.restarts.len(), bounds)));
+        self.cameras = Some(cameras);
+    }
+
     /// The results in the recording: RINA's chosen pose one step after the last restart, with
     /// its IBS; DINA's hand one step after its last iteration, with its IBS.
     fn record_results(&self, analogy: &Analogy, outcome: &Outcome) -> Vec<(&'static str, super::Eye)> {
@@ -419,6 +443,7 @@ impl RunRecording {
             pose: best.pose,
             terms: best.terms,
             itf_distance,
+            forces: None,
         }));
         // Contact at the result against the demo's (the contact metric's sets), and the scores.
         use crate::metrics::{contact_vertices, CONTACT_THRESHOLD};
@@ -441,7 +466,6 @@ impl RunRecording {
             view.clock_at(end, 0),
             super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
         ]));
-        self.send(document(paths::SCORES, scores_markdown(outcome, analogy.options.variant.articulated_name())));
         // The cameras, each on its interaction's contact, from where most of it is seen: the
         // demo's on its hand and source, the analogy's on the final result.
         let demo_points: Vec<Point3<f64>> =
@@ -478,9 +502,9 @@ impl RunRecording {
                 best.restart, best.terms.total, best.terms.itf, best.terms.pen
             ),
         ));
-        if o.ibs_every > 0 {
+        {
             let ((a, b), clip) = (ibs_inputs(setup, &best.pose, o.ibs_samples), ibs_clip(setup));
-            if let Ok(ibs) = compute_ibs_near(&a, &b, clip) {
+            if let Some(ibs) = iteration_ibs(&self.ibs_base, &a, &b, clip) {
                 self.send(view.result_ibs(None, &ibs, &a, clip));
             }
         }
@@ -494,6 +518,7 @@ impl RunRecording {
             terms: eval.terms,
             itf_distance: eval.itf_distance,
             vertices: eval.vertices,
+            forces: None,
         };
         self.send(view.dina_result(&snapshot, &itf_world));
         let dina_contact = contact_vertices(&snapshot.vertices, &setup.target_surface, CONTACT_THRESHOLD);
@@ -516,9 +541,9 @@ impl RunRecording {
                 d.terms.pen
             ),
         ));
-        if o.ibs_every > 0 {
+        {
             let ((a, b), clip) = (dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples), ibs_clip(setup));
-            if let Ok(ibs) = compute_ibs_near(&a, &b, clip) {
+            if let Some(ibs) = iteration_ibs(&self.ibs_base, &a, &b, clip) {
                 self.send(view.result_ibs(Some(d.iterations), &ibs, &a, clip));
             }
         }
@@ -621,14 +646,15 @@ fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
     md
 }
 
-/// How far from the objects the recorded IBS reaches: a quarter of the target's size.
-/// The IBS near anchor samples `a` and the target's `b` at an iteration, on the run's base of
-/// the target's samples (made by the first call); [`compute_ibs_near`] where that cannot be.
+/// The IBS near anchor samples `a` and the target's `b` at an iteration or a result, on the
+/// run's base of the target's samples (made by the first call); [`compute_ibs_near`] where that
+/// cannot be.
 fn iteration_ibs(base: &OnceLock<Option<IbsBase>>, a: &[Point3<f64>], b: &[Point3<f64>], clip: f64) -> Option<Ibs> {
     let base = base.get_or_init(|| IbsBase::new(b, clip).ok());
     base.as_ref().and_then(|base| base.ibs_near(a).ok()).or_else(|| compute_ibs_near(a, b, clip).ok())
 }
 
+/// How far from the objects the recorded IBS reaches: a quarter of the target's size.
 fn ibs_clip(setup: &AnalogySetup) -> f64 {
     0.25 * setup.target.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
 }

@@ -106,12 +106,12 @@ pub fn recording_estimate(analogy: &Analogy, o: &RecordOptions) -> u64 {
     let rina_steps = (d.rina.restarts * d.rina.iterations).div_ceil(o.record_every) as u64;
     let dina_steps = analogy.deformable_iterations().div_ceil(o.record_every) as u64;
     let hand_vertices = analogy.hand.as_ref().map_or(0, |h| h.model.rest.vertices.len()) as u64;
-    let ibs = if o.ibs_every == 0 {
+    // The results' two, and those at the iterations.
+    let ibs = 2 + if o.ibs_every == 0 {
         0
     } else {
         (d.rina.restarts * d.rina.iterations.div_ceil(o.ibs_every)
-            + analogy.deformable_iterations().div_ceil(o.ibs_every)
-            + 2) as u64
+            + analogy.deformable_iterations().div_ceil(o.ibs_every)) as u64
     };
     let s = &analogy.setup;
     let meshes = [&s.anchor, &s.source, &s.target]

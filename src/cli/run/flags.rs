@@ -119,13 +119,15 @@ pub struct RecordFlags {
     #[arg(long, conflicts_with = "demos")]
     pub connect: Option<String>,
     /// Record the IBS of the current interaction every K-th iteration of each restart and of
-    /// DINA (0: never). Each costs about 10 ms against well under 1 ms for an optimiser
-    /// iteration, and about 150 kB of recording, so the default is every 20th; it is computed
-    /// off the optimiser's threads. At most 1000000.
-    #[arg(long, default_value_t = 20, conflicts_with = "demos")]
+    /// DINA, as well as at the results (0: only at the results, the default). Neither L_ITF nor
+    /// L_PEN uses it at the iterations, and each costs about 20 ms of CPU against well under
+    /// 1 ms for an optimiser iteration, and about 200 kB of recording: every 20th iteration
+    /// (`--ibs-every 20`) makes a recording of the built-in demo cost about twice the run
+    /// instead of 1.4 times. At most 1000000.
+    #[arg(long, default_value_t = 0, conflicts_with = "demos")]
     pub ibs_every: usize,
-    /// Samples per object for the recorded per-iteration IBS (the demo's own IBS uses the demo's
-    /// sample count), 50 to 10000000.
+    /// Samples per object for the recorded IBS at the results and the iterations (the demo's
+    /// own IBS uses the demo's sample count), 50 to 10000000.
     #[arg(long, default_value_t = 1200, conflicts_with = "demos")]
     pub ibs_samples: usize,
     /// Record every K-th iteration of each restart and of DINA (the pose, ITF, deformed hand
@@ -133,8 +135,8 @@ pub struct RecordFlags {
     #[arg(long, default_value_t = 1, conflicts_with = "demos")]
     pub record_every: usize,
     /// Record the force arrows (each ITF point's pull, each penetrating point's push) every K-th
-    /// iteration (0: never). Each costs one evaluation of the objective on the recorder's side
-    /// and about 24 bytes per point. At most 1000000.
+    /// iteration (0: never): the shares of the gradient the optimiser stepped on there, about
+    /// 24 bytes per point. At most 1000000.
     #[arg(long, default_value_t = 10, conflicts_with = "demos")]
     pub forces_every: usize,
     /// Record the loss landscape at RINA's and DINA's results: 1D slices along the anchor's six

@@ -97,13 +97,8 @@ impl RunSettings {
             landscape == 0 || (3..=101).contains(&landscape),
             "--landscape {landscape}: must be 0 (none) or from 3 to 101 samples per side"
         );
-        if let Some(problem) =
-            dina::demo::limits::samples_problem(args.recording.ibs_samples).filter(|_| args.recording.ibs_every > 0)
-        {
-            bail!(
-                "--ibs-samples {}: the recorded IBS: {problem} (or --ibs-every 0 for none)",
-                args.recording.ibs_samples
-            );
+        if let Some(problem) = dina::demo::limits::samples_problem(args.recording.ibs_samples) {
+            bail!("--ibs-samples {}: the recorded IBS: {problem}", args.recording.ibs_samples);
         }
         let mut demo = match &args.demo {
             Some(path) => Demo::load(path)?,
