@@ -3,8 +3,8 @@
 //!
 //! `cargo bench --bench rina`. Recording off is timed in-process (ITF extraction excluded, as it
 //! is done once per demo); recording is timed through the `dina` binary, which prints its RINA
-//! time: every iteration's snapshot recorded with no per-iteration IBS (`--ibs-every 0`), with
-//! the default (the IBS every 20th iteration), and with the IBS every iteration.
+//! time: every iteration's snapshot recorded with no per-iteration IBS (`--ibs-every 0`, the
+//! default), with the IBS every 20th iteration, and with the IBS every iteration.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
