@@ -232,7 +232,7 @@ fn the_forces_the_optimisers_hand_over_are_their_objectives_at_the_snapshots_pos
     let mut with = 0;
     for s in &rina_snapshots {
         let what = format!("restart {} iteration {}", s.restart, s.iteration);
-        assert_eq!(s.forces.is_some(), s.iteration % 7 == 0, "{what}");
+        assert_eq!(s.forces.is_some(), s.iteration.is_multiple_of(7), "{what}");
         if let Some(f) = &s.forces {
             same_forces(f, &rigid.forces(&s.pose), &what);
             with += 1;
@@ -241,7 +241,7 @@ fn the_forces_the_optimisers_hand_over_are_their_objectives_at_the_snapshots_pos
     let articulated = c.dina_objective(hand);
     for s in &dina_snapshots {
         let what = format!("DINA iteration {}", s.iteration);
-        assert_eq!(s.forces.is_some(), s.iteration % 7 == 0, "{what}");
+        assert_eq!(s.forces.is_some(), s.iteration.is_multiple_of(7), "{what}");
         if let Some(f) = &s.forces {
             assert!(!f.is_empty(), "{what}");
             same_forces(f, &articulated.forces(&s.pose), &what);
@@ -249,4 +249,11 @@ fn the_forces_the_optimisers_hand_over_are_their_objectives_at_the_snapshots_pos
         }
     }
     assert!(with > 10 && !dina_snapshots.is_empty(), "only {with} snapshots with forces");
+    // Several DINA starts run side by side, each buffered: the kept one's iterations carry them.
+    let two = KeepForces { every: 7, rina: Default::default(), dina: Default::default() };
+    let r = &rina.restarts;
+    c.dina_from(&[(r[0].restart, r[0].pose), (r[1].restart, r[1].pose)], &two).expect("a hand demo");
+    let kept = two.dina.into_inner().unwrap();
+    assert!(kept.iter().any(|s| s.forces.is_some()), "no forces through two starts");
+    assert!(kept.iter().all(|s| s.forces.is_some() == s.iteration.is_multiple_of(7)));
 }

@@ -503,7 +503,7 @@ fn the_disk_check_uses_the_runs_own_size() {
         return;
     }
     let rec = dir.join("run.rrd");
-    // The default run records about 18 MB (estimated at most 37 MB, DINA's 400 iterations all
+    // The default run records about 11 MB (estimated at most 28 MB, DINA's 400 iterations all
     // recorded): it fits in 64 MB.
     let out = dina(&["run", "--record", rec.to_str().unwrap()]);
     let ok = out.status.success();

@@ -359,7 +359,9 @@ impl Follower for RunRecording {
                 }
             }
             RunEvent::RestartEnds(r) => self.restart_ends(r),
-            RunEvent::Optimised(unscored) => self.show_results(analogy, unscored),
+            // A recording that has failed shows no results (as `results` is not called then).
+            RunEvent::Optimised(unscored) if self.failure().is_none() => self.show_results(analogy, unscored),
+            RunEvent::Optimised(_) => {}
         }
     }
 
@@ -367,20 +369,8 @@ impl Follower for RunRecording {
         self.recorder.as_ref().and_then(|r| r.failure())
     }
 
-    /// The iterations recorded with their arrows: every `record_every`-th that is also a
-    /// `forces_every`-th, that is every lcm-th.
     fn forces_every(&self) -> usize {
-        let (a, b) = (self.options.record_every, self.options.forces_every);
-        if a == 0 || b == 0 {
-            return 0;
-        }
-        let gcd = |mut x: usize, mut y: usize| {
-            while y != 0 {
-                (x, y) = (y, x % y);
-            }
-            x
-        };
-        a / gcd(a, b) * b
+        forces_every(self.options.record_every, self.options.forces_every)
     }
 
     fn optimiser_done(&mut self) {
@@ -654,6 +644,21 @@ fn iteration_ibs(base: &OnceLock<Option<IbsBase>>, a: &[Point3<f64>], b: &[Point
     base.as_ref().and_then(|base| base.ibs_near(a).ok()).or_else(|| compute_ibs_near(a, b, clip).ok())
 }
 
+/// The iterations recorded with their arrows: every `record_every`-th that is also a
+/// `forces_every`-th, that is every lcm-th (0: none; past `usize`, none).
+fn forces_every(record_every: usize, forces_every: usize) -> usize {
+    if record_every == 0 || forces_every == 0 {
+        return 0;
+    }
+    let gcd = |mut x: usize, mut y: usize| {
+        while y != 0 {
+            (x, y) = (y, x % y);
+        }
+        x
+    };
+    (record_every / gcd(record_every, forces_every)).checked_mul(forces_every).unwrap_or(0)
+}
+
 /// How far from the objects the recorded IBS reaches: a quarter of the target's size.
 fn ibs_clip(setup: &AnalogySetup) -> f64 {
     0.25 * setup.target.bounds().map(|(l, h)| (h - l).norm()).unwrap_or(0.1)
@@ -758,4 +763,19 @@ pub fn library_ranking_markdown(library: &crate::pipeline::library::Library) -> 
         }
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_arrows_are_at_the_recorded_multiples_of_forces_every() {
+        use super::forces_every;
+        assert_eq!(forces_every(1, 10), 10);
+        assert_eq!(forces_every(3, 10), 30);
+        assert_eq!(forces_every(4, 10), 20);
+        assert_eq!(forces_every(20, 10), 20);
+        assert_eq!((forces_every(0, 10), forces_every(5, 0)), (0, 0));
+        assert_eq!(forces_every(999_983, 1_000_000), 999_983_000_000);
+        assert_eq!(forces_every(usize::MAX, usize::MAX - 1), 0);
+    }
 }

@@ -122,8 +122,8 @@ pub struct RecordFlags {
     /// DINA, as well as at the results (0: only at the results, the default). Neither L_ITF nor
     /// L_PEN uses it at the iterations, and each costs about 20 ms of CPU against well under
     /// 1 ms for an optimiser iteration, and about 200 kB of recording: every 20th iteration
-    /// (`--ibs-every 20`) makes a recording of the built-in demo cost about twice the run
-    /// instead of 1.4 times. At most 1000000.
+    /// (`--ibs-every 20`) makes a recording of the built-in demo cost about 2.5 times the run
+    /// instead of 1.7 times. At most 1000000.
     #[arg(long, default_value_t = 0, conflicts_with = "demos")]
     pub ibs_every: usize,
     /// Samples per object for the recorded IBS at the results and the iterations (the demo's
