@@ -24,8 +24,8 @@ use std::sync::{Arc, OnceLock};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RecordOptions {
     /// The IBS of the current interaction every K-th iteration (0: never, the default: neither
-    /// L_ITF nor L_PEN uses it, and each costs about a hundred optimiser iterations). The IBS of
-    /// the results is always recorded.
+    /// L_ITF nor L_PEN uses it, and each costs about 20 ms of CPU, some forty optimiser
+    /// iterations). The IBS of the results is always recorded.
     pub ibs_every: usize,
     /// Samples per object of the recorded IBS, at the iterations and at the results.
     pub ibs_samples: usize,
