@@ -135,8 +135,8 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
-    /// The target's samples tetrahedralised once, for the IBS at the iterations (built by the
-    /// first IBS job; `None` if that failed, and each then builds its own).
+    /// The target's samples tetrahedralised once, for every recorded IBS (built by the first
+    /// one; `None` if that failed, and each then builds its own).
     ibs_base: Arc<OnceLock<Option<IbsBase>>>,
     /// The cameras on the results, once they are shown (`None` before).
     cameras: Option<Vec<(&'static str, super::Eye)>>,
@@ -277,7 +277,7 @@ impl RunRecording {
             let (a, b) = ibs_inputs(setup, &s.pose, o.ibs_samples);
             let base = self.ibs_base.clone();
             self.ibs_job(Box::new(move || {
-                iteration_ibs(&base, &a, &b, clip).map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
+                recorded_ibs(&base, &a, &b, clip).map(|ibs| view.ibs(restart, iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -318,7 +318,7 @@ impl RunRecording {
             let (a, b) = dina_ibs_inputs(setup, hand, &s.vertices, o.ibs_samples);
             let base = self.ibs_base.clone();
             self.ibs_job(Box::new(move || {
-                iteration_ibs(&base, &a, &b, clip).map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
+                recorded_ibs(&base, &a, &b, clip).map(|ibs| view.dina_ibs(iteration, &ibs, &a, clip))
             }));
         }
     }
@@ -492,11 +492,9 @@ impl RunRecording {
                 best.restart, best.terms.total, best.terms.itf, best.terms.pen
             ),
         ));
-        {
-            let ((a, b), clip) = (ibs_inputs(setup, &best.pose, o.ibs_samples), ibs_clip(setup));
-            if let Some(ibs) = iteration_ibs(&self.ibs_base, &a, &b, clip) {
-                self.send(view.result_ibs(None, &ibs, &a, clip));
-            }
+        let ((a, b), clip) = (ibs_inputs(setup, &best.pose, o.ibs_samples), ibs_clip(setup));
+        if let Some(ibs) = recorded_ibs(&self.ibs_base, &a, &b, clip) {
+            self.send(view.result_ibs(None, &ibs, &a, clip));
         }
         let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return cameras };
         let objective = analogy.dina_objective(hand);
@@ -531,11 +529,9 @@ impl RunRecording {
                 d.terms.pen
             ),
         ));
-        {
-            let ((a, b), clip) = (dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples), ibs_clip(setup));
-            if let Some(ibs) = iteration_ibs(&self.ibs_base, &a, &b, clip) {
-                self.send(view.result_ibs(Some(d.iterations), &ibs, &a, clip));
-            }
+        let ((a, b), clip) = (dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples), ibs_clip(setup));
+        if let Some(ibs) = recorded_ibs(&self.ibs_base, &a, &b, clip) {
+            self.send(view.result_ibs(Some(d.iterations), &ibs, &a, clip));
         }
         cameras
     }
@@ -636,10 +632,10 @@ fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
     md
 }
 
-/// The IBS near anchor samples `a` and the target's `b` at an iteration or a result, on the
-/// run's base of the target's samples (made by the first call); [`compute_ibs_near`] where that
+/// The recorded IBS near anchor samples `a` and the target's `b`, at an iteration or a result, on
+/// the run's base of the target's samples (made by the first call); [`compute_ibs_near`] where that
 /// cannot be.
-fn iteration_ibs(base: &OnceLock<Option<IbsBase>>, a: &[Point3<f64>], b: &[Point3<f64>], clip: f64) -> Option<Ibs> {
+fn recorded_ibs(base: &OnceLock<Option<IbsBase>>, a: &[Point3<f64>], b: &[Point3<f64>], clip: f64) -> Option<Ibs> {
     let base = base.get_or_init(|| IbsBase::new(b, clip).ok());
     base.as_ref().and_then(|base| base.ibs_near(a).ok()).or_else(|| compute_ibs_near(a, b, clip).ok())
 }
