@@ -452,6 +452,10 @@ impl Delaunay {
                         }
                     };
                 if conflict {
+                    // Its neighbours are tested next: ask for their slots now.
+                    for &m in &self.slots[nb as usize].tet.n {
+                        self.prefetch(m);
+                    }
                     cavity.push(nb);
                 } else {
                     boundary.push((t, i));
@@ -510,6 +514,23 @@ impl Delaunay {
             return Err(DelaunayError::Internal(pi as usize));
         }
         Ok(last)
+    }
+
+    /// Starts loading slot `t` into the cache. The cavity's search waits mostly on its
+    /// neighbours' slots; asking for them while the current tet is tested overlaps the waits.
+    #[inline(always)]
+    fn prefetch(&self, t: u32) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(s) = self.slots.get(t as usize) {
+            use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let p = (s as *const Slot).cast::<i8>();
+            // SAFETY: SSE is part of x86_64, and a prefetch is a hint: it reads nothing into
+            // the program and never faults. A slot spans two cache lines (80 bytes).
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(p);
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+            }
+        }
     }
 
     fn allocate(&mut self, tet: Tet) -> u32 {
