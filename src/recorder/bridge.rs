@@ -422,53 +422,41 @@ impl RunRecording {
     /// The results in the recording: RINA's chosen pose one step after the last restart, with
     /// its IBS; DINA's hand one step after its last iteration, with its IBS.
     fn record_results(&self, analogy: &Analogy, outcome: &Outcome) -> Vec<(&'static str, super::Eye)> {
-        let (view, setup, o) = (&self.view, &analogy.setup, self.options);
+        let (view, setup) = (&self.view, &analogy.setup);
         let end = analogy.demo.rina.restarts;
         let best = outcome.rina.best();
-        let objective = setup.objective();
-        let itf_distance = objective.evaluate(&best.pose, &mut crate::objective::Hints::new(&objective)).itf_distance;
+        let shown = self.results_shown(analogy, outcome);
         self.send(view.result(&Snapshot {
             restart: end,
             iteration: 0,
             pose: best.pose,
             terms: best.terms,
-            itf_distance,
+            itf_distance: shown.rina_itf_distance,
             forces: None,
         }));
         // Contact at the result against the demo's (the contact metric's sets), and the scores.
-        use crate::metrics::{contact_vertices, CONTACT_THRESHOLD};
         let radius = view.radius() * 0.8;
-        let demo_contact =
-            contact_vertices(&setup.anchor.vertices, &SurfaceDistance::new(&setup.source), CONTACT_THRESHOLD);
         self.send(Message::Batch(vec![
             Message::Clock(crate::recorder::Clock::Static),
             super::scene::contact_points(
                 paths::DEMO_CONTACT,
                 &setup.anchor.vertices,
-                &demo_contact,
-                &demo_contact,
+                &shown.demo_contact,
+                &shown.demo_contact,
                 radius,
             ),
         ]));
-        let rina_vertices = analogy.rina_mesh(&best.pose).vertices;
-        let rina_contact = contact_vertices(&rina_vertices, &setup.target_surface, CONTACT_THRESHOLD);
         self.send(Message::Batch(vec![
             view.clock_at(end, 0),
-            super::scene::contact_points(paths::CONTACT, &rina_vertices, &rina_contact, &demo_contact, radius),
+            super::scene::contact_points(
+                paths::CONTACT,
+                &shown.rina_vertices,
+                &shown.rina_contact,
+                &shown.demo_contact,
+                radius,
+            ),
         ]));
-        // The cameras, each on its interaction's contact, from where most of it is seen: the
-        // demo's on its hand and source, the analogy's on the final result.
-        let demo_points: Vec<Point3<f64>> =
-            setup.anchor.vertices.iter().zip(&demo_contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect();
-        let demo_eye = super::eye::contact_eye(&setup.anchor, &setup.source, &demo_points)
-            .unwrap_or_else(|| super::scene::camera(&setup.anchor.vertices, &setup.source.vertices));
-        let final_mesh = analogy.final_mesh(outcome);
-        let final_contact = contact_vertices(&final_mesh.vertices, &setup.target_surface, CONTACT_THRESHOLD);
-        let contact: Vec<Point3<f64>> =
-            final_mesh.vertices.iter().zip(&final_contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect();
-        let world_eye = super::eye::contact_eye(&final_mesh, &setup.target, &contact)
-            .unwrap_or_else(|| super::scene::camera(&final_mesh.vertices, &setup.target.vertices));
-        let cameras = vec![(paths::DEMO, demo_eye), (paths::WORLD, world_eye)];
+        let cameras = vec![(paths::DEMO, shown.demo_eye), (paths::WORLD, shown.world_eye)];
         // The winner, marked where it reached its best in the per-restart plot.
         self.send(Message::Batch(vec![
             Message::Clock(crate::recorder::Clock::Static),
@@ -492,27 +480,22 @@ impl RunRecording {
                 best.restart, best.terms.total, best.terms.itf, best.terms.pen
             ),
         ));
-        let ((a, b), clip) = (ibs_inputs(setup, &best.pose, o.ibs_samples), ibs_clip(setup));
-        if let Some(ibs) = recorded_ibs(&self.ibs_base, &a, &b, clip) {
-            self.send(view.result_ibs(None, &ibs, &a, clip));
+        let clip = ibs_clip(setup);
+        if let Some((ibs, a)) = &shown.rina_ibs {
+            self.send(view.result_ibs(None, ibs, a, clip));
         }
-        let (Some(hand), Some(d)) = (&analogy.hand, &outcome.dina) else { return cameras };
-        let objective = analogy.dina_objective(hand);
-        let eval = objective.evaluate(&d.pose, &mut crate::objective::articulated::ArticulatedHints::new(&objective));
-        let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
-        let snapshot = DinaSnapshot {
-            iteration: d.iterations,
-            pose: d.pose.clone(),
-            terms: eval.terms,
-            itf_distance: eval.itf_distance,
-            vertices: eval.vertices,
-            forces: None,
-        };
-        self.send(view.dina_result(&snapshot, &itf_world));
-        let dina_contact = contact_vertices(&snapshot.vertices, &setup.target_surface, CONTACT_THRESHOLD);
+        let Some(dina) = shown.dina else { return cameras };
+        let d = outcome.dina.as_ref().expect("DINA's views are made only from its result");
+        self.send(view.dina_result(&dina.snapshot, &dina.itf_world));
         self.send(Message::Batch(vec![
             view.dina_clock_at(d.iterations),
-            super::scene::contact_points(paths::CONTACT, &snapshot.vertices, &dina_contact, &demo_contact, radius),
+            super::scene::contact_points(
+                paths::CONTACT,
+                &dina.snapshot.vertices,
+                &dina.contact,
+                &shown.demo_contact,
+                radius,
+            ),
         ]));
         self.send(view.dina_event(
             d.iterations,
@@ -529,12 +512,104 @@ impl RunRecording {
                 d.terms.pen
             ),
         ));
-        let ((a, b), clip) = (dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples), ibs_clip(setup));
-        if let Some(ibs) = recorded_ibs(&self.ibs_base, &a, &b, clip) {
-            self.send(view.result_ibs(Some(d.iterations), &ibs, &a, clip));
+        if let Some((ibs, a)) = &dina.ibs {
+            self.send(view.result_ibs(Some(d.iterations), ibs, a, clip));
         }
         cameras
     }
+
+    /// What [`Self::record_results`] shows, computed in four independent parts side by side:
+    /// the scoring it overlaps is mostly one sequential Delaunay, which leaves a core free.
+    fn results_shown(&self, analogy: &Analogy, outcome: &Outcome) -> ResultsShown {
+        use crate::metrics::{contact_vertices, CONTACT_THRESHOLD};
+        let (setup, o) = (&analogy.setup, self.options);
+        let best = outcome.rina.best();
+        let clip = ibs_clip(setup);
+        let contact_points = |vertices: &[Point3<f64>], contact: &[bool]| -> Vec<Point3<f64>> {
+            vertices.iter().zip(contact).filter(|(_, &c)| c).map(|(p, _)| *p).collect()
+        };
+        // The cameras, each on its interaction's contact, from where most of it is seen: the
+        // demo's on its hand and source, the analogy's on the final result.
+        let demo = || {
+            let demo_contact =
+                contact_vertices(&setup.anchor.vertices, &SurfaceDistance::new(&setup.source), CONTACT_THRESHOLD);
+            let eye = super::eye::contact_eye(
+                &setup.anchor,
+                &setup.source,
+                &contact_points(&setup.anchor.vertices, &demo_contact),
+            )
+            .unwrap_or_else(|| super::scene::camera(&setup.anchor.vertices, &setup.source.vertices));
+            (demo_contact, eye)
+        };
+        let rina = || {
+            let objective = setup.objective();
+            let itf_distance =
+                objective.evaluate(&best.pose, &mut crate::objective::Hints::new(&objective)).itf_distance;
+            let vertices = analogy.rina_mesh(&best.pose).vertices;
+            let contact = contact_vertices(&vertices, &setup.target_surface, CONTACT_THRESHOLD);
+            let (a, b) = ibs_inputs(setup, &best.pose, o.ibs_samples);
+            let ibs = recorded_ibs(&self.ibs_base, &a, &b, clip).map(|ibs| (ibs, a));
+            (itf_distance, vertices, contact, ibs)
+        };
+        let world_eye = || {
+            let final_mesh = analogy.final_mesh(outcome);
+            let final_contact = contact_vertices(&final_mesh.vertices, &setup.target_surface, CONTACT_THRESHOLD);
+            super::eye::contact_eye(&final_mesh, &setup.target, &contact_points(&final_mesh.vertices, &final_contact))
+                .unwrap_or_else(|| super::scene::camera(&final_mesh.vertices, &setup.target.vertices))
+        };
+        let dina = || {
+            let (hand, d) = (analogy.hand.as_ref()?, outcome.dina.as_ref()?);
+            let objective = analogy.dina_objective(hand);
+            let eval =
+                objective.evaluate(&d.pose, &mut crate::objective::articulated::ArticulatedHints::new(&objective));
+            let itf_world = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &eval.vertices, p)).collect();
+            let snapshot = DinaSnapshot {
+                iteration: d.iterations,
+                pose: d.pose.clone(),
+                terms: eval.terms,
+                itf_distance: eval.itf_distance,
+                vertices: eval.vertices,
+                forces: None,
+            };
+            let contact = contact_vertices(&snapshot.vertices, &setup.target_surface, CONTACT_THRESHOLD);
+            let (a, b) = dina_ibs_inputs(setup, hand, &snapshot.vertices, o.ibs_samples);
+            let ibs = recorded_ibs(&self.ibs_base, &a, &b, clip).map(|ibs| (ibs, a));
+            Some(DinaShown { snapshot, itf_world, contact, ibs })
+        };
+        let (((demo_contact, demo_eye), world_eye), ((rina_itf_distance, rina_vertices, rina_contact, rina_ibs), dina)) =
+            rayon::join(|| rayon::join(demo, world_eye), || rayon::join(rina, dina));
+        ResultsShown {
+            rina_itf_distance,
+            demo_contact,
+            demo_eye,
+            world_eye,
+            rina_vertices,
+            rina_contact,
+            rina_ibs,
+            dina,
+        }
+    }
+}
+
+/// The results' views before they are sent ([`RunRecording::results_shown`]).
+struct ResultsShown {
+    rina_itf_distance: Vec<f64>,
+    demo_contact: Vec<bool>,
+    demo_eye: super::Eye,
+    world_eye: super::Eye,
+    rina_vertices: Vec<Point3<f64>>,
+    rina_contact: Vec<bool>,
+    /// RINA's result's IBS with the anchor samples it was built from.
+    rina_ibs: Option<(Ibs, Vec<Point3<f64>>)>,
+    dina: Option<DinaShown>,
+}
+
+/// DINA's result as shown: its snapshot, ITF points (world), contact and IBS.
+struct DinaShown {
+    snapshot: DinaSnapshot,
+    itf_world: Vec<Point3<f64>>,
+    contact: Vec<bool>,
+    ibs: Option<(Ibs, Vec<Point3<f64>>)>,
 }
 
 impl RunRecording {
