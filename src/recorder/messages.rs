@@ -49,6 +49,16 @@ pub struct Eye {
     pub up: [f32; 3],
 }
 
+/// When new vertex positions ([`Message::MeshVertices`]) carry the mesh's normals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shade {
+    /// Always.
+    Always,
+    /// When one of them has turned more than [`crate::recorder::scene::NORMALS_TURN_DEG`] since
+    /// the entity's normals were last sent ([`crate::recorder::scene::NormalsSent`]).
+    WhenTurned,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
     Info,
@@ -69,8 +79,9 @@ pub enum Message {
         vertex_colors: Option<Vec<[u8; 3]>>,
     },
     /// New vertex positions for a mesh logged before (same triangles, which are only used here
-    /// for the normals and are not sent again).
-    MeshVertices { entity: String, vertices: Vec<[f32; 3]>, triangles: std::sync::Arc<Vec<[u32; 3]>> },
+    /// for the normals and are not sent again), its normals with them as `shade` says (else the
+    /// viewer shades it with the last ones sent).
+    MeshVertices { entity: String, vertices: Vec<[f32; 3]>, triangles: std::sync::Arc<Vec<[u32; 3]>>, shade: Shade },
     /// Points with one colour each (or one for all when `colors` has a single entry).
     Points { entity: String, positions: Vec<[f32; 3]>, colors: Vec<[u8; 3]>, radius: f32 },
     /// A colour legend: a bar of swatches with labelled ends, placed at `origin` and running

@@ -20,5 +20,5 @@ pub mod session;
 mod thread;
 pub mod why;
 
-pub use messages::{Clock, Eye, Layout, Level, Message};
+pub use messages::{Clock, Eye, Layout, Level, Message, Shade};
 pub use thread::{check_viewer_url, Recorder, RecorderError, RecordingSummary, Sink};

@@ -187,6 +187,52 @@ fn legend_text(scales: &[&ColorScale]) -> String {
 /// colours mean the same at every step.
 pub const ITF_ERROR_SCALE_MM: f64 = 10.0;
 
+/// Area-weighted vertex normals of a triangle mesh (zero for unused vertices).
+pub fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let mut n = vec![nalgebra::Vector3::<f32>::zeros(); vertices.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| nalgebra::Vector3::from(vertices[i as usize]));
+        let face = (b - a).cross(&(c - a));
+        for &i in t {
+            n[i as usize] += face;
+        }
+    }
+    n.iter().map(|v| v.try_normalize(0.0).unwrap_or_default().into()).collect()
+}
+
+/// How far (degrees) a vertex normal of DINA's hand may turn before the hand is sent with its
+/// normals again ([`HandShading`]): a shading error no one sees.
+pub const NORMALS_TURN_DEG: f32 = 3.0;
+
+/// Whether a unit normal of `now` is more than `degrees` from its counterpart in `last` (a zero
+/// normal, an unused or degenerate vertex, turns nothing).
+pub fn turned_beyond(last: &[[f32; 3]], now: &[[f32; 3]], degrees: f32) -> bool {
+    let cos = degrees.to_radians().cos();
+    let dot = |a: &[f32; 3], b: &[f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    last.len() != now.len() || last.iter().zip(now).any(|(a, b)| dot(a, a) > 0.5 && dot(b, b) > 0.5 && dot(a, b) < cos)
+}
+
+/// Each entity's normals as the viewer last received them (one per stream). DINA's hand goes
+/// at every recorded iteration with its positions and, only when one of its normals has turned
+/// more than [`NORMALS_TURN_DEG`] since they were last sent, its normals: they only shade it,
+/// and they are half of the bytes of each iteration's hand, the largest part of a recording.
+#[derive(Debug, Default)]
+pub struct NormalsSent {
+    last: std::collections::HashMap<String, Vec<[f32; 3]>>,
+}
+
+impl NormalsSent {
+    /// `normals` of `entity` if they are to be sent as `shade` says, else `None`.
+    pub fn due(&mut self, entity: &str, normals: Vec<[f32; 3]>, shade: super::Shade) -> Option<Vec<[f32; 3]>> {
+        let due = shade == super::Shade::Always
+            || self.last.get(entity).is_none_or(|last| turned_beyond(last, &normals, NORMALS_TURN_DEG));
+        due.then(|| {
+            self.last.insert(entity.to_string(), normals.clone());
+            normals
+        })
+    }
+}
+
 fn rows(m: &nalgebra::Matrix3<f64>) -> [[f32; 3]; 3] {
     [0, 1, 2].map(|r| [0, 1, 2].map(|c| m[(r, c)] as f32))
 }
@@ -246,10 +292,11 @@ impl RinaView {
         Message::Clock(Clock::At(vec![("step", self.dina_step(iteration)), ("iteration", iteration as i64)]))
     }
 
-    /// One DINA iteration: the deformed hand, its ITF points (world) coloured by error, losses.
+    /// One DINA iteration: the deformed hand (its normals once they have turned, see
+    /// [`NormalsSent`]), its ITF points (world) coloured by error, losses.
     pub fn dina_iteration(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
         let mut batch = vec![self.dina_clock(s.iteration)];
-        batch.extend(self.deformed(s, itf_world));
+        batch.extend(self.deformed(s, itf_world, super::Shade::WhenTurned));
         batch.extend([
             Message::Scalar { entity: paths::dina_loss("L_ITF"), value: s.terms.itf },
             Message::Scalar { entity: paths::dina_loss("L_PEN"), value: s.terms.pen },
@@ -261,11 +308,12 @@ impl RinaView {
     /// DINA's result, one step after its last iteration.
     pub fn dina_result(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
         let mut batch = vec![self.dina_clock(s.iteration)];
-        batch.extend(self.deformed(s, itf_world));
+        batch.extend(self.deformed(s, itf_world, super::Shade::Always));
         Message::Batch(batch)
     }
 
-    fn deformed(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Vec<Message> {
+    /// The deformed hand (its normals as `shade` says) and its ITF points.
+    fn deformed(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>], shade: super::Shade) -> Vec<Message> {
         let scale = ColorScale::new("ITF error", "mm", 0.0, ITF_ERROR_SCALE_MM);
         let colors = s
             .itf_distance
@@ -283,6 +331,7 @@ impl RinaView {
                 entity: paths::ANCHOR.into(),
                 vertices: f32s(&s.vertices),
                 triangles: triangles.clone(),
+                shade,
             });
         }
         out.push(Message::Points {
@@ -452,5 +501,56 @@ fn ibs_mesh(ibs: &crate::interface::Ibs, anchor_samples: &[Point3<f64>], clip: f
         triangles,
         color: [255, 255, 255, 110],
         vertex_colors: Some(kept.iter().map(|&v| scale.color(dist[v] * 1000.0)).collect()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorder::Shade;
+
+    /// The unit vector at `degrees` from +z towards +x.
+    fn tilted(degrees: f32) -> [f32; 3] {
+        let a = degrees.to_radians();
+        [a.sin(), 0.0, a.cos()]
+    }
+
+    #[test]
+    fn a_normal_turns_beyond_the_limit_only_past_it() {
+        let last = vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+        for (degrees, beyond) in [(0.0, false), (2.9, false), (3.1, true), (90.0, true), (180.0, true)] {
+            let now = vec![tilted(degrees), [1.0, 0.0, 0.0]];
+            assert_eq!(turned_beyond(&last, &now, 3.0), beyond, "{degrees} degrees");
+        }
+        // A zero normal (an unused vertex) turns nothing, either way round.
+        assert!(!turned_beyond(&[[0.0; 3]], &[[1.0, 0.0, 0.0]], 3.0));
+        assert!(!turned_beyond(&[[1.0, 0.0, 0.0]], &[[0.0; 3]], 3.0));
+        // Another vertex count is another mesh.
+        assert!(turned_beyond(&last, &last[..1], 3.0));
+    }
+
+    #[test]
+    fn normals_go_first_then_only_once_they_have_turned_and_always_when_asked() {
+        let mut sent = NormalsSent::default();
+        let n = |degrees: f32| vec![tilted(degrees)];
+        assert_eq!(sent.due("hand", n(0.0), Shade::WhenTurned), Some(n(0.0)), "the first ones");
+        assert_eq!(sent.due("hand", n(2.0), Shade::WhenTurned), None);
+        // Measured from the last ones sent, not the last ones seen: 2 + 2 degrees is due.
+        assert_eq!(sent.due("hand", n(4.0), Shade::WhenTurned), Some(n(4.0)));
+        assert_eq!(sent.due("hand", n(5.0), Shade::WhenTurned), None);
+        assert_eq!(sent.due("hand", n(5.0), Shade::Always), Some(n(5.0)));
+        // Each entity on its own.
+        assert_eq!(sent.due("other", n(5.0), Shade::WhenTurned), Some(n(5.0)));
+    }
+
+    #[test]
+    fn vertex_normals_of_a_folded_pair_of_triangles_are_their_area_weighted_means() {
+        // Two unit right triangles sharing the edge along x, one in z = 0 and one in y = 0.
+        let vertices = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [5.0, 5.0, 5.0]];
+        let n = vertex_normals(&vertices, &[[0, 1, 2], [0, 3, 1]]);
+        let s = std::f32::consts::FRAC_1_SQRT_2;
+        for (got, want) in n.iter().zip([[0.0, s, s], [0.0, s, s], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0; 3]]) {
+            assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6), "{got:?} against {want:?}");
+        }
     }
 }

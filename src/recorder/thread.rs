@@ -565,7 +565,7 @@ fn run(
     (application, layout): (&'static str, Layout),
 ) -> Result<RecordingSummary, RecorderError> {
     let mut summary = RecordingSummary::default();
-    let (mut file_static, mut live_static) = (true, true);
+    let (mut file_state, mut live_state) = (StreamState::default(), StreamState::default());
     let mut first_error = None;
     let mut live_error = None;
     for message in rx {
@@ -595,20 +595,20 @@ fn run(
         }
         match (&file, &live) {
             (Some(f), Some((l, _))) => {
-                if let Err(e) = log_one(l, &mut live_static, message.clone()) {
+                if let Err(e) = log_one(l, &mut live_state, message.clone()) {
                     live_error.get_or_insert(e);
                 }
-                if let Err(e) = log_one(f, &mut file_static, message) {
+                if let Err(e) = log_one(f, &mut file_state, message) {
                     first_error.get_or_insert(e);
                 }
             }
             (Some(f), None) => {
-                if let Err(e) = log_one(f, &mut file_static, message) {
+                if let Err(e) = log_one(f, &mut file_state, message) {
                     first_error.get_or_insert(e);
                 }
             }
             (None, Some((l, _))) => {
-                if let Err(e) = log_one(l, &mut live_static, message) {
+                if let Err(e) = log_one(l, &mut live_state, message) {
                     live_error.get_or_insert(e);
                 }
             }
@@ -696,19 +696,6 @@ fn why_archetype(message: Message) -> Option<(String, Box<dyn rerun::AsComponent
     })
 }
 
-/// Area-weighted vertex normals of a triangle mesh (zero for unused vertices).
-fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
-    let mut n = vec![nalgebra::Vector3::<f32>::zeros(); vertices.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| nalgebra::Vector3::from(vertices[i as usize]));
-        let face = (b - a).cross(&(c - a));
-        for &i in t {
-            n[i as usize] += face;
-        }
-    }
-    n.iter().map(|v| v.try_normalize(0.0).unwrap_or_default().into()).collect()
-}
-
 /// A colour bar in 3D: SWATCHES boxes stacked up from `origin`, `length` tall, labelled at
 /// its ends and middle.
 fn legend_boxes(scale: &crate::colormap::ColorScale, origin: [f32; 3], length: f32) -> rerun::Boxes3D {
@@ -733,25 +720,43 @@ fn legend_boxes(scale: &crate::colormap::ColorScale, origin: [f32; 3], length: f
         .with_fill_mode(rerun::FillMode::Solid)
 }
 
-fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message) -> rerun::RecordingStreamResult<()> {
+/// What [`log_one`] keeps between the messages of one stream.
+struct StreamState {
+    /// Whether the clock is [`Clock::Static`].
+    is_static: bool,
+    normals: super::scene::NormalsSent,
+}
+
+impl Default for StreamState {
+    fn default() -> Self {
+        Self { is_static: true, normals: Default::default() }
+    }
+}
+
+fn log_one(
+    rec: &rerun::RecordingStream,
+    state: &mut StreamState,
+    message: Message,
+) -> rerun::RecordingStreamResult<()> {
+    let is_static = state.is_static;
     let log = |entity: &str, archetype: &dyn rerun::AsComponents| {
-        if *is_static {
+        if is_static {
             rec.log_static(entity, archetype)
         } else {
             rec.log(entity, archetype)
         }
     };
     match message {
-        Message::Clock(Clock::Static) => *is_static = true,
+        Message::Clock(Clock::Static) => state.is_static = true,
         Message::Clock(Clock::At(times)) => {
-            *is_static = false;
+            state.is_static = false;
             for (timeline, t) in times {
                 rec.set_time_sequence(timeline, t);
             }
         }
         Message::Mesh { entity, vertices, triangles, color, vertex_colors } => {
             // Vertex normals, so the viewer shades the surface instead of drawing a flat silhouette.
-            let normals = vertex_normals(&vertices, &triangles);
+            let normals = super::scene::vertex_normals(&vertices, &triangles);
             let mut mesh = rerun::Mesh3D::new(vertices).with_triangle_indices(triangles).with_vertex_normals(normals);
             mesh = match vertex_colors {
                 // The colour's alpha applies to every vertex (a see-through IBS).
@@ -766,9 +771,13 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
             };
             log(&entity, &mesh)?;
         }
-        Message::MeshVertices { entity, vertices, triangles } => {
-            let normals = vertex_normals(&vertices, &triangles);
-            log(&entity, &rerun::Mesh3D::update_fields().with_vertex_positions(vertices).with_vertex_normals(normals))?;
+        Message::MeshVertices { entity, vertices, triangles, shade } => {
+            let normals = state.normals.due(&entity, super::scene::vertex_normals(&vertices, &triangles), shade);
+            let mut mesh = rerun::Mesh3D::update_fields().with_vertex_positions(vertices);
+            if let Some(normals) = normals {
+                mesh = mesh.with_vertex_normals(normals);
+            }
+            log(&entity, &mesh)?;
         }
         Message::Points { entity, positions, colors, radius } => {
             let colors: Vec<rerun::Color> =
@@ -825,7 +834,7 @@ fn log_one(rec: &rerun::RecordingStream, is_static: &mut bool, message: Message)
         Message::Cameras(_) => {}
         Message::Batch(messages) => {
             for m in messages {
-                log_one(rec, is_static, m)?;
+                log_one(rec, state, m)?;
             }
         }
     }
