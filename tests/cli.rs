@@ -447,6 +447,38 @@ fn a_recording_of_one_step_names_its_step_not_dina() {
     assert!(!legend.contains("DINA's result"), "{legend}");
 }
 
+/// DINA's losses and joint angles go to the recording as columns once its iterations are over:
+/// every series holds a value at each of DINA's recorded iterations (the joints one more, at
+/// its result), all at the same steps.
+#[test]
+fn a_recording_holds_dinas_losses_and_joint_angles_at_every_recorded_iteration() {
+    use dina::recorder::paths;
+    let d = scratch("record-dina-series");
+    let rec = d.join("r.rrd");
+    let (r, json) = (rec.display().to_string(), d.join("o.json").display().to_string());
+    let run = dina(&["run", "--score", "none", "--record", &r, "--output", &json]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let contents = dina::recorder::read::read_recording(&rec).unwrap();
+    let steps = |entity: &str| -> Vec<i64> { contents.scalars[entity].iter().map(|(s, _)| *s).collect() };
+    let losses = steps(&paths::absolute(&paths::dina_loss("total")));
+    assert!(losses.len() > 20, "{} DINA iterations recorded", losses.len());
+    assert!(losses.windows(2).all(|w| w[0] < w[1]), "in step order: {losses:?}");
+    for term in ["L_ITF", "L_PEN"] {
+        assert_eq!(steps(&paths::absolute(&paths::dina_loss(term))), losses, "{term}");
+    }
+    let joints: Vec<&String> = contents
+        .scalars
+        .keys()
+        .filter(|k| k.starts_with(&paths::absolute(paths::JOINTS)) && !k.ends_with("_limit"))
+        .collect();
+    assert!(joints.len() >= 15, "the built-in hand's dofs: {joints:?}");
+    for joint in joints {
+        let at = steps(joint);
+        assert_eq!(at[..at.len() - 1], losses[..], "{joint}");
+        assert!(at[at.len() - 1] > losses[losses.len() - 1], "{joint}: its result after its iterations");
+    }
+}
+
 #[test]
 fn run_variant_is_checked_before_any_work() {
     assert_fails(&["run", "--variant", "nope"], &["--variant", "'nope' unknown", "one_step"]);

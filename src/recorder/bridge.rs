@@ -135,6 +135,9 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
+    /// DINA's losses and joint angles at its recorded iterations, sent as columns once its
+    /// burst of iterations is over ([`super::scene::ScalarColumns`]).
+    dina_series: super::scene::ScalarColumns,
     /// The target's samples tetrahedralised once, for every recorded IBS (built by the first
     /// one; `None` if that failed, and each then builds its own).
     ibs_base: Arc<OnceLock<Option<IbsBase>>>,
@@ -167,6 +170,7 @@ impl RunRecording {
             cancel: cancel.clone(),
             pending: Some(crossbeam::sync::WaitGroup::new()),
             dina_begun: false,
+            dina_series: Default::default(),
             ibs_base: Arc::default(),
             cameras: None,
         };
@@ -305,9 +309,11 @@ impl RunRecording {
         }
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &s.vertices, p)).collect();
         self.send(self.view.dina_iteration(s, &itf_world));
-        let mut angles = vec![self.view.dina_clock_at(s.iteration)];
-        angles.extend(super::why::joints::angles(&hand.model, &s.pose.articulation));
-        self.send(Message::Batch(angles));
+        let (step, iteration) = (self.view.dina_step(s.iteration), s.iteration as i64);
+        let angles = super::why::joints::angle_values(&hand.model, &s.pose.articulation);
+        for (entity, value) in self.view.dina_losses(s).into_iter().chain(angles) {
+            self.dina_series.push(entity, step, iteration, value);
+        }
         if let Some(forces) =
             s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
         {
@@ -340,6 +346,13 @@ impl RunRecording {
         );
     }
 
+    /// DINA's gathered series, as columns.
+    fn send_dina_series(&mut self) {
+        for m in self.dina_series.take() {
+            self.send(m);
+        }
+    }
+
     /// Waits for the IBS jobs still running.
     fn settle(&mut self) {
         if let Some(p) = self.pending.take() {
@@ -360,8 +373,11 @@ impl Follower for RunRecording {
             }
             RunEvent::RestartEnds(r) => self.restart_ends(r),
             // A recording that has failed shows no results (as `results` is not called then).
-            RunEvent::Optimised(unscored) if self.failure().is_none() => self.show_results(analogy, unscored),
-            RunEvent::Optimised(_) => {}
+            RunEvent::Optimised(unscored) if self.failure().is_none() => {
+                self.send_dina_series();
+                self.show_results(analogy, unscored)
+            }
+            RunEvent::Optimised(_) => self.send_dina_series(),
         }
     }
 
@@ -374,6 +390,8 @@ impl Follower for RunRecording {
     }
 
     fn optimiser_done(&mut self) {
+        // Whatever DINA recorded, also when the run stopped before its results.
+        self.send_dina_series();
         self.settle();
     }
 

@@ -93,6 +93,9 @@ pub enum Message {
     Event { entity: String, level: Level, text: String },
     /// One sample of a time series.
     Scalar { entity: String, value: f64 },
+    /// One scalar series at many steps at once, sent as one chunk: `values[k]` at `steps[k]` on
+    /// the `step` timeline and `iterations[k]` on `iteration`.
+    ScalarColumn { entity: String, steps: Vec<i64>, iterations: Vec<i64>, values: Vec<f64> },
     /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
     /// `rotation` given row by row.
     Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },

@@ -212,6 +212,55 @@ pub fn turned_beyond(last: &[[f32; 3]], now: &[[f32; 3]], degrees: f32) -> bool 
     last.len() != now.len() || last.iter().zip(now).any(|(a, b)| dot(a, a) > 0.5 && dot(b, b) > 0.5 && dot(a, b) < cos)
 }
 
+/// Scalar series gathered over a burst of iterations, sent as one column per entity
+/// ([`Message::ScalarColumn`]) rather than a row per entity and iteration. DINA's recorded
+/// iterations arrive in one burst once its kept start is known, so gathering its losses and
+/// joint angles delays nothing the viewer could show; they were most of a recording's rows.
+#[derive(Debug, Default)]
+pub struct ScalarColumns {
+    /// One per entity, in the order first seen.
+    columns: Vec<Column>,
+}
+
+/// One entity's series: its values at their steps and iterations.
+#[derive(Debug)]
+struct Column {
+    entity: String,
+    steps: Vec<i64>,
+    iterations: Vec<i64>,
+    values: Vec<f64>,
+}
+
+impl ScalarColumns {
+    /// `value` of `entity` at `step` (the `step` timeline) and `iteration`.
+    pub fn push(&mut self, entity: String, step: i64, iteration: i64, value: f64) {
+        let k = match self.columns.iter().position(|c| c.entity == entity) {
+            Some(k) => k,
+            None => {
+                self.columns.push(Column { entity, steps: Vec::new(), iterations: Vec::new(), values: Vec::new() });
+                self.columns.len() - 1
+            }
+        };
+        let c = &mut self.columns[k];
+        c.steps.push(step);
+        c.iterations.push(iteration);
+        c.values.push(value);
+    }
+
+    /// Everything gathered, one message per entity; empties the buffer.
+    pub fn take(&mut self) -> Vec<Message> {
+        std::mem::take(&mut self.columns)
+            .into_iter()
+            .map(|c| Message::ScalarColumn {
+                entity: c.entity,
+                steps: c.steps,
+                iterations: c.iterations,
+                values: c.values,
+            })
+            .collect()
+    }
+}
+
 /// Each entity's normals as the viewer last received them (one per stream). DINA's hand goes
 /// at every recorded iteration with its positions and, only when one of its normals has turned
 /// more than [`NORMALS_TURN_DEG`] since they were last sent, its normals: they only shade it,
@@ -293,16 +342,21 @@ impl RinaView {
     }
 
     /// One DINA iteration: the deformed hand (its normals once they have turned, see
-    /// [`NormalsSent`]), its ITF points (world) coloured by error, losses.
+    /// [`NormalsSent`]) and its ITF points (world) coloured by error. Its losses go in
+    /// [`ScalarColumns`] ([`Self::dina_losses`]).
     pub fn dina_iteration(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
         let mut batch = vec![self.dina_clock(s.iteration)];
         batch.extend(self.deformed(s, itf_world, super::Shade::WhenTurned));
-        batch.extend([
-            Message::Scalar { entity: paths::dina_loss("L_ITF"), value: s.terms.itf },
-            Message::Scalar { entity: paths::dina_loss("L_PEN"), value: s.terms.pen },
-            Message::Scalar { entity: paths::dina_loss("total"), value: s.terms.total },
-        ]);
         Message::Batch(batch)
+    }
+
+    /// DINA's loss terms at one iteration, as (entity, value) pairs.
+    pub fn dina_losses(&self, s: &DinaSnapshot) -> [(String, f64); 3] {
+        [
+            (paths::dina_loss("L_ITF"), s.terms.itf),
+            (paths::dina_loss("L_PEN"), s.terms.pen),
+            (paths::dina_loss("total"), s.terms.total),
+        ]
     }
 
     /// DINA's result, one step after its last iteration.
@@ -541,6 +595,25 @@ mod tests {
         assert_eq!(sent.due("hand", n(5.0), Shade::Always), Some(n(5.0)));
         // Each entity on its own.
         assert_eq!(sent.due("other", n(5.0), Shade::WhenTurned), Some(n(5.0)));
+    }
+
+    #[test]
+    fn scalar_columns_keep_each_entitys_values_with_their_steps_in_order() {
+        let mut c = ScalarColumns::default();
+        c.push("a".into(), 10, 0, 1.0);
+        c.push("b".into(), 10, 0, 2.0);
+        c.push("a".into(), 11, 1, 3.0);
+        let column = |entity: &str, steps: Vec<i64>, iterations: Vec<i64>, values: Vec<f64>| Message::ScalarColumn {
+            entity: entity.into(),
+            steps,
+            iterations,
+            values,
+        };
+        assert_eq!(
+            c.take(),
+            vec![column("a", vec![10, 11], vec![0, 1], vec![1.0, 3.0]), column("b", vec![10], vec![0], vec![2.0])]
+        );
+        assert!(c.take().is_empty(), "taken once");
     }
 
     #[test]

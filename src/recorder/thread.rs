@@ -797,6 +797,13 @@ fn log_one(
             log(&entity, &rerun::TextLog::new(text).with_level(level))?;
         }
         Message::Scalar { entity, value } => log(&entity, &rerun::Scalars::new([value]))?,
+        Message::ScalarColumn { entity, steps, iterations, values } => {
+            let indexes = [
+                rerun::TimeColumn::new_sequence("step", steps),
+                rerun::TimeColumn::new_sequence("iteration", iterations),
+            ];
+            rec.send_columns(entity, indexes, rerun::Scalars::new(values).columns_of_unit_batches()?)?;
+        }
         Message::Transform { entity, rotation, translation } => {
             let m = rerun::datatypes::Mat3x3([
                 rotation[0][0],

@@ -78,15 +78,16 @@ pub fn styles(model: &HandModel) -> Vec<Message> {
 
 /// The articulation at one step, one scalar per dof ([`percent_of_range`]).
 pub fn angles(model: &HandModel, articulation: &[f64]) -> Vec<Message> {
+    angle_values(model, articulation).map(|(entity, value)| Message::Scalar { entity, value }).collect()
+}
+
+/// [`angles`] as (entity, value) pairs.
+pub fn angle_values<'a>(model: &'a HandModel, articulation: &'a [f64]) -> impl Iterator<Item = (String, f64)> + 'a {
     articulation
         .iter()
         .enumerate()
         .take(model.dofs.len())
-        .map(|(k, &a)| Message::Scalar {
-            entity: paths::joint(model.dof_group(k), &model.dofs[k].name),
-            value: percent_of_range(model, k, a),
-        })
-        .collect()
+        .map(|(k, &a)| (paths::joint(model.dof_group(k), &model.dofs[k].name), percent_of_range(model, k, a)))
 }
 
 /// The limit lines at one step (logged at DINA's first and last steps, so each plots as a
