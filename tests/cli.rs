@@ -447,9 +447,8 @@ fn a_recording_of_one_step_names_its_step_not_dina() {
     assert!(!legend.contains("DINA's result"), "{legend}");
 }
 
-/// DINA's losses and joint angles go to the recording as columns once its iterations are over:
-/// every series holds a value at each of DINA's recorded iterations (the joints one more, at
-/// its result), all at the same steps.
+/// DINA's losses and joint angles go to the recording as columns: every series holds a value at
+/// each of DINA's iterations (the joints one more, at its result), all at the same steps.
 #[test]
 fn a_recording_holds_dinas_losses_and_joint_angles_at_every_recorded_iteration() {
     use dina::recorder::paths;
@@ -461,7 +460,10 @@ fn a_recording_holds_dinas_losses_and_joint_angles_at_every_recorded_iteration()
     let contents = dina::recorder::read::read_recording(&rec).unwrap();
     let steps = |entity: &str| -> Vec<i64> { contents.scalars[entity].iter().map(|(s, _)| *s).collect() };
     let losses = steps(&paths::absolute(&paths::dina_loss("total")));
-    assert!(losses.len() > 20, "{} DINA iterations recorded", losses.len());
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let iterations = report["dina"]["iterations"].as_u64().unwrap() as usize;
+    assert!(iterations > 20, "{iterations} DINA iterations");
+    assert_eq!(losses.len(), iterations, "one value per DINA iteration (every one is recorded)");
     assert!(losses.windows(2).all(|w| w[0] < w[1]), "in step order: {losses:?}");
     for term in ["L_ITF", "L_PEN"] {
         assert_eq!(steps(&paths::absolute(&paths::dina_loss(term))), losses, "{term}");

@@ -520,6 +520,8 @@ impl Delaunay {
     /// neighbours' slots; asking for them while the current tet is tested overlaps the waits.
     #[inline(always)]
     fn prefetch(&self, t: u32) {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = t;
         #[cfg(target_arch = "x86_64")]
         if let Some(s) = self.slots.get(t as usize) {
             use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};

@@ -135,9 +135,10 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
-    /// DINA's losses and joint angles at its recorded iterations, sent as columns once its
-    /// burst of iterations is over ([`super::scene::ScalarColumns`]).
-    dina_series: super::scene::ScalarColumns,
+    /// DINA's losses and joint angles at its recorded iterations not sent yet, and since when
+    /// they have waited: they go as columns ([`super::scene::ScalarColumns`]) once DINA's
+    /// iterations are over or they have waited [`SERIES_WAIT`].
+    dina_series: (super::scene::ScalarColumns, Option<std::time::Instant>),
     /// The target's samples tetrahedralised once, for every recorded IBS (built by the first
     /// one; `None` if that failed, and each then builds its own).
     ibs_base: Arc<OnceLock<Option<IbsBase>>>,
@@ -309,10 +310,18 @@ impl RunRecording {
         }
         let itf_world: Vec<_> = hand.itf.iter().map(|p| on_surface(&hand.model.rest, &s.vertices, p)).collect();
         self.send(self.view.dina_iteration(s, &itf_world));
-        let (step, iteration) = (self.view.dina_step(s.iteration), s.iteration as i64);
+        let log_time = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos().min(i64::MAX as u128) as i64);
+        let at = [self.view.dina_step(s.iteration), s.iteration as i64, log_time];
         let angles = super::why::joints::angle_values(&hand.model, &s.pose.articulation);
         for (entity, value) in self.view.dina_losses(s).into_iter().chain(angles) {
-            self.dina_series.push(entity, step, iteration, value);
+            self.dina_series.0.push(entity, at, value);
+        }
+        // Several DINA starts pass their kept iterations on at once; a single one streams them
+        // as they come, and a live plot then lags them by SERIES_WAIT at most.
+        if self.dina_series.1.get_or_insert_with(std::time::Instant::now).elapsed() >= SERIES_WAIT {
+            self.send_dina_series();
         }
         if let Some(forces) =
             s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
@@ -348,9 +357,10 @@ impl RunRecording {
 
     /// DINA's gathered series, as columns.
     fn send_dina_series(&mut self) {
-        for m in self.dina_series.take() {
+        for m in self.dina_series.0.take() {
             self.send(m);
         }
+        self.dina_series.1 = None;
     }
 
     /// Waits for the IBS jobs still running.
@@ -724,6 +734,10 @@ fn scores_markdown(outcome: &Outcome, articulated: &str) -> String {
     md += &super::scene::contact_legend();
     md
 }
+
+/// How long DINA's losses and joint angles wait to be sent as columns while its iterations
+/// stream: a live plot lags by this at most, about Rerun's own flush tick for files.
+const SERIES_WAIT: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// The recorded IBS near anchor samples `a` and the target's `b`, at an iteration or a result, on
 /// the run's base of the target's samples (made by the first call); [`compute_ibs_near`] where that

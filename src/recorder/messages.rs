@@ -94,8 +94,9 @@ pub enum Message {
     /// One sample of a time series.
     Scalar { entity: String, value: f64 },
     /// One scalar series at many steps at once, sent as one chunk: `values[k]` at `steps[k]` on
-    /// the `step` timeline and `iterations[k]` on `iteration`.
-    ScalarColumn { entity: String, steps: Vec<i64>, iterations: Vec<i64>, values: Vec<f64> },
+    /// the `step` timeline, `iterations[k]` on `iteration` and `log_times[k]` (nanoseconds since
+    /// the Unix epoch, when it was gathered) on `log_time`, as a row logged then would be.
+    ScalarColumn { entity: String, steps: Vec<i64>, iterations: Vec<i64>, log_times: Vec<i64>, values: Vec<f64> },
     /// A rigid transform of an entity (and its children): x -> rotation x + translation, with
     /// `rotation` given row by row.
     Transform { entity: String, rotation: [[f32; 3]; 3], translation: [f32; 3] },

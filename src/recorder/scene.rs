@@ -201,7 +201,7 @@ pub fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32
 }
 
 /// How far (degrees) a vertex normal of DINA's hand may turn before the hand is sent with its
-/// normals again ([`HandShading`]): a shading error no one sees.
+/// normals again ([`NormalsSent`]): a shading error no one sees.
 pub const NORMALS_TURN_DEG: f32 = 3.0;
 
 /// Whether a unit normal of `now` is more than `degrees` from its counterpart in `last` (a zero
@@ -212,39 +212,47 @@ pub fn turned_beyond(last: &[[f32; 3]], now: &[[f32; 3]], degrees: f32) -> bool 
     last.len() != now.len() || last.iter().zip(now).any(|(a, b)| dot(a, a) > 0.5 && dot(b, b) > 0.5 && dot(a, b) < cos)
 }
 
-/// Scalar series gathered over a burst of iterations, sent as one column per entity
-/// ([`Message::ScalarColumn`]) rather than a row per entity and iteration. DINA's recorded
-/// iterations arrive in one burst once its kept start is known, so gathering its losses and
-/// joint angles delays nothing the viewer could show; they were most of a recording's rows.
+/// Scalar series gathered over several iterations and sent as one column per entity
+/// ([`Message::ScalarColumn`]) rather than a row per entity and iteration: a row costs Rerun
+/// about as much whether it holds one value or many, and DINA's losses and joint angles are
+/// about 27 series an iteration.
 #[derive(Debug, Default)]
 pub struct ScalarColumns {
     /// One per entity, in the order first seen.
     columns: Vec<Column>,
 }
 
-/// One entity's series: its values at their steps and iterations.
+/// One entity's series: its values at their steps, iterations and log times.
 #[derive(Debug)]
 struct Column {
     entity: String,
     steps: Vec<i64>,
     iterations: Vec<i64>,
+    log_times: Vec<i64>,
     values: Vec<f64>,
 }
 
 impl ScalarColumns {
-    /// `value` of `entity` at `step` (the `step` timeline) and `iteration`.
-    pub fn push(&mut self, entity: String, step: i64, iteration: i64, value: f64) {
+    /// `value` of `entity` at `step` (the `step` timeline), `iteration` and `log_time`
+    /// (nanoseconds since the Unix epoch).
+    pub fn push(&mut self, entity: String, [step, iteration, log_time]: [i64; 3], value: f64) {
         let k = match self.columns.iter().position(|c| c.entity == entity) {
             Some(k) => k,
             None => {
-                self.columns.push(Column { entity, steps: Vec::new(), iterations: Vec::new(), values: Vec::new() });
+                let (steps, iterations, log_times, values) = Default::default();
+                self.columns.push(Column { entity, steps, iterations, log_times, values });
                 self.columns.len() - 1
             }
         };
         let c = &mut self.columns[k];
         c.steps.push(step);
         c.iterations.push(iteration);
+        c.log_times.push(log_time);
         c.values.push(value);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.columns.is_empty()
     }
 
     /// Everything gathered, one message per entity; empties the buffer.
@@ -255,6 +263,7 @@ impl ScalarColumns {
                 entity: c.entity,
                 steps: c.steps,
                 iterations: c.iterations,
+                log_times: c.log_times,
                 values: c.values,
             })
             .collect()
@@ -342,8 +351,8 @@ impl RinaView {
     }
 
     /// One DINA iteration: the deformed hand (its normals once they have turned, see
-    /// [`NormalsSent`]) and its ITF points (world) coloured by error. Its losses go in
-    /// [`ScalarColumns`] ([`Self::dina_losses`]).
+    /// [`NormalsSent`]) and its ITF points (world) coloured by error. Its losses
+    /// ([`Self::dina_losses`]) go as columns ([`ScalarColumns`]).
     pub fn dina_iteration(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
         let mut batch = vec![self.dina_clock(s.iteration)];
         batch.extend(self.deformed(s, itf_world, super::Shade::WhenTurned));
@@ -600,20 +609,22 @@ mod tests {
     #[test]
     fn scalar_columns_keep_each_entitys_values_with_their_steps_in_order() {
         let mut c = ScalarColumns::default();
-        c.push("a".into(), 10, 0, 1.0);
-        c.push("b".into(), 10, 0, 2.0);
-        c.push("a".into(), 11, 1, 3.0);
-        let column = |entity: &str, steps: Vec<i64>, iterations: Vec<i64>, values: Vec<f64>| Message::ScalarColumn {
-            entity: entity.into(),
-            steps,
-            iterations,
-            values,
+        assert!(c.is_empty());
+        c.push("a".into(), [10, 0, 7], 1.0);
+        c.push("b".into(), [10, 0, 7], 2.0);
+        c.push("a".into(), [11, 1, 9], 3.0);
+        assert!(!c.is_empty());
+        let column = |entity: &str, steps: Vec<i64>, iterations: Vec<i64>, log_times: Vec<i64>, values: Vec<f64>| {
+            Message::ScalarColumn { entity: entity.into(), steps, iterations, log_times, values }
         };
         assert_eq!(
             c.take(),
-            vec![column("a", vec![10, 11], vec![0, 1], vec![1.0, 3.0]), column("b", vec![10], vec![0], vec![2.0])]
+            vec![
+                column("a", vec![10, 11], vec![0, 1], vec![7, 9], vec![1.0, 3.0]),
+                column("b", vec![10], vec![0], vec![7], vec![2.0])
+            ]
         );
-        assert!(c.take().is_empty(), "taken once");
+        assert!(c.take().is_empty() && c.is_empty(), "taken once");
     }
 
     #[test]

@@ -797,10 +797,11 @@ fn log_one(
             log(&entity, &rerun::TextLog::new(text).with_level(level))?;
         }
         Message::Scalar { entity, value } => log(&entity, &rerun::Scalars::new([value]))?,
-        Message::ScalarColumn { entity, steps, iterations, values } => {
+        Message::ScalarColumn { entity, steps, iterations, log_times, values } => {
             let indexes = [
                 rerun::TimeColumn::new_sequence("step", steps),
                 rerun::TimeColumn::new_sequence("iteration", iterations),
+                rerun::TimeColumn::new_timestamp_nanos_since_epoch("log_time", log_times),
             ];
             rec.send_columns(entity, indexes, rerun::Scalars::new(values).columns_of_unit_batches()?)?;
         }
