@@ -72,8 +72,8 @@ impl LossLog {
     }
 
     fn keep(&mut self, entity: &dyn Fn(&str) -> String, step: i64, t: &crate::objective::LossTerms) {
-        for (name, v) in paths::LOSS_TERMS.iter().zip([t.itf, t.pen, t.total]) {
-            self.losses.push((paths::absolute(&entity(name)), step, v));
+        for (name, v) in super::scene::loss_values(entity, t) {
+            self.losses.push((paths::absolute(&name), step, v));
         }
     }
 }
@@ -135,10 +135,11 @@ pub struct RunRecording {
     /// Holds the recording open until the IBS jobs are done.
     pending: Option<crossbeam::sync::WaitGroup>,
     dina_begun: bool,
-    /// DINA's losses and joint angles at its recorded iterations not sent yet, and since when
-    /// they have waited: they go as columns ([`super::scene::ScalarColumns`]) once DINA's
-    /// iterations are over or they have waited [`SERIES_WAIT`].
-    dina_series: (super::scene::ScalarColumns, Option<std::time::Instant>),
+    /// DINA's losses and joint angles at its recorded iterations not sent yet: they go as
+    /// columns ([`super::scene::ScalarColumns`]) once DINA's iterations are over or they have
+    /// waited [`SERIES_WAIT`] since `dina_series_since`.
+    dina_series: super::scene::ScalarColumns,
+    dina_series_since: Option<std::time::Instant>,
     /// The target's samples tetrahedralised once, for every recorded IBS (built by the first
     /// one; `None` if that failed, and each then builds its own).
     ibs_base: Arc<OnceLock<Option<IbsBase>>>,
@@ -172,6 +173,7 @@ impl RunRecording {
             pending: Some(crossbeam::sync::WaitGroup::new()),
             dina_begun: false,
             dina_series: Default::default(),
+            dina_series_since: None,
             ibs_base: Arc::default(),
             cameras: None,
         };
@@ -224,6 +226,12 @@ impl RunRecording {
         )
     }
 
+    /// Whether the force arrows are shown at this iteration (of a restart or of DINA).
+    fn shows_forces(&self, iteration: usize) -> bool {
+        let k = self.options.forces_every;
+        k > 0 && iteration.is_multiple_of(k)
+    }
+
     /// The force arrows at `pose` of RINA's objective, or of DINA's.
     fn forces(&self, clock: Message, forces: &[crate::objective::PointForce]) {
         let mut batch = vec![clock];
@@ -272,9 +280,7 @@ impl RunRecording {
             return;
         }
         self.send(view.iteration(s));
-        if let Some(forces) =
-            s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
-        {
+        if let Some(forces) = s.forces.as_deref().filter(|_| self.shows_forces(s.iteration)) {
             self.forces(view.clock_at(s.restart, s.iteration), forces);
         }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
@@ -315,17 +321,15 @@ impl RunRecording {
             .map_or(0, |d| d.as_nanos().min(i64::MAX as u128) as i64);
         let at = [self.view.dina_step(s.iteration), s.iteration as i64, log_time];
         let angles = super::why::joints::angle_values(&hand.model, &s.pose.articulation);
-        for (entity, value) in self.view.dina_losses(s).into_iter().chain(angles) {
-            self.dina_series.0.push(entity, at, value);
+        for (entity, value) in super::scene::loss_values(paths::dina_loss, &s.terms).into_iter().chain(angles) {
+            self.dina_series.push(entity, at, value);
         }
         // Several DINA starts pass their kept iterations on at once; a single one streams them
         // as they come, and a live plot then lags them by SERIES_WAIT at most.
-        if self.dina_series.1.get_or_insert_with(std::time::Instant::now).elapsed() >= SERIES_WAIT {
+        if self.dina_series_since.get_or_insert_with(std::time::Instant::now).elapsed() >= SERIES_WAIT {
             self.send_dina_series();
         }
-        if let Some(forces) =
-            s.forces.as_deref().filter(|_| o.forces_every > 0 && s.iteration.is_multiple_of(o.forces_every))
-        {
+        if let Some(forces) = s.forces.as_deref().filter(|_| self.shows_forces(s.iteration)) {
             self.forces(self.view.dina_clock_at(s.iteration), forces);
         }
         if o.ibs_every > 0 && s.iteration.is_multiple_of(o.ibs_every) {
@@ -357,10 +361,10 @@ impl RunRecording {
 
     /// DINA's gathered series, as columns.
     fn send_dina_series(&mut self) {
-        for m in self.dina_series.0.take() {
+        for m in self.dina_series.take() {
             self.send(m);
         }
-        self.dina_series.1 = None;
+        self.dina_series_since = None;
     }
 
     /// Waits for the IBS jobs still running.

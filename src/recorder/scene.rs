@@ -187,6 +187,12 @@ fn legend_text(scales: &[&ColorScale]) -> String {
 /// colours mean the same at every step.
 pub const ITF_ERROR_SCALE_MM: f64 = 10.0;
 
+/// One iteration's loss terms under `entity(term)`, in the order of [`paths::LOSS_TERMS`].
+pub fn loss_values(entity: impl Fn(&str) -> String, t: &crate::objective::LossTerms) -> [(String, f64); 3] {
+    let values = [t.itf, t.pen, t.total];
+    std::array::from_fn(|k| (entity(paths::LOSS_TERMS[k]), values[k]))
+}
+
 /// Area-weighted vertex normals of a triangle mesh (zero for unused vertices).
 pub fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
     let mut n = vec![nalgebra::Vector3::<f32>::zeros(); vertices.len()];
@@ -249,10 +255,6 @@ impl ScalarColumns {
         c.iterations.push(iteration);
         c.log_times.push(log_time);
         c.values.push(value);
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.columns.is_empty()
     }
 
     /// Everything gathered, one message per entity; empties the buffer.
@@ -351,21 +353,12 @@ impl RinaView {
     }
 
     /// One DINA iteration: the deformed hand (its normals once they have turned, see
-    /// [`NormalsSent`]) and its ITF points (world) coloured by error. Its losses
-    /// ([`Self::dina_losses`]) go as columns ([`ScalarColumns`]).
+    /// [`NormalsSent`]) and its ITF points (world) coloured by error. Its losses go as columns
+    /// ([`ScalarColumns`]).
     pub fn dina_iteration(&self, s: &DinaSnapshot, itf_world: &[Point3<f64>]) -> Message {
         let mut batch = vec![self.dina_clock(s.iteration)];
         batch.extend(self.deformed(s, itf_world, super::Shade::WhenTurned));
         Message::Batch(batch)
-    }
-
-    /// DINA's loss terms at one iteration, as (entity, value) pairs.
-    pub fn dina_losses(&self, s: &DinaSnapshot) -> [(String, f64); 3] {
-        [
-            (paths::dina_loss("L_ITF"), s.terms.itf),
-            (paths::dina_loss("L_PEN"), s.terms.pen),
-            (paths::dina_loss("total"), s.terms.total),
-        ]
     }
 
     /// DINA's result, one step after its last iteration.
@@ -459,11 +452,8 @@ impl RinaView {
     pub fn iteration(&self, s: &Snapshot) -> Message {
         let mut batch = vec![self.clock(s.restart, s.iteration)];
         batch.extend(self.pose(s));
-        batch.extend([
-            Message::Scalar { entity: paths::restart_loss(s.restart, "L_ITF"), value: s.terms.itf },
-            Message::Scalar { entity: paths::restart_loss(s.restart, "L_PEN"), value: s.terms.pen },
-            Message::Scalar { entity: paths::restart_loss(s.restart, "total"), value: s.terms.total },
-        ]);
+        let losses = loss_values(|t| paths::restart_loss(s.restart, t), &s.terms);
+        batch.extend(losses.map(|(entity, value)| Message::Scalar { entity, value }));
         Message::Batch(batch)
     }
 
@@ -609,11 +599,10 @@ mod tests {
     #[test]
     fn scalar_columns_keep_each_entitys_values_with_their_steps_in_order() {
         let mut c = ScalarColumns::default();
-        assert!(c.is_empty());
+        assert!(c.take().is_empty());
         c.push("a".into(), [10, 0, 7], 1.0);
         c.push("b".into(), [10, 0, 7], 2.0);
         c.push("a".into(), [11, 1, 9], 3.0);
-        assert!(!c.is_empty());
         let column = |entity: &str, steps: Vec<i64>, iterations: Vec<i64>, log_times: Vec<i64>, values: Vec<f64>| {
             Message::ScalarColumn { entity: entity.into(), steps, iterations, log_times, values }
         };
@@ -624,7 +613,7 @@ mod tests {
                 column("b", vec![10], vec![0], vec![7], vec![2.0])
             ]
         );
-        assert!(c.take().is_empty() && c.is_empty(), "taken once");
+        assert!(c.take().is_empty(), "taken once");
     }
 
     #[test]
