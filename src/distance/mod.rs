@@ -416,6 +416,17 @@ impl SurfaceDistance {
     pub fn contains(&self, p: &Point3<f64>) -> bool {
         self.signed(p, self.closest(p)).inside
     }
+
+    /// [`Self::contains`] for a point near the last one asked: the search starts from the
+    /// triangle in `near` (the last answer), which this sets to its own (same answer).
+    pub fn contains_near(&self, p: &Point3<f64>, near: &mut Option<u32>) -> bool {
+        let closest = match *near {
+            Some(t) => self.closest_near(p, t),
+            None => self.closest(p),
+        };
+        *near = Some(closest.triangle);
+        self.signed(p, closest).inside
+    }
 }
 
 fn closest_of(p: &Point3<f64>, n: Nearest) -> Closest {

@@ -110,13 +110,16 @@ pub fn penetration_volume(target: &SurfaceDistance, anchor: &SurfaceDistance, vo
         .map(|i| {
             let mut count = 0usize;
             for j in rj.clone() {
+                // Along a row each search starts from the last one's nearest triangle (the
+                // answer is the same, the search much shorter).
+                let (mut near_anchor, mut near_target) = (None, None);
                 for k in rk.clone() {
                     let c = lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * voxel;
                     // Cheap rejections first: outside the anchor's box cannot be inside it.
                     if (0..3).any(|a| c[a] < alo[a] || c[a] > ahi[a]) {
                         continue;
                     }
-                    if anchor.contains(&c) && target.contains(&c) {
+                    if anchor.contains_near(&c, &mut near_anchor) && target.contains_near(&c, &mut near_target) {
                         count += 1;
                     }
                 }
