@@ -263,23 +263,52 @@ unsafe fn pfh_counts_avx2(c: &Columns, i: usize, bins: &mut [u8], counts: &mut [
     pfh_counts_in(c, i, bins, counts)
 }
 
-/// Whether this CPU runs the AVX2 build of the PFH (asked once; `DINA_NO_AVX2` forces the
-/// portable one, as for the nearest-triangle search).
+/// [`pfh_counts_in`] compiled for AVX-512 (eight pairs at once where AVX2 does four; the same
+/// operations, so the same bins).
 #[cfg(target_arch = "x86_64")]
-fn wide_vectors() -> bool {
-    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *AVX2.get_or_init(|| std::env::var_os("DINA_NO_AVX2").is_none() && is_x86_feature_detected!("avx2"))
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+unsafe fn pfh_counts_avx512(c: &Columns, i: usize, bins: &mut [u8], counts: &mut [u32; PFH_BINS + 1]) {
+    pfh_counts_in(c, i, bins, counts)
+}
+
+/// The widest build of the PFH this CPU runs.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Width {
+    Portable,
+    Avx2,
+    Avx512,
+}
+
+/// Asked once: AVX-512 where the CPU has it, else AVX2, else the portable build;
+/// `DINA_NO_AVX512` stops at AVX2, and `DINA_NO_AVX2` forces the portable build (as for the
+/// nearest-triangle search).
+#[cfg(target_arch = "x86_64")]
+fn width() -> Width {
+    static WIDTH: std::sync::OnceLock<Width> = std::sync::OnceLock::new();
+    *WIDTH.get_or_init(|| {
+        let off = |name: &str| std::env::var_os(name).is_some();
+        let avx512 = is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512bw")
+            && is_x86_feature_detected!("avx512vl");
+        match () {
+            _ if off("DINA_NO_AVX2") || !is_x86_feature_detected!("avx2") => Width::Portable,
+            _ if off("DINA_NO_AVX512") || !avx512 => Width::Avx2,
+            _ => Width::Avx512,
+        }
+    })
 }
 
 /// Point `i`'s PFH from the columns of all the points: [`point_pfh`]'s histogram, bit for bit.
 fn pfh_of(c: &Columns, i: usize, bins: &mut [u8]) -> Vec<f64> {
     let mut counts = [0u32; PFH_BINS + 1];
     #[cfg(target_arch = "x86_64")]
-    if wide_vectors() {
+    match width() {
+        // SAFETY: the CPU has AVX-512 F, BW and VL (checked at run time).
+        Width::Avx512 => unsafe { pfh_counts_avx512(c, i, bins, &mut counts) },
         // SAFETY: the CPU has AVX2 (checked at run time).
-        unsafe { pfh_counts_avx2(c, i, bins, &mut counts) };
-    } else {
-        pfh_counts_in(c, i, bins, &mut counts);
+        Width::Avx2 => unsafe { pfh_counts_avx2(c, i, bins, &mut counts) },
+        Width::Portable => pfh_counts_in(c, i, bins, &mut counts),
     }
     #[cfg(not(target_arch = "x86_64"))]
     pfh_counts_in(c, i, bins, &mut counts);
@@ -581,14 +610,29 @@ mod tests {
             let fast = pfh_of(&columns, i, &mut bins);
             let plain = point_pfh(&points, i);
             assert!(fast.iter().zip(&plain).all(|(x, y)| x.to_bits() == y.to_bits()), "point {i}");
+            // Every build this CPU runs gives the portable build's bins, pair by pair.
             #[cfg(target_arch = "x86_64")]
-            if is_x86_feature_detected!("avx2") {
-                let mut counts = [0u32; PFH_BINS + 1];
-                // SAFETY: the CPU has AVX2.
-                unsafe { pfh_counts_avx2(&columns, i, &mut bins, &mut counts) };
+            {
                 let mut portable = [0u32; PFH_BINS + 1];
                 pfh_counts_in(&columns, i, &mut bins, &mut portable);
-                assert_eq!(counts, portable, "point {i}");
+                let pairs = bins.clone();
+                let mut counts = [0u32; PFH_BINS + 1];
+                if is_x86_feature_detected!("avx2") {
+                    bins.fill(u8::MAX);
+                    // SAFETY: the CPU has AVX2.
+                    unsafe { pfh_counts_avx2(&columns, i, &mut bins, &mut counts) };
+                    assert_eq!((counts, &bins), (portable, &pairs), "AVX2, point {i}");
+                }
+                if is_x86_feature_detected!("avx512f")
+                    && is_x86_feature_detected!("avx512bw")
+                    && is_x86_feature_detected!("avx512vl")
+                {
+                    bins.fill(u8::MAX);
+                    counts = [0u32; PFH_BINS + 1];
+                    // SAFETY: the CPU has AVX-512 F, BW and VL.
+                    unsafe { pfh_counts_avx512(&columns, i, &mut bins, &mut counts) };
+                    assert_eq!((counts, &bins), (portable, &pairs), "AVX-512, point {i}");
+                }
             }
         }
         let all: Vec<Vec<f64>> = (0..points.len()).map(|i| point_pfh(&points, i)).collect();
