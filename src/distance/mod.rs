@@ -442,7 +442,7 @@ mod tests {
     fn inside_test_on_a_sphere_and_warm_start() {
         let m = crate::builtin::sphere(1.0, 24, 48);
         let q = SurfaceDistance::new(&m);
-        let mut hint = 0;
+        let (mut hint, mut near) = (0, None);
         for k in 0..400 {
             let t = k as f64 * 0.618;
             let r = 0.2 + 1.6 * ((k * 37 % 100) as f64 / 100.0);
@@ -451,6 +451,7 @@ mod tests {
             let warm = q.closest_near(&p, hint);
             assert!((exact.distance - warm.distance).abs() < 1e-12, "warm start finds the same distance");
             hint = warm.triangle;
+            assert_eq!(q.contains_near(&p, &mut near), q.contains(&p), "r = {r}");
             if (r - 1.0).abs() > 0.02 {
                 assert_eq!(q.contains(&p), r < 1.0, "r = {r}");
             }
