@@ -68,8 +68,12 @@ fn main() {
     for (name, args, goal) in &cases {
         let mut cold_args = args.clone();
         cold_args.push(s("--no-cache"));
+        // Fills each build's interface cache (the seed draws the demo's samples; a build's key
+        // holds its own source, so the baseline's entries are its own).
         for seed in 0..7 {
-            once(&new, args, seed); // fills the interface cache (the seed draws the demo's samples)
+            for bin in std::iter::once(&new).chain(&baseline) {
+                once(bin, args, seed);
+            }
         }
         let (mut new_ms, mut cold_ms, mut old_ms) = (Vec::new(), Vec::new(), Vec::new());
         for seed in 0..7 {

@@ -38,9 +38,12 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("dina-bench-recording-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
     let (out, rec) = (dir.join("o.json"), dir.join("r.rrd"));
-    // One untimed run each first: it fills the interface cache for its build.
-    for (_, bin) in &bins {
-        once(bin, 0, &out, None);
+    // One untimed run of each seed and build first: it fills that build's interface cache
+    // (the seed draws the demo's samples).
+    for seed in 0..5 {
+        for (_, bin) in &bins {
+            once(bin, seed, &out, None);
+        }
     }
     let mut times = vec![(Vec::new(), Vec::new(), 0u64); bins.len()];
     for _ in 0..rounds {
