@@ -28,6 +28,7 @@ pub mod builtin;
 pub mod cancel;
 pub mod capture;
 pub mod colormap;
+pub mod cpu;
 pub mod demo;
 pub mod distance;
 pub mod eval;

@@ -255,7 +255,7 @@ impl TriangleBvh {
     /// everything when the point has moved little; the answer is the same either way.
     pub fn nearest(&self, p: &Point3<f64>, hint: Option<u32>) -> Nearest {
         #[cfg(target_arch = "x86_64")]
-        if wide_vectors() {
+        if crate::cpu::width() >= crate::cpu::Width::Avx2 {
             // SAFETY: the CPU has AVX2 (checked at run time).
             return unsafe { self.nearest_avx2(p, hint) };
         }
@@ -356,13 +356,6 @@ impl TriangleBvh {
         let triangle = self.order.get(best as usize).copied().unwrap_or(u32::MAX);
         Nearest { triangle, point: best_point, barycentric: best_barycentric, distance_squared: best_d2 }
     }
-}
-
-/// Whether this CPU runs the AVX2 build of the search (asked once).
-#[cfg(target_arch = "x86_64")]
-fn wide_vectors() -> bool {
-    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *AVX2.get_or_init(|| std::env::var_os("DINA_NO_AVX2").is_none() && is_x86_feature_detected!("avx2"))
 }
 
 /// Squared distances from `x` to a node's eight child boxes (0 inside a box).
@@ -543,7 +536,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_build_gives_the_portable_answers_bit_for_bit() {
-        if !is_x86_feature_detected!("avx2") {
+        if !crate::cpu::has_avx2() {
             eprintln!("no AVX2 on this CPU: nothing to compare");
             return;
         }

@@ -271,44 +271,16 @@ unsafe fn pfh_counts_avx512(c: &Columns, i: usize, bins: &mut [u8], counts: &mut
     pfh_counts_in(c, i, bins, counts)
 }
 
-/// The widest build of the PFH this CPU runs.
-#[cfg(target_arch = "x86_64")]
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Width {
-    Portable,
-    Avx2,
-    Avx512,
-}
-
-/// Asked once: AVX-512 where the CPU has it, else AVX2, else the portable build;
-/// `DINA_NO_AVX512` stops at AVX2, and `DINA_NO_AVX2` forces the portable build (as for the
-/// nearest-triangle search).
-#[cfg(target_arch = "x86_64")]
-fn width() -> Width {
-    static WIDTH: std::sync::OnceLock<Width> = std::sync::OnceLock::new();
-    *WIDTH.get_or_init(|| {
-        let off = |name: &str| std::env::var_os(name).is_some();
-        let avx512 = is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx512bw")
-            && is_x86_feature_detected!("avx512vl");
-        match () {
-            _ if off("DINA_NO_AVX2") || !is_x86_feature_detected!("avx2") => Width::Portable,
-            _ if off("DINA_NO_AVX512") || !avx512 => Width::Avx2,
-            _ => Width::Avx512,
-        }
-    })
-}
-
 /// Point `i`'s PFH from the columns of all the points: [`point_pfh`]'s histogram, bit for bit.
 fn pfh_of(c: &Columns, i: usize, bins: &mut [u8]) -> Vec<f64> {
     let mut counts = [0u32; PFH_BINS + 1];
     #[cfg(target_arch = "x86_64")]
-    match width() {
+    match crate::cpu::width() {
         // SAFETY: the CPU has AVX-512 F, BW and VL (checked at run time).
-        Width::Avx512 => unsafe { pfh_counts_avx512(c, i, bins, &mut counts) },
+        crate::cpu::Width::Avx512 => unsafe { pfh_counts_avx512(c, i, bins, &mut counts) },
         // SAFETY: the CPU has AVX2 (checked at run time).
-        Width::Avx2 => unsafe { pfh_counts_avx2(c, i, bins, &mut counts) },
-        Width::Portable => pfh_counts_in(c, i, bins, &mut counts),
+        crate::cpu::Width::Avx2 => unsafe { pfh_counts_avx2(c, i, bins, &mut counts) },
+        crate::cpu::Width::Portable => pfh_counts_in(c, i, bins, &mut counts),
     }
     #[cfg(not(target_arch = "x86_64"))]
     pfh_counts_in(c, i, bins, &mut counts);
@@ -617,16 +589,13 @@ mod tests {
                 pfh_counts_in(&columns, i, &mut bins, &mut portable);
                 let pairs = bins.clone();
                 let mut counts = [0u32; PFH_BINS + 1];
-                if is_x86_feature_detected!("avx2") {
+                if crate::cpu::has_avx2() {
                     bins.fill(u8::MAX);
                     // SAFETY: the CPU has AVX2.
                     unsafe { pfh_counts_avx2(&columns, i, &mut bins, &mut counts) };
                     assert_eq!((counts, &bins), (portable, &pairs), "AVX2, point {i}");
                 }
-                if is_x86_feature_detected!("avx512f")
-                    && is_x86_feature_detected!("avx512bw")
-                    && is_x86_feature_detected!("avx512vl")
-                {
+                if crate::cpu::has_avx512() {
                     bins.fill(u8::MAX);
                     counts = [0u32; PFH_BINS + 1];
                     // SAFETY: the CPU has AVX-512 F, BW and VL.
