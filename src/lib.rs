@@ -2,7 +2,7 @@
 //!
 //! Data flows one way: each layer uses only the layers above it (`tests/layering.rs` checks it).
 //! 1. Helpers: [`geometry`], [`text`] (reading text files), [`parallel`] (thread counts),
-//!    [`cancel`] (the run's cancellation token), [`colormap`].
+//!    [`cancel`] (the run's cancellation token), [`colormap`], [`cpu`] (which vector build runs).
 //! 2. Surfaces: [`mesh`] (load, check, write), [`builtin`] (the embedded demo's objects),
 //!    [`distance`] (d(p, O)), [`sampling`] (surface samples, the run's random streams).
 //! 3. What the paper builds on surfaces: [`hand`] (hand models), [`interface`] (the IBS and the

@@ -10,7 +10,7 @@ use std::path::Path;
 /// The layers of `src/lib.rs`, in order; a module may use its own layer's modules and earlier
 /// layers'.
 const LAYERS: &[&[&str]] = &[
-    &["geometry", "text", "parallel", "cancel", "colormap"],
+    &["geometry", "text", "parallel", "cancel", "colormap", "cpu"],
     &["mesh", "builtin", "distance", "sampling"],
     &["hand", "interface", "metrics"],
     &["settings", "demo", "grasp", "capture"],
